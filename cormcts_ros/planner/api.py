@@ -1,0 +1,38 @@
+"""The planner interface every caller (ROS node, simulator, SUMO harness) uses."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Protocol
+
+from .baseline import CorMpPlanner
+from .config import ConfigError, PlannerConfig
+from .decision import Decision
+from .mcts import Clock, CorMctsPlanner
+from .scene import Scene
+
+PLANNER_NAMES: tuple[str, ...] = ("cor_mcts", "cor_mcts_no_pruning", "cor_mp")
+
+
+class Planner(Protocol):
+    """Anything that turns a scene into a decision within a time budget."""
+
+    name: str
+
+    def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
+        """Plan once; ``time_budget_s`` overrides the configured wall-clock budget."""
+
+
+def make_planner(name: str, config: PlannerConfig | None = None, clock: Clock = time.perf_counter) -> Planner:
+    """Build a planner by name: ``cor_mcts``, ``cor_mcts_no_pruning`` or ``cor_mp``."""
+    config = config or PlannerConfig()
+    if name == "cor_mcts":
+        return CorMctsPlanner(dataclasses.replace(config, search=dataclasses.replace(config.search, pruning=True)),
+                              clock)
+    if name == "cor_mcts_no_pruning":
+        return CorMctsPlanner(dataclasses.replace(config, search=dataclasses.replace(config.search, pruning=False)),
+                              clock)
+    if name == "cor_mp":
+        return CorMpPlanner(config, clock)
+    raise ConfigError(f"planner: unknown planner {name!r} (known: {', '.join(PLANNER_NAMES)})")

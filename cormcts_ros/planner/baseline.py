@@ -1,0 +1,62 @@
+"""The COR-MP baseline: the same profit model, one maneuver, a fixed horizon (paper: 5 s).
+
+Each feasible maneuver is simulated once over ``baseline_horizon_s`` and scored with
+COR-MP; the maneuver with the largest v is chosen. This is the fixed-horizon planner the
+paper compares COR-MCTS against.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .config import PlannerConfig
+from .decision import Decision, ManeuverValue
+from .evaluation import StepEvaluator
+from .maneuvers import ALL_MANEUVERS
+from .mcts import Clock, fallback_maneuver
+from .profit import weighted_utilities
+from .scene import Scene
+
+
+class CorMpPlanner:
+    """Single-maneuver, fixed-horizon COR-MP planner (deterministic, no search)."""
+
+    name = "cor_mp"
+
+    def __init__(self, config: PlannerConfig, clock: Clock = time.perf_counter) -> None:
+        self.config = config
+        self.clock = clock
+
+    def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
+        """Score every feasible maneuver over the fixed horizon; ``time_budget_s`` is unused."""
+        start = self.clock()
+        m = self.config.maneuver
+        samples = max(1, int(round(m.baseline_horizon_s / m.sample_dt_s)))
+        evaluator = StepEvaluator(scene, self.config)
+        root = evaluator.root_state()
+        values: list[ManeuverValue] = []
+        results = {}
+        for maneuver in ALL_MANEUVERS:
+            if not evaluator.feasible(root, maneuver, samples):
+                values.append(ManeuverValue(maneuver, False, 0.0, 0.0, 0.0, 0))
+                continue
+            result = evaluator.step(root, maneuver, samples)
+            results[maneuver] = result
+            values.append(ManeuverValue(maneuver, True, result.value, result.value, result.value, 1,
+                                        result.outcome.terminal))
+        elapsed = self.clock() - start
+        if not results:
+            chosen = fallback_maneuver(root.speed_mps)
+            return Decision(chosen, tuple(values), self.name, 1, 0, 0, elapsed, (chosen,), "single_step",
+                            m.baseline_horizon_s, fallback=True, reason="no feasible maneuver: fallback")
+        best = max(results, key=lambda k: (results[k].value, -int(k)))
+        reason = f"{best.name}: only candidate"
+        others = [k for k in results if k is not best]
+        if others:
+            runner = max(others, key=lambda k: (results[k].value, -int(k)))
+            chosen_u = weighted_utilities(results[best].levels, self.config.profit)
+            other_u = weighted_utilities(results[runner].levels, self.config.profit)
+            name = max(chosen_u, key=lambda k: chosen_u[k] - other_u[k])
+            reason = f"{best.name} over {runner.name}: {name} (+{chosen_u[name] - other_u[name]:.3f} weighted utility)"
+        return Decision(best, tuple(values), self.name, 1 + len(results), 1, len(results), elapsed, (best,),
+                        "single_step", m.baseline_horizon_s, reason=reason)

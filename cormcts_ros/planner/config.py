@@ -1,0 +1,293 @@
+"""Typed, frozen, validated configuration of the planner core.
+
+Every tunable number of the planner lives here, with its unit and the reason for its
+default. Each dataclass validates itself in ``__post_init__`` and raises
+:class:`ConfigError` naming the offending field, so a bad YAML file or ROS parameter is
+reported at the boundary, never deep inside the search.
+
+``config_from_dict`` builds any of these from nested plain dictionaries (YAML, ROS
+parameters) and rejects unknown keys and wrong types by name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Mapping, TypeVar
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, unknown, of the wrong type or out of range."""
+
+
+def _require(condition: bool, key: str, message: str) -> None:
+    if not condition:
+        raise ConfigError(f"{key}: {message}")
+
+
+def _positive(value: float, key: str) -> None:
+    _require(math.isfinite(value) and value > 0.0, key, f"must be a finite number > 0, got {value!r}")
+
+
+def _non_negative(value: float, key: str) -> None:
+    _require(math.isfinite(value) and value >= 0.0, key, f"must be a finite number >= 0, got {value!r}")
+
+
+def _unit_interval(value: float, key: str) -> None:
+    _require(math.isfinite(value) and 0.0 <= value <= 1.0, key, f"must be in [0, 1], got {value!r}")
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """Footprint of the ego vehicle."""
+
+    length_m: float = 4.5  # [m] a compact car
+    width_m: float = 1.8  # [m]
+
+    def __post_init__(self) -> None:
+        _positive(self.length_m, "vehicle.length_m")
+        _positive(self.width_m, "vehicle.width_m")
+
+
+@dataclass(frozen=True)
+class ManeuverConfig:
+    """Kinematics of the six maneuvers (see docs/planner.md, "Maneuvers")."""
+
+    step_duration_s: float = 3.0  # [s] one tree level = one maneuver of this length
+    lane_change_duration_s: float = 3.0  # [s] lateral move from lane centre to lane centre
+    sample_dt_s: float = 0.25  # [s] time step at which trajectories are checked
+    accel_mps2: float = 1.0  # [m/s^2] KEEP_LANE_ACCELERATE, until the speed limit
+    decel_mps2: float = 1.5  # [m/s^2] KEEP_LANE_DECELERATE, until standstill
+    stop_decel_mps2: float = 3.0  # [m/s^2] STOP: firm braking to standstill
+    lane_change_accel_mps2: float = 0.5  # [m/s^2] speed adaptation during a lane change
+    baseline_horizon_s: float = 5.0  # [s] the fixed horizon of the COR-MP baseline (paper)
+
+    def __post_init__(self) -> None:
+        for name in ("step_duration_s", "lane_change_duration_s", "sample_dt_s",
+                     "accel_mps2", "decel_mps2", "stop_decel_mps2", "baseline_horizon_s"):
+            _positive(getattr(self, name), f"maneuver.{name}")
+        _non_negative(self.lane_change_accel_mps2, "maneuver.lane_change_accel_mps2")
+        _require(self.lane_change_duration_s <= self.step_duration_s, "maneuver.lane_change_duration_s",
+                 "must not exceed step_duration_s (a lane change completes within one step)")
+        _require(self.lane_change_duration_s <= self.baseline_horizon_s, "maneuver.lane_change_duration_s",
+                 "must not exceed baseline_horizon_s")
+        steps = self.step_duration_s / self.sample_dt_s
+        _require(abs(steps - round(steps)) < 1e-6, "maneuver.sample_dt_s",
+                 "must divide step_duration_s into a whole number of samples")
+        _require(round(steps) <= 200, "maneuver.sample_dt_s", "gives more than 200 samples per step")
+
+    @property
+    def samples_per_step(self) -> int:
+        """Number of trajectory samples in one maneuver step."""
+        return int(round(self.step_duration_s / self.sample_dt_s))
+
+
+PREDICTION_MODELS = ("constant_velocity", "idm")
+
+
+@dataclass(frozen=True)
+class PredictionConfig:
+    """How the other agents are predicted, and which of them are considered."""
+
+    model: str = "idm"  # "constant_velocity" (in lane) or "idm" (car-following in lane)
+    max_agents: int = 32  # the nearest agents (by |s - s_ego|) within range are kept
+    range_ahead_m: float = 250.0  # [m] agents farther ahead are ignored
+    range_behind_m: float = 100.0  # [m] agents farther behind are ignored
+    idm_time_headway_s: float = 1.5  # [s] IDM T
+    idm_min_gap_m: float = 2.0  # [m] IDM s0
+    idm_max_accel_mps2: float = 1.0  # [m/s^2] IDM a
+    idm_comfort_decel_mps2: float = 2.0  # [m/s^2] IDM b
+    idm_delta: float = 4.0  # [-] IDM acceleration exponent
+    idm_desired_speed_factor: float = 1.0  # [-] desired speed = factor x current speed
+
+    def __post_init__(self) -> None:
+        _require(self.model in PREDICTION_MODELS, "prediction.model",
+                 f"must be one of {PREDICTION_MODELS}, got {self.model!r}")
+        _require(isinstance(self.max_agents, int) and 0 <= self.max_agents <= 10_000,
+                 "prediction.max_agents", f"must be an integer in [0, 10000], got {self.max_agents!r}")
+        for name in ("range_ahead_m", "range_behind_m", "idm_time_headway_s", "idm_max_accel_mps2",
+                     "idm_comfort_decel_mps2", "idm_delta", "idm_desired_speed_factor"):
+            _positive(getattr(self, name), f"prediction.{name}")
+        _non_negative(self.idm_min_gap_m, "prediction.idm_min_gap_m")
+
+
+@dataclass(frozen=True)
+class ResourceWeights:
+    """Weights w_i of the six COR-MP resources; they must sum to 1 so that v is in [0, 1]."""
+
+    safety: float = 0.30
+    speed: float = 0.30
+    objective: float = 0.20
+    comfort: float = 0.08
+    apriori_lane: float = 0.06
+    energy: float = 0.06
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            _unit_interval(getattr(self, f.name), f"profit.weights.{f.name}")
+        total = sum(getattr(self, f.name) for f in dataclasses.fields(self))
+        _require(abs(total - 1.0) < 1e-6, "profit.weights", f"must sum to 1, got {total:.6f}")
+
+
+@dataclass(frozen=True)
+class ResourceReferences:
+    """Reference levels qbar_i: below them a resource counts as lost (loss-averse slope)."""
+
+    safety: float = 1.0
+    speed: float = 0.8
+    objective: float = 1.0
+    comfort: float = 0.7
+    apriori_lane: float = 0.0
+    energy: float = 0.5
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            _unit_interval(getattr(self, f.name), f"profit.references.{f.name}")
+
+
+@dataclass(frozen=True)
+class ProfitConfig:
+    """The COR-MP profit model (docs/profit_model.md)."""
+
+    weights: ResourceWeights = field(default_factory=ResourceWeights)
+    references: ResourceReferences = field(default_factory=ResourceReferences)
+    loss_aversion: float = 2.25  # [-] lambda: a loss weighs this much more than a gain
+    # safety
+    safety_min_gap_m: float = 2.0  # [m] bumper-to-bumper gap always required
+    safety_time_headway_s: float = 1.0  # [s] gap per speed required to a leader
+    rear_time_headway_s: float = 0.5  # [s] gap per speed a follower needs after a lane change
+    safety_ttc_ref_s: float = 4.0  # [s] time-to-collision at and above which closing in is safe
+    lateral_margin_m: float = 0.3  # [m] added to half widths to decide "same corridor"
+    # speed / efficiency
+    speed_lookahead_m: float = 100.0  # [m] a leader this close limits the lane's potential speed
+    overspeed_tolerance: float = 0.05  # [-] fraction above the limit before the resource drops
+    # comfort
+    comfort_long_accel_ref_mps2: float = 3.0  # [m/s^2] |a_long| at which comfort is gone
+    comfort_lat_accel_ref_mps2: float = 4.0  # [m/s^2] peak a_lat at which comfort is gone
+    # objective
+    objective_margin_m: float = 50.0  # [m] spare distance over the need for a full resource
+    objective_buffer_m: float = 10.0  # [m] added to each lane change's distance
+    objective_min_speed_mps: float = 3.0  # [m/s] speed floor when estimating lane-change distance
+    # a-priori lane
+    apriori_lookahead_m: float = 600.0  # [m] within this of a mission point, its lane is preferred
+    # energy
+    energy_roll_coeff: float = 0.012  # [-] rolling resistance coefficient
+    energy_aero_per_mass: float = 2.6e-4  # [1/m] 0.5 rho Cd A / m for a compact car
+    energy_ref_power_w_per_kg: float = 20.0  # [W/kg] specific traction power that empties the resource
+
+    def __post_init__(self) -> None:
+        _require(math.isfinite(self.loss_aversion) and self.loss_aversion >= 1.0,
+                 "profit.loss_aversion", f"must be >= 1 (losses weigh at least as much as gains), got {self.loss_aversion!r}")
+        for name in ("safety_time_headway_s", "safety_ttc_ref_s", "speed_lookahead_m", "comfort_long_accel_ref_mps2",
+                     "comfort_lat_accel_ref_mps2", "objective_margin_m", "objective_min_speed_mps",
+                     "apriori_lookahead_m", "energy_ref_power_w_per_kg"):
+            _positive(getattr(self, name), f"profit.{name}")
+        for name in ("safety_min_gap_m", "rear_time_headway_s", "lateral_margin_m", "overspeed_tolerance",
+                     "objective_buffer_m", "energy_roll_coeff", "energy_aero_per_mass"):
+            _non_negative(getattr(self, name), f"profit.{name}")
+
+
+DECISION_RULES = ("max_accumulated", "max_mean")
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """The COR-MCTS tree search (paper, section Method)."""
+
+    node_budget: int = 50  # [-] nodes in the tree, root included (paper: 50)
+    time_budget_s: float = 1.0  # [s] wall-clock deadline per plan (paper: 1 s)
+    exploration_c: float = math.sqrt(2.0)  # [-] UCB constant c (paper: sqrt 2)
+    discount: float = 0.9  # [-] gamma in U <- U + gamma^t v (paper: 0.9)
+    keep_lane_bias: float = 2.0  # [-] sampling weight of keep-lane actions after a lane change
+    decision_rule: str = "max_accumulated"  # paper eq. 3: argmax U; or "max_mean": argmax U/m
+    pruning: bool = True  # drop infeasible actions; do not expand unsafe / terminal states
+    max_depth: int = 12  # [-] tree levels below the root (bounds the prediction horizon)
+    seed: int = 0  # seed of the expansion RNG; same seed and input give the same decision
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.node_budget, int) and 2 <= self.node_budget <= 1_000_000,
+                 "search.node_budget", f"must be an integer in [2, 1000000], got {self.node_budget!r}")
+        _require(math.isfinite(self.time_budget_s) and 0.0 < self.time_budget_s <= 1.0,
+                 "search.time_budget_s", f"must be in (0, 1] s, got {self.time_budget_s!r}")
+        _non_negative(self.exploration_c, "search.exploration_c")
+        _require(math.isfinite(self.discount) and 0.0 < self.discount <= 1.0, "search.discount",
+                 f"must be in (0, 1], got {self.discount!r}")
+        _positive(self.keep_lane_bias, "search.keep_lane_bias")
+        _require(self.decision_rule in DECISION_RULES, "search.decision_rule",
+                 f"must be one of {DECISION_RULES}, got {self.decision_rule!r}")
+        _require(isinstance(self.pruning, bool), "search.pruning", "must be a boolean")
+        _require(isinstance(self.max_depth, int) and 1 <= self.max_depth <= 100, "search.max_depth",
+                 f"must be an integer in [1, 100], got {self.max_depth!r}")
+        _require(isinstance(self.seed, int) and self.seed >= 0, "search.seed",
+                 f"must be an integer >= 0, got {self.seed!r}")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the planner core needs besides the scene."""
+
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    maneuver: ManeuverConfig = field(default_factory=ManeuverConfig)
+    prediction: PredictionConfig = field(default_factory=PredictionConfig)
+    profit: ProfitConfig = field(default_factory=ProfitConfig)
+    search: SearchConfig = field(default_factory=SearchConfig)
+
+
+ConfigT = TypeVar("ConfigT")
+
+
+def config_from_dict(cls: type[ConfigT], data: Mapping[str, Any] | None, prefix: str = "") -> ConfigT:
+    """Build the frozen dataclass ``cls`` from nested mappings.
+
+    Unknown keys and values of the wrong type raise :class:`ConfigError` naming the full
+    dotted key; missing keys keep their defaults. Integers are accepted for float fields.
+    """
+    data = dict(data or {})
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown key (known: {', '.join(sorted(names))})")
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        key = f"{prefix}{name}"
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            if not isinstance(value, Mapping):
+                raise ConfigError(f"{key}: must be a mapping, got {type(value).__name__}")
+            kwargs[name] = config_from_dict(hint, value, prefix=f"{key}.")  # type: ignore[arg-type]
+        else:
+            kwargs[name] = _coerce(value, hint, key)
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:  # pragma: no cover - defensive
+        raise ConfigError(f"{prefix.rstrip('.') or cls.__name__}: {exc}") from exc
+
+
+def _coerce(value: Any, hint: Any, key: str) -> Any:
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: must be a boolean, got {type(value).__name__} {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: must be an integer, got {type(value).__name__} {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: must be a number, got {type(value).__name__} {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: must be a string, got {type(value).__name__} {value!r}")
+        return value
+    return value
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """The nested plain-dict form of a config dataclass (inverse of config_from_dict)."""
+    return dataclasses.asdict(config)

@@ -1,0 +1,296 @@
+"""COR-MCTS: the anytime Monte Carlo tree search of the paper (section Method).
+
+Node n = <v, m, U, UCB>: immediate profit v of the state (COR-MP), visits m, accumulated
+profit U, and UCB(n) = U/m + c sqrt(ln M / m), M the parent's visits.
+
+One iteration adds exactly one node:
+
+1. Selection: from the root, descend by UCB through fully expanded nodes to a node that
+   still has untried maneuvers. Subtrees with nothing left to expand are *closed* and
+   skipped, so no iteration is wasted.
+2. Expansion: draw one untried maneuver, uniformly, except that after a lane change
+   keep-lane maneuvers get weight ``keep_lane_bias`` (the paper "slightly favours" them).
+3. Simulation: predict the ego under the maneuver and the agents over one step, score
+   the reached state with COR-MP: v in [0, 1] (0 for collisions, off road, failed mission).
+4. Backpropagation: U(n) <- U(n) + gamma^t v along the path, t = distance from the new
+   leaf (t = 0 at the leaf); m(n) <- m(n) + 1.
+
+It stops when the tree holds ``node_budget`` nodes (root included), when the wall-clock
+deadline has passed (checked before every expansion, so it overshoots by at most one
+expansion), or when nothing is left to expand. The decision is the root child with the
+largest U (paper, eq. 3) or, as an option, the largest U/m.
+
+Pruning (the paper measures with and without, without defining it; our reading): with
+pruning, infeasible maneuvers are never expanded, and terminal states and unsafe states
+(safety level below ``UNSAFE_SAFETY_LEVEL``) are leaves. Without pruning every maneuver is
+simulated from every state, terminal or not; children of a failed state score 0.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+import numpy as np
+
+from .config import PlannerConfig
+from .decision import Decision, ManeuverValue
+from .evaluation import EgoNodeState, Outcome, StepEvaluator, StepResult
+from .maneuvers import ALL_MANEUVERS, KEEP_LANE_MANEUVERS, Maneuver
+from .profit import ResourceLevels, weighted_utilities
+from .scene import Scene
+
+UNSAFE_SAFETY_LEVEL = 0.25  # [-] with pruning, states below this safety level are not expanded
+
+Clock = Callable[[], float]
+
+
+class TreeNode:
+    """One node of the search tree (a state reached by a maneuver)."""
+
+    __slots__ = ("maneuver", "parent", "children", "untried", "depth", "state", "value", "visits",
+                 "accumulated", "outcome", "levels", "closed")
+
+    def __init__(self, maneuver: Maneuver | None, parent: "TreeNode | None", state: EgoNodeState,
+                 value: float, levels: ResourceLevels | None, outcome: Outcome) -> None:
+        self.maneuver = maneuver
+        self.parent = parent
+        self.children: list[TreeNode] = []
+        self.untried: list[Maneuver] | None = None  # computed when first selected
+        self.depth = 0 if parent is None else parent.depth + 1
+        self.state = state
+        self.value = value  # v
+        self.visits = 0  # m
+        self.accumulated = 0.0  # U
+        self.outcome = outcome
+        self.levels = levels
+        self.closed = False
+
+    @property
+    def mean(self) -> float:
+        """U / m (0 before the first visit)."""
+        return self.accumulated / self.visits if self.visits else 0.0
+
+
+def ucb(child: TreeNode, parent_visits: int, exploration_c: float) -> float:
+    """UCB(n) = U(n)/m(n) + c sqrt(ln M / m(n)); unvisited children come first."""
+    if child.visits == 0:
+        return math.inf
+    return child.accumulated / child.visits + exploration_c * math.sqrt(math.log(parent_visits) / child.visits)
+
+
+def backpropagate(leaf: TreeNode, value: float, discount: float) -> None:
+    """U(n) <- U(n) + gamma^t v and m(n) <- m(n) + 1 from ``leaf`` (t = 0) to the root."""
+    node: TreeNode | None = leaf
+    weight = 1.0
+    while node is not None:
+        node.accumulated += weight * value
+        node.visits += 1
+        weight *= discount
+        node = node.parent
+
+
+def draw_maneuver(untried: list[Maneuver], after_lane_change: bool, keep_lane_bias: float,
+                  rng: np.random.Generator) -> Maneuver:
+    """Draw (and remove) one untried maneuver: uniform, keep-lane favoured after a lane change."""
+    if after_lane_change:
+        weights = [keep_lane_bias if m in KEEP_LANE_MANEUVERS else 1.0 for m in untried]
+    else:
+        weights = [1.0] * len(untried)
+    threshold = rng.random() * sum(weights)
+    acc = 0.0
+    for index, weight in enumerate(weights):
+        acc += weight
+        if threshold < acc:
+            return untried.pop(index)
+    return untried.pop()
+
+
+class CorMctsPlanner:
+    """The COR-MCTS planner. ``plan`` is deterministic for a given seed, scene and config."""
+
+    def __init__(self, config: PlannerConfig, clock: Clock = time.perf_counter) -> None:
+        self.config = config
+        self.clock = clock
+        self.name = "cor_mcts" if config.search.pruning else "cor_mcts_no_pruning"
+
+    def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
+        """Search within the time budget (default: config) and the node budget."""
+        start = self.clock()
+        sc = self.config.search
+        deadline = start + (sc.time_budget_s if time_budget_s is None else time_budget_s)
+        rng = np.random.default_rng(sc.seed)
+        evaluator = StepEvaluator(scene, self.config)
+        samples = self.config.maneuver.samples_per_step
+        root = TreeNode(None, None, evaluator.root_state(), 0.0, None, Outcome.RUNNING)
+        root_feasible = {m: evaluator.feasible(root.state, m, samples) for m in ALL_MANEUVERS}
+        root.untried = [m for m in ALL_MANEUVERS if root_feasible[m] or not sc.pruning]
+        nodes, iterations, max_depth = 1, 0, 0
+        stop_reason = "exhausted"
+        while True:
+            if nodes >= sc.node_budget:
+                stop_reason = "node_budget"
+                break
+            if self.clock() >= deadline:
+                stop_reason = "deadline"
+                break
+            leaf = self._select(root, evaluator, samples)
+            if leaf is None:
+                break
+            child = self._expand(leaf, evaluator, samples, rng)
+            backpropagate(child, child.value, sc.discount)
+            nodes += 1
+            iterations += 1
+            max_depth = max(max_depth, child.depth)
+            if child.closed:
+                self._close_upward(leaf)
+        elapsed = self.clock() - start
+        return self._decide(root, root_feasible, nodes, max_depth, iterations, elapsed, stop_reason)
+
+    # --- the four steps -----------------------------------------------------------------
+
+    def _select(self, root: TreeNode, evaluator: StepEvaluator, samples: int) -> TreeNode | None:
+        """Descend by UCB to a node with untried maneuvers; None when the tree is exhausted."""
+        c = self.config.search.exploration_c
+        node = root
+        while True:
+            if node.untried is None:
+                node.untried = self._maneuvers_to_try(node, evaluator, samples)
+            if node.untried:
+                return node
+            best: TreeNode | None = None
+            best_score = -math.inf
+            for child in node.children:
+                if child.closed:
+                    continue
+                score = ucb(child, node.visits, c)
+                if score > best_score:
+                    best, best_score = child, score
+            if best is None:
+                node.closed = True
+                if node.parent is None:
+                    return None
+                self._close_upward(node.parent)
+                node = root
+                if root.closed:
+                    return None
+                continue
+            node = best
+
+    def _maneuvers_to_try(self, node: TreeNode, evaluator: StepEvaluator, samples: int) -> list[Maneuver]:
+        sc = self.config.search
+        if node.depth >= sc.max_depth:
+            return []
+        if not sc.pruning:
+            return list(ALL_MANEUVERS)
+        if self._is_leaf_state(node):
+            return []
+        return [m for m in ALL_MANEUVERS if evaluator.feasible(node.state, m, samples)]
+
+    def _is_leaf_state(self, node: TreeNode) -> bool:
+        """With pruning: terminal, unsafe and maximum-depth states are not expanded."""
+        return (node.outcome.terminal or node.depth >= self.config.search.max_depth
+                or (node.levels is not None and node.levels.safety < UNSAFE_SAFETY_LEVEL))
+
+    def _expand(self, leaf: TreeNode, evaluator: StepEvaluator, samples: int, rng: np.random.Generator) -> TreeNode:
+        sc = self.config.search
+        assert leaf.untried
+        after_lane_change = leaf.maneuver is not None and leaf.maneuver.is_lane_change
+        maneuver = draw_maneuver(leaf.untried, after_lane_change, sc.keep_lane_bias, rng)
+        result: StepResult = evaluator.step(leaf.state, maneuver, samples)
+        value = result.value
+        outcome = result.outcome
+        if leaf.outcome.failure:  # only without pruning: a failed state stays failed
+            value, outcome = 0.0, leaf.outcome
+        child = TreeNode(maneuver, leaf, result.state, value, result.levels, outcome)
+        leaf.children.append(child)
+        if sc.pruning and self._is_leaf_state(child):
+            child.untried = []
+            child.closed = True
+        return child
+
+    @staticmethod
+    def _close_upward(node: TreeNode | None) -> None:
+        """Mark nodes closed while they have nothing untried and only closed children."""
+        while node is not None and node.untried is not None and not node.untried \
+                and all(child.closed for child in node.children):
+            node.closed = True
+            node = node.parent
+
+    # --- decision -----------------------------------------------------------------------
+
+    def _score(self, node: TreeNode) -> float:
+        return node.mean if self.config.search.decision_rule == "max_mean" else node.accumulated
+
+    def _best_child(self, node: TreeNode) -> TreeNode | None:
+        best: TreeNode | None = None
+        for child in node.children:  # ties go to the first maneuver in Maneuver order
+            if best is None or self._score(child) > self._score(best) or (
+                    self._score(child) == self._score(best) and child.maneuver < best.maneuver):
+                best = child
+        return best
+
+    def _decide(self, root: TreeNode, root_feasible: dict[Maneuver, bool], nodes: int, depth: int,
+                iterations: int, elapsed_s: float, stop_reason: str) -> Decision:
+        by_maneuver = {child.maneuver: child for child in root.children}
+        values = tuple(self._maneuver_value(m, by_maneuver.get(m), root_feasible[m]) for m in ALL_MANEUVERS)
+        best = self._best_child(root)
+        step_s = self.config.maneuver.step_duration_s
+        if best is None:
+            chosen = fallback_maneuver(root.state.speed_mps)
+            return Decision(chosen, values, self.name, nodes, depth, iterations, elapsed_s, (chosen,),
+                            stop_reason, step_s, fallback=True, reason="no feasible maneuver: fallback")
+        sequence = self._best_path(root)
+        return Decision(best.maneuver, values, self.name, nodes, depth, iterations, elapsed_s,
+                        tuple(n.maneuver for n in sequence), stop_reason, step_s * len(sequence),
+                        reason=self._explain(root, best))
+
+    @staticmethod
+    def _maneuver_value(maneuver: Maneuver, child: TreeNode | None, feasible: bool) -> ManeuverValue:
+        if child is None:
+            return ManeuverValue(maneuver, feasible, 0.0, 0.0, 0.0, 0)
+        return ManeuverValue(maneuver, feasible, child.value, child.mean, child.accumulated, child.visits,
+                             child.outcome.terminal)
+
+    def _best_path(self, root: TreeNode) -> list[TreeNode]:
+        path: list[TreeNode] = []
+        node = self._best_child(root)
+        while node is not None:
+            path.append(node)
+            node = self._best_child(node)
+        return path
+
+    def _explain(self, root: TreeNode, best: TreeNode) -> str:
+        """Which resource separates the choice from the runner-up, along their best paths."""
+        others = [c for c in root.children if c is not best]
+        if not others:
+            return f"{best.maneuver.name}: only candidate"
+        runner_up = max(others, key=self._score)
+        chosen_u = _path_utilities(best, self)
+        other_u = _path_utilities(runner_up, self)
+        if chosen_u is None or other_u is None:
+            return f"{best.maneuver.name} over {runner_up.maneuver.name}: {runner_up.maneuver.name} fails"
+        name = max(chosen_u, key=lambda k: chosen_u[k] - other_u[k])
+        return (f"{best.maneuver.name} over {runner_up.maneuver.name}: {name} "
+                f"(+{chosen_u[name] - other_u[name]:.3f} weighted utility along the best path)")
+
+
+def _path_utilities(node: TreeNode, planner: CorMctsPlanner) -> dict[str, float] | None:
+    """Mean weighted utility per resource along the best path below ``node`` (None on failure)."""
+    path = [node]
+    while (nxt := planner._best_child(path[-1])) is not None:
+        path.append(nxt)
+    if any(n.outcome.failure or n.levels is None for n in path):
+        return None
+    totals: dict[str, float] = {}
+    for n in path:
+        assert n.levels is not None
+        for key, value in weighted_utilities(n.levels, planner.config.profit).items():
+            totals[key] = totals.get(key, 0.0) + value / len(path)
+    return totals
+
+
+def fallback_maneuver(speed_mps: float) -> Maneuver:
+    """The safe default when nothing is feasible: brake to a stop, or stand still."""
+    return Maneuver.STOP if speed_mps >= 0.1 else Maneuver.KEEP_LANE_SAME_SPEED

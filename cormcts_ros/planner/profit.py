@@ -1,0 +1,154 @@
+"""COR-MP: the Conservation-of-Resources profit model, v in [0, 1].
+
+Six resources, each a level q_i in [0, 1] (1 = fully preserved). Conservation of
+Resources theory says a loss weighs more than an equal gain, so each level passes through
+a loss-averse utility with reference level qbar_i and slope lambda below it:
+
+    u_i(q) = q                                  if q >= qbar_i
+    u_i(q) = max(0, qbar_i - lambda (qbar_i - q)) otherwise
+
+    v = sum_i w_i u_i(q_i),  sum_i w_i = 1  =>  v in [0, 1]
+
+The equations, units and the reasons for each constant are in docs/profit_model.md.
+Every function here is a small pure function of plain numbers so that each resource can
+be checked by hand.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .config import ProfitConfig
+
+GRAVITY_MPS2 = 9.81  # [m/s^2]
+
+
+@dataclass(frozen=True, slots=True)
+class ResourceLevels:
+    """The six resource levels q_i of one state, each in [0, 1]."""
+
+    safety: float
+    speed: float
+    objective: float
+    comfort: float
+    apriori_lane: float
+    energy: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+RESOURCE_NAMES: tuple[str, ...] = tuple(f.name for f in fields(ResourceLevels))
+
+
+def _clip01(x: float) -> float:
+    return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
+
+
+def loss_averse_utility(level: float, reference: float, loss_aversion: float) -> float:
+    """u(q): identity above the reference, slope ``loss_aversion`` below it, floored at 0."""
+    if level >= reference:
+        return level
+    return max(0.0, reference - loss_aversion * (reference - level))
+
+
+def weighted_utilities(levels: ResourceLevels, config: ProfitConfig) -> dict[str, float]:
+    """w_i u_i(q_i) per resource (their sum is v); used to explain a decision."""
+    w, ref, lam = config.weights, config.references, config.loss_aversion
+    return {name: getattr(w, name) * loss_averse_utility(getattr(levels, name), getattr(ref, name), lam)
+            for name in RESOURCE_NAMES}
+
+
+def profit_value(levels: ResourceLevels, config: ProfitConfig) -> float:
+    """v = sum_i w_i u_i(q_i), in [0, 1]."""
+    w, ref, lam = config.weights, config.references, config.loss_aversion
+    u = loss_averse_utility
+    value = (w.safety * u(levels.safety, ref.safety, lam)
+             + w.speed * u(levels.speed, ref.speed, lam)
+             + w.objective * u(levels.objective, ref.objective, lam)
+             + w.comfort * u(levels.comfort, ref.comfort, lam)
+             + w.apriori_lane * u(levels.apriori_lane, ref.apriori_lane, lam)
+             + w.energy * u(levels.energy, ref.energy, lam))
+    return _clip01(value)
+
+
+# --- the six resources -----------------------------------------------------------------
+
+def required_gap_m(follower_speed_mps: float, time_headway_s: float, min_gap_m: float) -> float:
+    """Bumper-to-bumper gap a follower at this speed needs: s_min + v * T."""
+    return min_gap_m + max(follower_speed_mps, 0.0) * time_headway_s
+
+
+def safety_level(gap_ratio: float) -> float:
+    """q_safety = clip(min over pairs and samples of gap / required gap, 0, 1).
+
+    ``gap_ratio`` is that minimum (inf when nobody is near); 0 means touching or worse.
+    """
+    if math.isnan(gap_ratio):
+        return 0.0
+    return _clip01(gap_ratio)
+
+
+def lane_potential_speed_mps(limit_mps: float, leader_gap_m: float, leader_speed_mps: float,
+                             lookahead_m: float) -> float:
+    """Speed the ego's lane offers: the limit, pulled down toward a leader within lookahead.
+
+    v_pot = v_lead + (v_lim - v_lead) * clip(gap / lookahead, 0, 1), at most v_lim.
+    """
+    if not math.isfinite(leader_gap_m) or leader_gap_m >= lookahead_m:
+        return limit_mps
+    lead = min(max(leader_speed_mps, 0.0), limit_mps)
+    return lead + (limit_mps - lead) * _clip01(leader_gap_m / lookahead_m)
+
+
+def speed_level(speed_mps: float, potential_mps: float, limit_mps: float, overspeed_tolerance: float) -> float:
+    """q_speed: mean of the ego's speed ratio and its lane's potential ratio to the limit.
+
+    Above limit * (1 + tolerance) the speed part falls linearly to 0 at twice the limit.
+    """
+    ratio = max(speed_mps, 0.0) / limit_mps
+    if ratio > 1.0 + overspeed_tolerance:
+        own = _clip01(1.0 - (ratio - 1.0 - overspeed_tolerance))
+    else:
+        own = min(ratio, 1.0)
+    return _clip01(0.5 * own + 0.5 * _clip01(potential_mps / limit_mps))
+
+
+def comfort_level(peak_long_accel_mps2: float, peak_lat_accel_mps2: float, config: ProfitConfig) -> float:
+    """q_comfort = 1 - clip(hypot(|a_long| / a_long_ref, a_lat / a_lat_ref), 0, 1)."""
+    x = abs(peak_long_accel_mps2) / config.comfort_long_accel_ref_mps2
+    y = abs(peak_lat_accel_mps2) / config.comfort_lat_accel_ref_mps2
+    return 1.0 - _clip01(math.hypot(x, y))
+
+
+def lane_change_distance_m(lane_changes: int, speed_mps: float, lane_change_duration_s: float,
+                           config: ProfitConfig) -> float:
+    """Distance needed for ``lane_changes`` lane changes: n (max(v, v_min) T_lc + buffer)."""
+    per_change = max(speed_mps, config.objective_min_speed_mps) * lane_change_duration_s + config.objective_buffer_m
+    return abs(lane_changes) * per_change
+
+
+def objective_level(available_m: float, needed_m: float, margin_m: float) -> float:
+    """q_objective = clip((available - needed) / margin, 0, 1); 1 when nothing is needed."""
+    if needed_m <= 0.0:
+        return 1.0
+    if not math.isfinite(available_m):
+        return 1.0
+    return _clip01((available_m - needed_m) / margin_m)
+
+
+def apriori_lane_level(lane: int, preferred_lane: int, lane_count: int) -> float:
+    """q_apriori = 1 - |lane - preferred| / max(1, lanes - 1)."""
+    return _clip01(1.0 - abs(lane - preferred_lane) / max(1, lane_count - 1))
+
+
+def specific_traction_power_w_per_kg(speed_mps: float, accel_mps2: float, config: ProfitConfig) -> float:
+    """Traction power per vehicle mass: v (a + c_rr g + k_aero v^2), only when positive."""
+    v = max(speed_mps, 0.0)
+    return max(0.0, v * (accel_mps2 + config.energy_roll_coeff * GRAVITY_MPS2 + config.energy_aero_per_mass * v * v))
+
+
+def energy_level(mean_power_w_per_kg: float, config: ProfitConfig) -> float:
+    """q_energy = 1 - clip(mean specific traction power / reference power, 0, 1)."""
+    return 1.0 - _clip01(mean_power_w_per_kg / config.energy_ref_power_w_per_kg)
