@@ -3,11 +3,11 @@
 # Overtaking looks good over a 5 s horizon, but the left lane ends before the ego can
 # pass the slow vehicle and merge back: a fixed-horizon planner gets stuck in it.
 name: lane_end
-description: "two lanes, the left lane ends at 160 m; slow lead 30 m ahead"
+description: "two lanes, the left lane ends at 110 m; slow lead 30 m ahead"
 road:
   lanes:
     - {width_m: 3.5, speed_limit_kph: 50}                  # lane 0 (right), continues
-    - {width_m: 3.5, speed_limit_kph: 50, end_s_m: 160.0}  # lane 1 (left), ends
+    - {width_m: 3.5, speed_limit_kph: 50, end_s_m: 110.0}  # lane 1 (left), ends
 mission: {kind: drive_on}
 ego: {s_m: 0.0, lane: 0, speed_kph: 20}
 vehicles:
@@ -15,7 +15,7 @@ vehicles:
 duration_s: 70.0    # [s]
 traffic_span_m: [-60.0, 250.0]
 family:
-  road.lanes.1.end_s_m: [110.0, 260.0]
+  road.lanes.1.end_s_m: [100.0, 260.0]
   vehicles.0.s_m: [20.0, 45.0]
   vehicles.0.speed_kph: [15.0, 30.0]
   ego.speed_kph: [15.0, 30.0]

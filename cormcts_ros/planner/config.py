@@ -55,13 +55,13 @@ class VehicleConfig:
 class ManeuverConfig:
     """Kinematics of the six maneuvers (see docs/planner.md, "Maneuvers")."""
 
-    step_duration_s: float = 3.0  # [s] one tree level = one maneuver of this length
+    step_duration_s: float = 5.0  # [s] one tree level = one maneuver (= the COR-MP horizon, so level 1 sees what COR-MP sees)
     lane_change_duration_s: float = 3.0  # [s] lateral move from lane centre to lane centre
     sample_dt_s: float = 0.25  # [s] time step at which trajectories are checked
     accel_mps2: float = 1.0  # [m/s^2] KEEP_LANE_ACCELERATE, until the speed limit
     decel_mps2: float = 1.5  # [m/s^2] KEEP_LANE_DECELERATE, until standstill
     stop_decel_mps2: float = 3.0  # [m/s^2] STOP: firm braking to standstill
-    lane_change_accel_mps2: float = 0.5  # [m/s^2] speed adaptation during a lane change
+    lane_change_accel_mps2: float = 1.0  # [m/s^2] speed adaptation during a lane change (overtaking)
     baseline_horizon_s: float = 5.0  # [s] the fixed horizon of the COR-MP baseline (paper)
 
     def __post_init__(self) -> None:
@@ -118,11 +118,11 @@ class ResourceWeights:
     """Weights w_i of the six COR-MP resources; they must sum to 1 so that v is in [0, 1]."""
 
     safety: float = 0.30
-    speed: float = 0.30
+    speed: float = 0.32
     objective: float = 0.20
     comfort: float = 0.08
-    apriori_lane: float = 0.06
-    energy: float = 0.06
+    apriori_lane: float = 0.05
+    energy: float = 0.05
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -138,7 +138,7 @@ class ResourceReferences:
     safety: float = 1.0
     speed: float = 0.8
     objective: float = 1.0
-    comfort: float = 0.7
+    comfort: float = 0.4
     apriori_lane: float = 0.0
     energy: float = 0.5
 
@@ -161,13 +161,13 @@ class ProfitConfig:
     safety_ttc_ref_s: float = 4.0  # [s] time-to-collision at and above which closing in is safe
     lateral_margin_m: float = 0.3  # [m] added to half widths to decide "same corridor"
     # speed / efficiency
-    speed_lookahead_m: float = 100.0  # [m] a leader this close limits the lane's potential speed
+    speed_lookahead_m: float = 150.0  # [m] a slower leader this close caps the sustainable speed
     overspeed_tolerance: float = 0.05  # [-] fraction above the limit before the resource drops
     # comfort
     comfort_long_accel_ref_mps2: float = 3.0  # [m/s^2] |a_long| at which comfort is gone
     comfort_lat_accel_ref_mps2: float = 4.0  # [m/s^2] peak a_lat at which comfort is gone
     # objective
-    objective_margin_m: float = 50.0  # [m] spare distance over the need for a full resource
+    objective_margin_m: float = 20.0  # [m] spare distance over the need for a full resource
     objective_buffer_m: float = 10.0  # [m] added to each lane change's distance
     objective_min_speed_mps: float = 3.0  # [m/s] speed floor when estimating lane-change distance
     # a-priori lane
@@ -190,6 +190,7 @@ class ProfitConfig:
 
 
 DECISION_RULES = ("max_accumulated", "max_mean")
+BACKUP_RULES = ("paper", "horizon_return", "max_return")
 
 
 @dataclass(frozen=True)
@@ -203,6 +204,8 @@ class SearchConfig:
     keep_lane_bias: float = 2.0  # [-] sampling weight of keep-lane actions after a lane change
     decision_rule: str = "max_accumulated"  # paper eq. 3: argmax U; or "max_mean": argmax U/m
     pruning: bool = True  # drop infeasible actions; do not expand unsafe / terminal states
+    backup: str = "horizon_return"  # "paper": U <- U + gamma^t v (eq. 2); "horizon_return": docs/planner.md
+    normalize_ucb: bool = True  # min-max normalise U/m over siblings before adding the UCB bonus
     max_depth: int = 12  # [-] tree levels below the root (bounds the prediction horizon)
     seed: int = 0  # seed of the expansion RNG; same seed and input give the same decision
 
@@ -218,6 +221,9 @@ class SearchConfig:
         _require(self.decision_rule in DECISION_RULES, "search.decision_rule",
                  f"must be one of {DECISION_RULES}, got {self.decision_rule!r}")
         _require(isinstance(self.pruning, bool), "search.pruning", "must be a boolean")
+        _require(isinstance(self.normalize_ucb, bool), "search.normalize_ucb", "must be a boolean")
+        _require(self.backup in BACKUP_RULES, "search.backup",
+                 f"must be one of {BACKUP_RULES}, got {self.backup!r}")
         _require(isinstance(self.max_depth, int) and 1 <= self.max_depth <= 100, "search.max_depth",
                  f"must be an integer in [1, 100], got {self.max_depth!r}")
         _require(isinstance(self.seed, int) and self.seed >= 0, "search.seed",

@@ -23,12 +23,13 @@ from .profit import (
     comfort_level,
     energy_level,
     lane_change_distance_m,
-    lane_potential_speed_mps,
+    pass_or_yield_distance_m,
     objective_level,
     profit_value,
     safety_level,
     specific_traction_power_w_per_kg,
     speed_level,
+    sustainable_speed_mps,
 )
 from .road import Road
 from .scene import MissionKind, Scene
@@ -96,12 +97,32 @@ class StepEvaluator:
         self.half_width_sum_m = 0.5 * (self.agents.width_m + ego_w)
         self.corridor_m = self.half_width_sum_m + config.profit.lateral_margin_m
         self.agent_d_m = self.agents.d_m
+        self.agent_lane = self.road.lane_index_array(self.agents.d_m) if len(self.agents) else np.zeros(0, int)
         self._times_cache: dict[int, np.ndarray] = {}
         self._lane_ends = np.array([lane.end_s_m for lane in self.road.lanes])
         self._lane_starts = np.array([lane.start_s_m for lane in self.road.lanes])
         self._centers = self.road.lane_centers_d_m()
+        self._enter_index, self._leave_index = self._lane_change_indices()
 
     # --- helpers ------------------------------------------------------------------------
+
+    def _lane_change_indices(self) -> tuple[int, int]:
+        """Sample indices at which, during a lane change, the ego's body starts to enter the
+        target lane and at which it has fully left the origin lane.
+
+        With the cosine profile the lateral progress is p(t) = (1 - cos(pi t / T)) / 2; the
+        body touches the boundary at p = (W - w) / 2W and clears it at p = 1 - (W - w) / 2W
+        (W lane width, w ego width; lane 0's width is used for every lane).
+        """
+        duration = self.config.maneuver.lane_change_duration_s
+        lane_width = self.road.lanes[0].width_m
+        margin = max(0.0, min(0.5, (lane_width - self.config.vehicle.width_m) / (2.0 * lane_width)))
+
+        def index_at(progress: float) -> int:
+            time_s = duration * math.acos(1.0 - 2.0 * progress) / math.pi
+            return max(0, int(math.ceil(time_s / self.dt_s - 1e-9)) - 1)  # sample k is at (k + 1) dt
+
+        return index_at(margin), index_at(1.0 - margin)
 
     def root_state(self) -> EgoNodeState:
         ego = self.scene.ego
@@ -167,8 +188,8 @@ class StepEvaluator:
         end = EgoNodeState(float(s_e[-1]), d_target, target, float(v_e[-1]), float(a_e[-1]),
                            state.sample + samples)
 
-        outcome = self._road_outcome(s_e, d_e, target)
-        gap_ratio, leader_gap, leader_speed, collided = self._agent_interaction(
+        outcome = self._road_outcome(state, s_e, target)
+        gap_ratio, leader_speed, collided = self._agent_interaction(
             state, maneuver, s_e, d_e, v_e, samples)
         if collided:
             outcome = Outcome.COLLISION
@@ -176,12 +197,15 @@ class StepEvaluator:
             return StepResult(end, 0.0, _ZERO_LEVELS, outcome)
 
         limit = self.road.speed_limit_mps(min(max(target, 0), self.road.lane_count - 1))
-        potential = lane_potential_speed_mps(limit, leader_gap, leader_speed, profit_cfg.speed_lookahead_m)
-        peak_long = float(np.max(np.abs(a_e))) if accel != 0.0 else 0.0
-        power = specific_traction_power_w_per_kg(float(np.mean(v_e)), float(np.mean(a_e)), profit_cfg)
+        duration_s = samples * self.dt_s
+        peak_long = abs(accel) if end.speed_mps != state.speed_mps else 0.0
+        mean_speed = (end.s_m - state.s_m) / duration_s  # exact mean of the closed-form motion
+        mean_accel = (end.speed_mps - state.speed_mps) / duration_s
+        power = specific_traction_power_w_per_kg(mean_speed, mean_accel, profit_cfg)
         levels = ResourceLevels(
             safety=safety_level(gap_ratio),
-            speed=speed_level(end.speed_mps, potential, limit, profit_cfg.overspeed_tolerance),
+            speed=speed_level(mean_speed, sustainable_speed_mps(limit, leader_speed), limit,
+                              profit_cfg.overspeed_tolerance),
             objective=1.0 if outcome is Outcome.MISSION_DONE else self._objective(end),
             comfort=comfort_level(peak_long, peak_lat, profit_cfg),
             apriori_lane=apriori_lane_level(target, self.preferred_lane(end.s_m), self.road.lane_count),
@@ -189,48 +213,60 @@ class StepEvaluator:
         )
         return StepResult(end, profit_value(levels, profit_cfg), levels, outcome)
 
-    def _road_outcome(self, s_e: np.ndarray, d_e: np.ndarray, target: int) -> Outcome:
-        """First road event along the trajectory: off road, mission done or failed."""
-        road = self.road
-        n_lanes = road.lane_count
-        front = s_e + self.ego_half_length_m
-        if not (0 <= target < n_lanes):
-            # heading off the road edge: off road once the ego's centre leaves the edge lane
-            lanes = np.clip(np.rint(np.interp(d_e, self._centers, np.arange(n_lanes),
-                                              left=-1.0, right=float(n_lanes))), -1, n_lanes).astype(int)
-        else:
-            lanes = road.lane_index_array(d_e)
-        valid = (lanes >= 0) & (lanes < n_lanes)
-        safe_lanes = np.clip(lanes, 0, n_lanes - 1)
-        off = ~valid | (front > self._lane_ends[safe_lanes]) | (s_e < self._lane_starts[safe_lanes])
-        first_off = int(np.argmax(off)) if off.any() else -1
+    def _road_outcome(self, state: EgoNodeState, s_e: np.ndarray, target: int) -> Outcome:
+        """First road event along the trajectory: off road, mission done or mission failed.
 
+        During a lane change the ego's body occupies its origin lane until it has fully left
+        it and the target lane from the moment it starts to enter it (sample indices
+        precomputed from the lateral profile): both lanes must exist while occupied. The
+        mission counts as done once the ego is fully inside the mission lane within the
+        window, and as failed when the ego passes the window's end without that. The ego's
+        s grows monotonically, so each event is a search in a sorted array.
+        """
+        n = len(s_e)
+        lane_change = target != state.lane
+        enter, leave = (self._enter_index, self._leave_index) if lane_change else (n, n)
+        first_off = first_done = first_fail = n
+        for i0, i1, lane in ((0, min(leave, n), state.lane), (min(enter, n), n, target)):
+            if i0 < i1:
+                first_off = min(first_off, self._first_off_road(s_e, i0, i1, lane))
         mission = self.scene.mission
-        first_done = first_fail = -1
         if mission.kind is not MissionKind.DRIVE_ON and mission.target_lane is not None:
-            in_target = lanes == mission.target_lane
-            done = in_target & (s_e >= mission.open_s_m) & (s_e <= mission.close_s_m)
-            fail = ~in_target & (s_e > mission.close_s_m)
-            first_done = int(np.argmax(done)) if done.any() else -1
-            first_fail = int(np.argmax(fail)) if fail.any() else -1
-        events = [(i, kind) for i, kind in ((first_done, Outcome.MISSION_DONE), (first_off, Outcome.OFF_ROAD),
-                                           (first_fail, Outcome.MISSION_FAILED)) if i >= 0]
-        if not events:
-            return Outcome.RUNNING
-        return min(events, key=lambda e: e[0])[1]
+            inside = ((0, min(enter, n), state.lane), (min(leave, n), n, target))
+            for i0, i1, lane in inside:
+                if i0 < i1 and lane == mission.target_lane:
+                    k = i0 + int(np.searchsorted(s_e[i0:i1], mission.open_s_m, side="left"))
+                    if k < i1 and s_e[k] <= mission.close_s_m:
+                        first_done = min(first_done, k)
+            first_fail = int(np.searchsorted(s_e, mission.close_s_m, side="right"))
+        # ties: done before off road before failed (a turn lane "ends" at its stop line)
+        index, outcome = min((first_done, 0, Outcome.MISSION_DONE), (first_off, 1, Outcome.OFF_ROAD),
+                             (first_fail, 2, Outcome.MISSION_FAILED), key=lambda e: (e[0], e[1]))[::2]
+        return outcome if index < n else Outcome.RUNNING
+
+    def _first_off_road(self, s_e: np.ndarray, i0: int, i1: int, lane: int) -> int:
+        """First sample in [i0, i1) at which the ego occupies ``lane`` where it is not drivable
+        (``len(s_e)`` when there is none)."""
+        if not 0 <= lane < self.road.lane_count:
+            return i0
+        segment = s_e[i0:i1]
+        if segment[0] - self.ego_half_length_m < self._lane_starts[lane]:
+            return i0
+        k = i0 + int(np.searchsorted(segment, self._lane_ends[lane] - self.ego_half_length_m, side="right"))
+        return k if k < i1 else len(s_e)
 
     def _agent_interaction(self, state: EgoNodeState, maneuver: Maneuver, s_e: np.ndarray, d_e: np.ndarray,
-                           v_e: np.ndarray, samples: int) -> tuple[float, float, float, bool]:
-        """(min gap ratio, leader gap at the end, leader speed, collision) against the agents."""
+                           v_e: np.ndarray, samples: int) -> tuple[float, float, bool]:
+        """(min gap ratio, speed of the slowest leader within lookahead at the end, collision)."""
         if len(self.agents) == 0:
-            return math.inf, math.inf, 0.0, False
+            return math.inf, math.inf, False
         pc = self.config.profit
         s_a, v_a = self.forecast.window(state.sample + 1, state.sample + samples)
         ds = s_a - s_e[:, None]
         dd = np.abs(self.agent_d_m - d_e[:, None])
         gap = np.abs(ds) - self.half_length_sum_m
         if bool(np.any((gap < 0.0) & (dd < self.half_width_sum_m))):
-            return 0.0, math.inf, 0.0, True
+            return 0.0, math.inf, True
         in_corridor = dd < self.corridor_m
         ahead = in_corridor & (ds > 0.0)
         need_front = pc.safety_min_gap_m + v_e * pc.safety_time_headway_s
@@ -245,33 +281,71 @@ class StepEvaluator:
                 closing_rear = np.maximum(v_a - v_e[:, None], 1e-6)
                 rear = np.minimum(gap / need_rear, gap / (closing_rear * pc.safety_ttc_ref_s))
                 min_ratio = min(min_ratio, float(np.where(behind, rear, math.inf).min()))
-        last_gap = np.where(ahead[-1], gap[-1], math.inf)
-        j = int(np.argmin(last_gap))
-        leader_gap = float(last_gap[j])
-        return min_ratio, leader_gap, float(v_a[-1, j]) if math.isfinite(leader_gap) else 0.0, False
+        leaders = ahead[-1] & (gap[-1] < pc.speed_lookahead_m)
+        leader_speed = float(v_a[-1][leaders].min()) if leaders.any() else math.inf
+        return min_ratio, leader_speed, False
+
+    def _lane_end_escape(self, end: EgoNodeState) -> tuple[int, float] | None:
+        """(lane to move to, distance available) when the ego's lane ends ahead, else None.
+
+        The left-turn lane of a TURN_LEFT mission "ends" at the stop line by design.
+        """
+        road = self.road
+        lane = end.lane
+        lane_end = road.lane_end_s_m(lane)
+        mission = self.scene.mission
+        if not math.isfinite(lane_end) or (mission.kind is MissionKind.TURN_LEFT and mission.target_lane == lane):
+            return None
+        other = road.continuing_lane_toward(lane, end.s_m)
+        if other is None:
+            return None
+        return other, lane_end - end.s_m - self.ego_half_length_m
 
     def _objective(self, end: EgoNodeState) -> float:
         """q_objective: spare distance for the lane changes still owed (lane end, mission)."""
         road, pc = self.road, self.config.profit
-        t_lc = self.config.maneuver.lane_change_duration_s
-        level = 1.0
         lane = end.lane
         if not 0 <= lane < road.lane_count:
             return 0.0
-        lane_end = road.lane_end_s_m(lane)
+        level = 1.0
+        escape = self._lane_end_escape(end)
+        if escape is not None:
+            other, available = escape
+            level = min(level, objective_level(available, self._needed_m(end, other), pc.objective_margin_m))
         mission = self.scene.mission
-        is_mission_lane_end = (mission.target_lane == lane and mission.kind is MissionKind.TURN_LEFT)
-        if math.isfinite(lane_end) and not is_mission_lane_end:
-            other = road.continuing_lane_toward(lane, end.s_m)
-            if other is not None:
-                needed = lane_change_distance_m(other - lane, end.speed_mps, t_lc, pc)
-                available = lane_end - end.s_m - self.ego_half_length_m
-                level = min(level, objective_level(available, needed, pc.objective_margin_m))
         if mission.kind is not MissionKind.DRIVE_ON and mission.target_lane is not None:
-            needed = lane_change_distance_m(mission.target_lane - lane, end.speed_mps, t_lc, pc)
             available = mission.close_s_m - end.s_m
-            level = min(level, objective_level(available, needed, pc.objective_margin_m))
+            level = min(level, objective_level(available, self._needed_m(end, mission.target_lane),
+                                               pc.objective_margin_m))
         return level
+
+    def _needed_m(self, end: EgoNodeState, target_lane: int) -> float:
+        """Distance needed to get from the ego's lane into ``target_lane``.
+
+        n lane changes, plus the distance to pass or yield to the vehicle that blocks the
+        first of them (in the adjacent lane toward the target, too close to merge next to).
+        """
+        pc = self.config.profit
+        changes = target_lane - end.lane
+        if changes == 0:
+            return 0.0
+        needed = lane_change_distance_m(changes, end.speed_mps, self.config.maneuver.lane_change_duration_s, pc)
+        if len(self.agents) == 0:
+            return needed
+        next_lane = end.lane + (1 if changes > 0 else -1)
+        in_lane = self.agent_lane == next_lane
+        if not in_lane.any():
+            return needed
+        s_a, v_a = self.forecast.window(end.sample, end.sample)
+        ds = s_a[0] - end.s_m
+        ahead_m = ds + self.half_length_sum_m + pc.safety_min_gap_m + v_a[0] * pc.rear_time_headway_s
+        behind_m = self.half_length_sum_m + pc.safety_min_gap_m + end.speed_mps * pc.safety_time_headway_s - ds
+        blocking = in_lane & (ahead_m > 0.0) & (behind_m > 0.0)
+        extra = 0.0
+        for j in np.flatnonzero(blocking):
+            extra = max(extra, pass_or_yield_distance_m(float(ahead_m[j]), float(behind_m[j]), end.speed_mps,
+                                                        float(v_a[0][j]), self.config.maneuver.decel_mps2))
+        return needed + extra
 
     # --- feasibility (pruning) -----------------------------------------------------------
 

@@ -20,10 +20,14 @@ deadline has passed (checked before every expansion, so it overshoots by at most
 expansion), or when nothing is left to expand. The decision is the root child with the
 largest U (paper, eq. 3) or, as an option, the largest U/m.
 
+Terminal states (collision, off road, mission failed or done) are never expanded (paper).
 Pruning (the paper measures with and without, without defining it; our reading): with
-pruning, infeasible maneuvers are never expanded, and terminal states and unsafe states
-(safety level below ``UNSAFE_SAFETY_LEVEL``) are leaves. Without pruning every maneuver is
-simulated from every state, terminal or not; children of a failed state score 0.
+pruning, infeasible maneuvers are never tried, a maneuver whose step fails is cut from the
+tree instead of diluting its parent's statistics (a node all of whose maneuvers fail is a
+dead end and backs up 0), unsafe states (safety below ``UNSAFE_SAFETY_LEVEL``) are leaves,
+and subtrees with nothing left to expand are closed. Without pruning every maneuver is
+simulated from every non-terminal state, and selection may reach a terminal leaf again,
+which costs an iteration and adds no node: the paper's "stuck in the tree".
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from .profit import ResourceLevels, weighted_utilities
 from .scene import Scene
 
 UNSAFE_SAFETY_LEVEL = 0.25  # [-] with pruning, states below this safety level are not expanded
+MAX_ITERATIONS_PER_NODE = 100  # [-] iterations may not exceed this times the node budget
 
 Clock = Callable[[], float]
 
@@ -50,7 +55,7 @@ class TreeNode:
     """One node of the search tree (a state reached by a maneuver)."""
 
     __slots__ = ("maneuver", "parent", "children", "untried", "depth", "state", "value", "visits",
-                 "accumulated", "outcome", "levels", "closed")
+                 "accumulated", "outcome", "levels", "closed", "best_return")
 
     def __init__(self, maneuver: Maneuver | None, parent: "TreeNode | None", state: EgoNodeState,
                  value: float, levels: ResourceLevels | None, outcome: Outcome) -> None:
@@ -66,6 +71,7 @@ class TreeNode:
         self.outcome = outcome
         self.levels = levels
         self.closed = False
+        self.best_return = 0.0  # raw discounted return of the best known path (max_return backup)
 
     @property
     def mean(self) -> float:
@@ -80,6 +86,52 @@ def ucb(child: TreeNode, parent_visits: int, exploration_c: float) -> float:
     return child.accumulated / child.visits + exploration_c * math.sqrt(math.log(parent_visits) / child.visits)
 
 
+class ValueBounds:
+    """Smallest and largest U/m seen in the tree (for the normalised UCB, as in MuZero)."""
+
+    __slots__ = ("low", "high")
+
+    def __init__(self) -> None:
+        self.low = math.inf
+        self.high = -math.inf
+
+    def update_path(self, leaf: "TreeNode") -> None:
+        node: TreeNode | None = leaf
+        while node is not None and node.parent is not None:
+            mean = node.mean
+            if mean < self.low:
+                self.low = mean
+            if mean > self.high:
+                self.high = mean
+            node = node.parent
+
+    def normalize(self, mean: float) -> float:
+        span = self.high - self.low
+        return (mean - self.low) / span if span > 1e-12 else 0.5
+
+
+def select_child(node: TreeNode, exploration_c: float, bounds: ValueBounds | None) -> TreeNode | None:
+    """The open child with the largest UCB; None when every child is closed.
+
+    With ``bounds`` the exploitation term U/m is rescaled to [0, 1] by the smallest and
+    largest U/m in the whole tree before the bonus c sqrt(ln M / m) is added (as MuZero
+    does), so that c = sqrt(2) balances exploration against the spread of values the
+    tree actually sees rather than against the nominal [0, 1] range of v.
+    """
+    log_parent = math.log(node.visits) if node.visits > 0 else 0.0
+    best, best_score = None, -math.inf
+    for child in node.children:
+        if child.closed:
+            continue
+        if child.visits == 0:
+            return child
+        exploit = bounds.normalize(child.mean) if bounds is not None else child.mean
+        score = exploit + exploration_c * math.sqrt(log_parent / child.visits)
+        if score > best_score:
+            best, best_score = child, score
+    return best
+
+
 def backpropagate(leaf: TreeNode, value: float, discount: float) -> None:
     """U(n) <- U(n) + gamma^t v and m(n) <- m(n) + 1 from ``leaf`` (t = 0) to the root."""
     node: TreeNode | None = leaf
@@ -88,6 +140,60 @@ def backpropagate(leaf: TreeNode, value: float, discount: float) -> None:
         node.accumulated += weight * value
         node.visits += 1
         weight *= discount
+        node = node.parent
+
+
+def discounted_weight(steps: int, discount: float) -> float:
+    """sum_{j=0}^{steps-1} gamma^j (the weight of ``steps`` discounted steps)."""
+    if steps <= 0:
+        return 0.0
+    if discount == 1.0:
+        return float(steps)
+    return (1.0 - discount ** steps) / (1.0 - discount)
+
+
+def backpropagate_horizon_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False) -> None:
+    """Alternative backup: U(n) <- U(n) + normalised discounted return of the path below n.
+
+    The return of node n at depth k along the path to the leaf at depth D is
+    sum_{j=k..D} gamma^(j-k) v_j, plus the leaf's value held until ``horizon_depth``
+    (0 after a failure or at a dead end), divided by the total weight sum_{j=k..H} gamma^(j-k) so that it
+    stays in [0, 1]. Every path is thus valued over the same horizon, which removes the
+    paper backup's preference for shallow subtrees. m(n) <- m(n) + 1 as in the paper.
+    """
+    tail_value = 0.0 if (leaf.outcome.failure or dead_end) else leaf.value
+    raw = leaf.value + discount * tail_value * discounted_weight(horizon_depth - leaf.depth, discount)
+    node: TreeNode | None = leaf
+    while node is not None:
+        if node.parent is not None:
+            node.accumulated += raw / discounted_weight(horizon_depth - node.depth + 1, discount)
+        node.visits += 1
+        parent = node.parent
+        if parent is not None and parent.parent is not None:
+            raw = parent.value + discount * raw
+        node = parent
+
+
+def backpropagate_max_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False) -> None:
+    """Alternative backup for deterministic predictions: the value of the best path.
+
+    Q*(n) = (v_n + gamma max_child R*(child)) / W_n, where a leaf's R* is its value held
+    to ``horizon_depth`` (0 after a failure or at a dead end) and W_n normalises to
+    [0, 1] as in :func:`backpropagate_horizon_return`. The paper's node statistics are
+    kept: m(n) <- m(n) + 1 and U(n) = m(n) Q*(n), so U/m is Q* and argmax U prefers
+    well-visited, high-value children.
+    """
+    tail_value = 0.0 if (leaf.outcome.failure or dead_end) else leaf.value
+    if dead_end or not leaf.children:
+        leaf.best_return = leaf.value + discount * tail_value * discounted_weight(horizon_depth - leaf.depth, discount)
+    node: TreeNode | None = leaf
+    while node is not None:
+        node.visits += 1
+        if node.parent is not None:
+            if node is not leaf and node.children:
+                node.best_return = node.value + discount * max(c.best_return for c in node.children)
+            node.accumulated = node.visits * node.best_return / discounted_weight(
+                horizon_depth - node.depth + 1, discount)
         node = node.parent
 
 
@@ -121,12 +227,14 @@ class CorMctsPlanner:
         sc = self.config.search
         deadline = start + (sc.time_budget_s if time_budget_s is None else time_budget_s)
         rng = np.random.default_rng(sc.seed)
+        self._bounds = ValueBounds()
         evaluator = StepEvaluator(scene, self.config)
         samples = self.config.maneuver.samples_per_step
         root = TreeNode(None, None, evaluator.root_state(), 0.0, None, Outcome.RUNNING)
         root_feasible = {m: evaluator.feasible(root.state, m, samples) for m in ALL_MANEUVERS}
         root.untried = [m for m in ALL_MANEUVERS if root_feasible[m] or not sc.pruning]
         nodes, iterations, max_depth = 1, 0, 0
+        pruned_at_root: dict[Maneuver, TreeNode] = {}
         stop_reason = "exhausted"
         while True:
             if nodes >= sc.node_budget:
@@ -135,18 +243,28 @@ class CorMctsPlanner:
             if self.clock() >= deadline:
                 stop_reason = "deadline"
                 break
+            if iterations >= MAX_ITERATIONS_PER_NODE * sc.node_budget:
+                stop_reason = "iteration_cap"
+                break
             leaf = self._select(root, evaluator, samples)
             if leaf is None:
                 break
-            child = self._expand(leaf, evaluator, samples, rng)
-            backpropagate(child, child.value, sc.discount)
-            nodes += 1
             iterations += 1
+            if not leaf.untried:  # without pruning: a terminal leaf was selected; nothing to add
+                self._backup(leaf, dead_end=False)
+                continue
+            child = self._expand(leaf, evaluator, samples, rng)
+            nodes += 1
+            if sc.pruning and child.outcome.failure:
+                self._prune(leaf, child, root, pruned_at_root)
+                continue
+            self._backup(child, dead_end=False)
             max_depth = max(max_depth, child.depth)
             if child.closed:
                 self._close_upward(leaf)
         elapsed = self.clock() - start
-        return self._decide(root, root_feasible, nodes, max_depth, iterations, elapsed, stop_reason)
+        return self._decide(root, root_feasible, pruned_at_root, nodes, max_depth, iterations, elapsed,
+                            stop_reason)
 
     # --- the four steps -----------------------------------------------------------------
 
@@ -157,16 +275,9 @@ class CorMctsPlanner:
         while True:
             if node.untried is None:
                 node.untried = self._maneuvers_to_try(node, evaluator, samples)
-            if node.untried:
+            if node.untried or (not node.children and not self.config.search.pruning):
                 return node
-            best: TreeNode | None = None
-            best_score = -math.inf
-            for child in node.children:
-                if child.closed:
-                    continue
-                score = ucb(child, node.visits, c)
-                if score > best_score:
-                    best, best_score = child, score
+            best = select_child(node, c, self._bounds if self.config.search.normalize_ucb else None)
             if best is None:
                 node.closed = True
                 if node.parent is None:
@@ -180,8 +291,8 @@ class CorMctsPlanner:
 
     def _maneuvers_to_try(self, node: TreeNode, evaluator: StepEvaluator, samples: int) -> list[Maneuver]:
         sc = self.config.search
-        if node.depth >= sc.max_depth:
-            return []
+        if node.depth >= sc.max_depth or node.outcome.terminal:
+            return []  # the paper: terminal states are never expanded
         if not sc.pruning:
             return list(ALL_MANEUVERS)
         if self._is_leaf_state(node):
@@ -199,16 +310,41 @@ class CorMctsPlanner:
         after_lane_change = leaf.maneuver is not None and leaf.maneuver.is_lane_change
         maneuver = draw_maneuver(leaf.untried, after_lane_change, sc.keep_lane_bias, rng)
         result: StepResult = evaluator.step(leaf.state, maneuver, samples)
-        value = result.value
-        outcome = result.outcome
-        if leaf.outcome.failure:  # only without pruning: a failed state stays failed
-            value, outcome = 0.0, leaf.outcome
-        child = TreeNode(maneuver, leaf, result.state, value, result.levels, outcome)
+        child = TreeNode(maneuver, leaf, result.state, result.value, result.levels, result.outcome)
         leaf.children.append(child)
         if sc.pruning and self._is_leaf_state(child):
             child.untried = []
             child.closed = True
         return child
+
+    def _backup(self, node: TreeNode, dead_end: bool) -> None:
+        """Backpropagate the new leaf's value, or 0 for a dead end (all continuations fail)."""
+        sc = self.config.search
+        if sc.backup == "paper":
+            backpropagate(node, 0.0 if dead_end else node.value, sc.discount)
+        elif sc.backup == "horizon_return":
+            backpropagate_horizon_return(node, sc.discount, sc.max_depth, dead_end)
+        else:
+            backpropagate_max_return(node, sc.discount, sc.max_depth, dead_end)
+        self._bounds.update_path(node)
+
+    def _prune(self, leaf: TreeNode, child: TreeNode, root: TreeNode, pruned_at_root: dict[Maneuver, TreeNode]) -> None:
+        """With pruning, a maneuver whose step fails is cut from the tree (it costs one node).
+
+        Failed children do not dilute their parent's statistics; a node all of whose
+        maneuvers fail is a dead end: it backs up 0 and is closed.
+        """
+        leaf.children.remove(child)
+        if leaf is root:
+            pruned_at_root[child.maneuver] = child
+        if leaf.untried:
+            return
+        if not leaf.children and leaf is not root:
+            self._backup(leaf, dead_end=True)
+            leaf.closed = True
+            self._close_upward(leaf.parent)
+        else:
+            self._close_upward(leaf)
 
     @staticmethod
     def _close_upward(node: TreeNode | None) -> None:
@@ -231,10 +367,12 @@ class CorMctsPlanner:
                 best = child
         return best
 
-    def _decide(self, root: TreeNode, root_feasible: dict[Maneuver, bool], nodes: int, depth: int,
-                iterations: int, elapsed_s: float, stop_reason: str) -> Decision:
+    def _decide(self, root: TreeNode, root_feasible: dict[Maneuver, bool], pruned_at_root: dict[Maneuver, TreeNode],
+                nodes: int, depth: int, iterations: int, elapsed_s: float, stop_reason: str) -> Decision:
         by_maneuver = {child.maneuver: child for child in root.children}
-        values = tuple(self._maneuver_value(m, by_maneuver.get(m), root_feasible[m]) for m in ALL_MANEUVERS)
+        values = tuple(
+            ManeuverValue(m, False, 0.0, 0.0, 0.0, 0, True) if m in pruned_at_root
+            else self._maneuver_value(m, by_maneuver.get(m), root_feasible[m]) for m in ALL_MANEUVERS)
         best = self._best_child(root)
         step_s = self.config.maneuver.step_duration_s
         if best is None:

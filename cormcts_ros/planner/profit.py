@@ -4,10 +4,10 @@ Six resources, each a level q_i in [0, 1] (1 = fully preserved). Conservation of
 Resources theory says a loss weighs more than an equal gain, so each level passes through
 a loss-averse utility with reference level qbar_i and slope lambda below it:
 
-    u_i(q) = q                                  if q >= qbar_i
-    u_i(q) = max(0, qbar_i - lambda (qbar_i - q)) otherwise
+    u_i(q) = q                          if q >= qbar_i
+    u_i(q) = qbar_i - lambda (qbar_i - q)  otherwise (may be negative)
 
-    v = sum_i w_i u_i(q_i),  sum_i w_i = 1  =>  v in [0, 1]
+    v = clip(sum_i w_i u_i(q_i), 0, 1),  sum_i w_i = 1
 
 The equations, units and the reasons for each constant are in docs/profit_model.md.
 Every function here is a small pure function of plain numbers so that each resource can
@@ -47,10 +47,15 @@ def _clip01(x: float) -> float:
 
 
 def loss_averse_utility(level: float, reference: float, loss_aversion: float) -> float:
-    """u(q): identity above the reference, slope ``loss_aversion`` below it, floored at 0."""
+    """u(q): identity above the reference, slope ``loss_aversion`` below it.
+
+    Below the reference u may be negative (down to qbar (1 - lambda)): a lost resource
+    drags the whole state down instead of merely contributing nothing, so driving at
+    20 km/h is still worth more than standing. The sum v is clipped to [0, 1].
+    """
     if level >= reference:
         return level
-    return max(0.0, reference - loss_aversion * (reference - level))
+    return reference - loss_aversion * (reference - level)
 
 
 def weighted_utilities(levels: ResourceLevels, config: ProfitConfig) -> dict[str, float]:
@@ -61,7 +66,7 @@ def weighted_utilities(levels: ResourceLevels, config: ProfitConfig) -> dict[str
 
 
 def profit_value(levels: ResourceLevels, config: ProfitConfig) -> float:
-    """v = sum_i w_i u_i(q_i), in [0, 1]."""
+    """v = clip(sum_i w_i u_i(q_i), 0, 1)."""
     w, ref, lam = config.weights, config.references, config.loss_aversion
     u = loss_averse_utility
     value = (w.safety * u(levels.safety, ref.safety, lam)
@@ -90,29 +95,46 @@ def safety_level(gap_ratio: float) -> float:
     return _clip01(gap_ratio)
 
 
-def lane_potential_speed_mps(limit_mps: float, leader_gap_m: float, leader_speed_mps: float,
-                             lookahead_m: float) -> float:
-    """Speed the ego's lane offers: the limit, pulled down toward a leader within lookahead.
+def pass_or_yield_distance_m(ahead_m: float, behind_m: float, ego_speed_mps: float, other_speed_mps: float,
+                             brake_mps2: float) -> float:
+    """Distance the ego travels to clear a vehicle that blocks a lane change it still owes.
 
-    v_pot = v_lead + (v_lim - v_lead) * clip(gap / lookahead, 0, 1), at most v_lim.
+    ``ahead_m`` is how far the ego must gain to be clear ahead of it, ``behind_m`` how
+    far it must drop back to be clear behind it (<= 0: already clear). Passing takes
+    ahead / dv at the current speed difference; yielding brakes at ``brake_mps2``. The
+    cheaper of the two is returned (inf when neither is possible).
     """
-    if not math.isfinite(leader_gap_m) or leader_gap_m >= lookahead_m:
-        return limit_mps
-    lead = min(max(leader_speed_mps, 0.0), limit_mps)
-    return lead + (limit_mps - lead) * _clip01(leader_gap_m / lookahead_m)
-
-
-def speed_level(speed_mps: float, potential_mps: float, limit_mps: float, overspeed_tolerance: float) -> float:
-    """q_speed: mean of the ego's speed ratio and its lane's potential ratio to the limit.
-
-    Above limit * (1 + tolerance) the speed part falls linearly to 0 at twice the limit.
-    """
-    ratio = max(speed_mps, 0.0) / limit_mps
-    if ratio > 1.0 + overspeed_tolerance:
-        own = _clip01(1.0 - (ratio - 1.0 - overspeed_tolerance))
+    if ahead_m <= 0.0 or behind_m <= 0.0:
+        return 0.0
+    dv = ego_speed_mps - other_speed_mps
+    pass_m = ego_speed_mps * ahead_m / dv if dv > 0.1 else math.inf
+    # yield: 0.5 b t^2 - dv t = behind  ->  t = (dv + sqrt(dv^2 + 2 b behind)) / b
+    t_yield = (dv + math.sqrt(dv * dv + 2.0 * brake_mps2 * behind_m)) / brake_mps2
+    t_stop = ego_speed_mps / brake_mps2
+    if t_yield > t_stop:  # the ego would have to stop before the other has moved clear
+        yield_m = 0.5 * ego_speed_mps * t_stop if other_speed_mps > 0.1 else math.inf
     else:
-        own = min(ratio, 1.0)
-    return _clip01(0.5 * own + 0.5 * _clip01(potential_mps / limit_mps))
+        yield_m = ego_speed_mps * t_yield - 0.5 * brake_mps2 * t_yield * t_yield
+    return min(pass_m, yield_m)
+
+
+def sustainable_speed_mps(limit_mps: float, leader_speed_mps: float) -> float:
+    """Speed the ego's lane lets it keep: a slower leader within lookahead caps it (inf: none)."""
+    return min(limit_mps, max(leader_speed_mps, 0.0))
+
+
+def speed_level(mean_speed_mps: float, sustainable_mps: float, limit_mps: float,
+                overspeed_tolerance: float) -> float:
+    """q_speed = progress toward the limit: min(mean speed, sustainable speed) / limit.
+
+    Speed above what the lane sustains is no progress (it ends in braking behind the
+    leader), so closing in on a slow leader gains nothing, while a free lane does.
+    Above limit * (1 + tolerance) the level falls linearly, reaching 0 at twice the limit.
+    """
+    ratio = max(mean_speed_mps, 0.0) / limit_mps
+    if ratio > 1.0 + overspeed_tolerance:
+        return _clip01(1.0 - (ratio - 1.0 - overspeed_tolerance))
+    return min(ratio, max(sustainable_mps, 0.0) / limit_mps, 1.0)
 
 
 def comfort_level(peak_long_accel_mps2: float, peak_lat_accel_mps2: float, config: ProfitConfig) -> float:
