@@ -36,8 +36,9 @@ class CorMpPlanner:
         root = evaluator.root_state()
         values: list[ManeuverValue] = []
         results = {}
+        feasible = evaluator.feasible_maneuvers(root, samples)
         for maneuver in ALL_MANEUVERS:
-            if not evaluator.feasible(root, maneuver, samples):
+            if maneuver not in feasible:
                 values.append(ManeuverValue(maneuver, False, 0.0, 0.0, 0.0, 0))
                 continue
             result = evaluator.step(root, maneuver, samples)

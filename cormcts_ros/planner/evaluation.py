@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import PlannerConfig
-from .maneuvers import Maneuver, bounded_motion, bounded_position_m, lateral_profile
+from .maneuvers import ALL_MANEUVERS, Maneuver, bounded_motion, bounded_position_m, lateral_profile
 from .prediction import AgentForecast, select_agents
 from .profit import (
     ResourceLevels,
@@ -99,6 +99,7 @@ class StepEvaluator:
         self.agent_d_m = self.agents.d_m
         self.agent_lane = self.road.lane_index_array(self.agents.d_m) if len(self.agents) else np.zeros(0, int)
         self._times_cache: dict[int, np.ndarray] = {}
+        self._subsets: dict[tuple[float, float], tuple[np.ndarray, ...] | None] = {}
         self._lane_ends = np.array([lane.end_s_m for lane in self.road.lanes])
         self._lane_starts = np.array([lane.start_s_m for lane in self.road.lanes])
         self._centers = self.road.lane_centers_d_m()
@@ -258,16 +259,19 @@ class StepEvaluator:
     def _agent_interaction(self, state: EgoNodeState, maneuver: Maneuver, s_e: np.ndarray, d_e: np.ndarray,
                            v_e: np.ndarray, samples: int) -> tuple[float, float, bool]:
         """(min gap ratio, speed of the slowest leader within lookahead at the end, collision)."""
-        if len(self.agents) == 0:
+        relevant = self._lateral_subset(state.d_m, float(d_e[-1]))
+        if relevant is None:
             return math.inf, math.inf, False
+        columns, agent_d, half_length_sum, half_width_sum, corridor = relevant
         pc = self.config.profit
-        s_a, v_a = self.forecast.window(state.sample + 1, state.sample + samples)
+        s_all, v_all = self.forecast.window(state.sample + 1, state.sample + samples)
+        s_a, v_a = s_all[:, columns], v_all[:, columns]
         ds = s_a - s_e[:, None]
-        dd = np.abs(self.agent_d_m - d_e[:, None])
-        gap = np.abs(ds) - self.half_length_sum_m
-        if bool(np.any((gap < 0.0) & (dd < self.half_width_sum_m))):
+        dd = np.abs(agent_d - d_e[:, None])
+        gap = np.abs(ds) - half_length_sum
+        if bool(np.any((gap < 0.0) & (dd < half_width_sum))):
             return 0.0, math.inf, True
-        in_corridor = dd < self.corridor_m
+        in_corridor = dd < corridor
         ahead = in_corridor & (ds > 0.0)
         need_front = pc.safety_min_gap_m + v_e * pc.safety_time_headway_s
         closing = np.maximum(v_e[:, None] - v_a, 1e-6)  # [m/s] ego closing on agents ahead
@@ -284,6 +288,25 @@ class StepEvaluator:
         leaders = ahead[-1] & (gap[-1] < pc.speed_lookahead_m)
         leader_speed = float(v_a[-1][leaders].min()) if leaders.any() else math.inf
         return min_ratio, leader_speed, False
+
+    def _lateral_subset(self, d0_m: float, d1_m: float) -> tuple[np.ndarray, ...] | None:
+        """Agents whose corridor the ego can touch moving laterally from d0 to d1 (cached).
+
+        Returns (columns, d, half length sums, half width sums, corridor half widths) of
+        those agents, or None when there are none: agents two lanes away cost nothing.
+        """
+        key = (d0_m, d1_m)
+        if key in self._subsets:
+            return self._subsets[key]
+        low, high = min(d0_m, d1_m), max(d0_m, d1_m)
+        d = self.agent_d_m
+        columns = np.flatnonzero((d + self.corridor_m > low) & (d - self.corridor_m < high))
+        subset = None
+        if columns.size:
+            subset = (columns, d[columns], self.half_length_sum_m[columns], self.half_width_sum_m[columns],
+                      self.corridor_m[columns])
+        self._subsets[key] = subset
+        return subset
 
     def _lane_end_escape(self, end: EgoNodeState) -> tuple[int, float] | None:
         """(lane to move to, distance available) when the ego's lane ends ahead, else None.
@@ -350,27 +373,38 @@ class StepEvaluator:
     # --- feasibility (pruning) -----------------------------------------------------------
 
     def feasible(self, state: EgoNodeState, maneuver: Maneuver, samples: int) -> bool:
-        """Whether a maneuver is physically and legally possible from ``state`` (pruning rule).
+        """Whether one maneuver is possible from ``state`` (see :meth:`feasible_maneuvers`)."""
+        return maneuver in self.feasible_maneuvers(state, samples)
+
+    def feasible_maneuvers(self, state: EgoNodeState, samples: int) -> list[Maneuver]:
+        """The maneuvers physically and legally possible from ``state`` (the pruning rule).
 
         Infeasible: a lane change into a lane that does not exist now or at the end of the
         step; accelerating at the speed limit; decelerating or stopping when standing; a
-        keep-lane maneuver that runs past the end of the ego's lane.
+        keep-lane maneuver that runs past the end of the ego's lane (except the left-turn
+        lane of a TURN_LEFT mission, which "ends" at the stop line where the mission is done).
         """
-        duration = samples * self.dt_s
         road = self.road
-        standing = state.speed_mps < STANDSTILL_MPS
-        if maneuver in (Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP) and standing:
-            return False
-        target = self.target_lane(state.lane, maneuver)
-        accel, bound = self.longitudinal_command(maneuver, max(0, min(target, road.lane_count - 1)))
-        if maneuver is Maneuver.KEEP_LANE_ACCELERATE and state.speed_mps >= bound - 1e-3:
-            return False
-        s_end = bounded_position_m(state.s_m, state.speed_mps, accel, bound, duration)
-        front_end = s_end + self.ego_half_length_m
-        if maneuver.is_lane_change:
-            return road.lane_exists(target, state.s_m) and road.lane_exists(target, front_end)
-        lane_end = road.lane_end_s_m(state.lane) if 0 <= state.lane < road.lane_count else -math.inf
+        lanes = road.lane_count
+        duration = samples * self.dt_s
+        s0, v0, lane = state.s_m, state.speed_mps, state.lane
+        half = self.ego_half_length_m
+        standing = v0 < STANDSTILL_MPS
         mission = self.scene.mission
-        if mission.kind is MissionKind.TURN_LEFT and mission.target_lane == state.lane:
-            return True  # the turn lane "ends" at the stop line, where the mission is done
-        return front_end <= lane_end
+        turn_lane = mission.kind is MissionKind.TURN_LEFT and mission.target_lane == lane
+        lane_end = self._lane_ends[lane] if 0 <= lane < lanes else -math.inf
+        out: list[Maneuver] = []
+        for maneuver in ALL_MANEUVERS:
+            if standing and (maneuver is Maneuver.KEEP_LANE_DECELERATE or maneuver is Maneuver.STOP):
+                continue
+            target = lane + maneuver.lane_offset
+            accel, bound = self.longitudinal_command(maneuver, max(0, min(target, lanes - 1)))
+            if maneuver is Maneuver.KEEP_LANE_ACCELERATE and v0 >= bound - 1e-3:
+                continue
+            front_end = bounded_position_m(s0, v0, accel, bound, duration) + half
+            if maneuver.is_lane_change:
+                if road.lane_exists(target, s0) and road.lane_exists(target, front_end):
+                    out.append(maneuver)
+            elif turn_lane or front_end <= lane_end:
+                out.append(maneuver)
+        return out

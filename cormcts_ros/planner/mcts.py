@@ -231,7 +231,8 @@ class CorMctsPlanner:
         evaluator = StepEvaluator(scene, self.config)
         samples = self.config.maneuver.samples_per_step
         root = TreeNode(None, None, evaluator.root_state(), 0.0, None, Outcome.RUNNING)
-        root_feasible = {m: evaluator.feasible(root.state, m, samples) for m in ALL_MANEUVERS}
+        feasible_at_root = evaluator.feasible_maneuvers(root.state, samples)
+        root_feasible = {m: m in feasible_at_root for m in ALL_MANEUVERS}
         root.untried = [m for m in ALL_MANEUVERS if root_feasible[m] or not sc.pruning]
         nodes, iterations, max_depth = 1, 0, 0
         pruned_at_root: dict[Maneuver, TreeNode] = {}
@@ -297,7 +298,7 @@ class CorMctsPlanner:
             return list(ALL_MANEUVERS)
         if self._is_leaf_state(node):
             return []
-        return [m for m in ALL_MANEUVERS if evaluator.feasible(node.state, m, samples)]
+        return evaluator.feasible_maneuvers(node.state, samples)
 
     def _is_leaf_state(self, node: TreeNode) -> bool:
         """With pruning: terminal, unsafe and maximum-depth states are not expanded."""

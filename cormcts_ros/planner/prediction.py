@@ -10,7 +10,9 @@ Models (``PredictionConfig.model``):
 - ``constant_velocity``: each agent keeps its lane and speed (closed form).
 - ``idm``: each agent follows the nearest agent ahead in its own lane with the
   Intelligent Driver Model (Treiber et al.), desired speed = its current speed x factor.
-  Vectorised over agents; the only Python loop is over time samples.
+  Vectorised over agents; the only Python loop is over time (every
+  IDM_SAMPLES_PER_STEP samples, with the sample in between on the same
+  constant-acceleration segment).
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ from .road import Road
 from .scene import AgentArrays, EgoState
 
 IDM_MIN_GAP_FLOOR_M = 0.1  # [m] keeps the IDM interaction term finite when boxes touch
+INITIAL_CAPACITY = 64  # [samples] preallocated rows of the forecast, grown by doubling
+IDM_SAMPLES_PER_STEP = 2  # IDM is integrated every 2 samples (0.5 s at the default 0.25 s)
 
 
 def select_agents(agents: AgentArrays, ego: EgoState, config: PredictionConfig) -> AgentArrays:
@@ -57,17 +61,23 @@ class AgentForecast:
         self.dt_s = dt_s
         self._config = config
         n = len(agents)
-        self._s = [agents.s_m.copy()]
-        self._v = [agents.speed_mps.copy()]
+        self._filled = 0  # predicted samples after the current state
+        self._s = np.empty((INITIAL_CAPACITY, n))
+        self._v = np.empty((INITIAL_CAPACITY, n))
+        self._s[0] = agents.s_m
+        self._v[0] = agents.speed_mps
         self.d_m = agents.d_m.copy()  # agents keep their lateral position
         self.half_length_m = 0.5 * agents.length_m
         self.half_width_m = 0.5 * agents.width_m
-        self._leader = self._leaders(road) if config.model == "idm" else np.full(n, -1)
-        self._has_leader = self._leader >= 0
-        self._leader_index = np.where(self._has_leader, self._leader, 0)
-        self._desired_mps = np.maximum(agents.speed_mps * config.idm_desired_speed_factor, 0.1)
-        self._s_cache = np.vstack(self._s)
-        self._v_cache = np.vstack(self._v)
+        leader = self._leaders(road) if config.model == "idm" else np.full(n, -1)
+        # Only followers need integrating: an agent without a leader stays at its desired
+        # speed (= its current speed), i.e. moves at constant velocity.
+        self._followers = np.flatnonzero(leader >= 0)
+        self._follower_leaders = leader[self._followers]
+        self._follower_half_gap_m = self.half_length_m[self._followers] + self.half_length_m[self._follower_leaders]
+        self._follower_desired_mps = np.maximum(
+            agents.speed_mps[self._followers] * config.idm_desired_speed_factor, 0.1)
+        self._sqrt_ab = 2.0 * np.sqrt(config.idm_max_accel_mps2 * config.idm_comfort_decel_mps2)
 
     def _leaders(self, road: Road) -> np.ndarray:
         """Index of the nearest agent ahead in the same lane, -1 if none."""
@@ -84,38 +94,47 @@ class AgentForecast:
     @property
     def samples(self) -> int:
         """Number of predicted samples after the current state."""
-        return len(self._s) - 1
+        return self._filled
 
     def ensure(self, samples: int) -> None:
         """Extend the prediction to at least ``samples`` samples."""
-        if samples <= self.samples:
+        if samples <= self._filled:
             return
-        while self.samples < samples:
-            s, v = self._s[-1], self._v[-1]
-            if self._config.model == "idm" and len(s):
-                acc = self._idm_accel(s, v)
-            else:
-                acc = np.zeros_like(v)
-            v_next = np.maximum(v + acc * self.dt_s, 0.0)
-            # exact position update for piecewise-constant acceleration, without reversing
-            self._s.append(s + 0.5 * (v + v_next) * self.dt_s)
-            self._v.append(v_next)
-        self._s_cache = np.vstack(self._s)
-        self._v_cache = np.vstack(self._v)
+        samples += samples % IDM_SAMPLES_PER_STEP  # whole integration steps
+        if samples + 1 > self._s.shape[0]:
+            capacity = max(samples + 1, 2 * self._s.shape[0])
+            for name in ("_s", "_v"):
+                grown = np.empty((capacity, self._s.shape[1]))
+                grown[: self._filled + 1] = getattr(self, name)[: self._filled + 1]
+                setattr(self, name, grown)
+        dt = self.dt_s
+        step_s = IDM_SAMPLES_PER_STEP * dt
+        followers = self._followers
+        for k in range(self._filled, samples, IDM_SAMPLES_PER_STEP):
+            s, v = self._s[k], self._v[k]
+            v_next = self._v[k + 2]
+            v_next[:] = v
+            if followers.size:
+                v_next[followers] = np.maximum(v[followers] + self._idm_accel(s, v) * step_s, 0.0)
+            # piecewise-constant acceleration over the integration step, without reversing;
+            # the sample in between lies on the same constant-acceleration segment
+            v_mid = self._v[k + 1]
+            np.multiply(v + v_next, 0.5, out=v_mid)
+            self._s[k + 1] = s + 0.5 * (v + v_mid) * dt
+            self._s[k + 2] = s + 0.5 * (v + v_next) * step_s
+        self._filled = samples
 
     def _idm_accel(self, s: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """IDM acceleration of the followers, given all agents' s and v at one sample."""
         c = self._config
-        free = 1.0 - (v / self._desired_mps) ** c.idm_delta
-        lead = self._leader_index
-        gap = s[lead] - s - self.half_length_m[lead] - self.half_length_m
-        gap = np.maximum(gap, IDM_MIN_GAP_FLOOR_M)
-        dv = v - v[lead]
-        s_star = c.idm_min_gap_m + np.maximum(
-            0.0, v * c.idm_time_headway_s + v * dv / (2.0 * np.sqrt(c.idm_max_accel_mps2 * c.idm_comfort_decel_mps2)))
-        interaction = np.where(self._has_leader, (s_star / gap) ** 2, 0.0)
-        return c.idm_max_accel_mps2 * (free - interaction)
+        f, lead = self._followers, self._follower_leaders
+        v_f = v[f]
+        gap = np.maximum(s[lead] - s[f] - self._follower_half_gap_m, IDM_MIN_GAP_FLOOR_M)
+        s_star = c.idm_min_gap_m + np.maximum(0.0, v_f * c.idm_time_headway_s + v_f * (v_f - v[lead]) / self._sqrt_ab)
+        free = 1.0 - (v_f / self._follower_desired_mps) ** c.idm_delta
+        return c.idm_max_accel_mps2 * (free - (s_star / gap) ** 2)
 
     def window(self, first: int, last: int) -> tuple[np.ndarray, np.ndarray]:
         """(s, v) for samples ``first..last`` inclusive, shape (last - first + 1, agents)."""
         self.ensure(last)
-        return self._s_cache[first: last + 1], self._v_cache[first: last + 1]
+        return self._s[first: last + 1], self._v[first: last + 1]
