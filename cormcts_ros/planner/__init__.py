@@ -17,6 +17,7 @@ from .config import (
     ProfitConfig,
     ResourceReferences,
     ResourceWeights,
+    RulesConfig,
     SearchConfig,
     VehicleConfig,
     config_from_dict,
@@ -35,7 +36,7 @@ __all__ = [
     "EgoNodeState", "EgoState", "ExitRamp", "Intersection", "Lane", "Maneuver", "ManeuverConfig",
     "ManeuverValue", "Mission", "MissionKind", "Outcome", "PLANNER_NAMES", "Planner", "PlannerConfig",
     "PredictionConfig", "ProfitConfig", "RESOURCE_NAMES", "ResourceLevels", "ResourceReferences",
-    "ResourceWeights", "Road", "RoadFrame", "Scene", "SearchConfig", "StepEvaluator", "StepResult",
+    "ResourceWeights", "Road", "RulesConfig", "RoadFrame", "Scene", "SearchConfig", "StepEvaluator", "StepResult",
     "StraightRoadFrame", "VehicleConfig", "config_from_dict", "config_to_dict", "fallback_maneuver",
     "make_planner",
 ]

@@ -170,6 +170,7 @@ class ProfitConfig:
     objective_margin_m: float = 20.0  # [m] spare distance over the need for a full resource
     objective_buffer_m: float = 10.0  # [m] added to each lane change's distance
     objective_min_speed_mps: float = 3.0  # [m/s] speed floor when estimating lane-change distance
+    objective_counts_blockers: bool = True  # add the distance to pass / yield to a blocking vehicle
     # a-priori lane
     apriori_lookahead_m: float = 600.0  # [m] within this of a mission point, its lane is preferred
     # energy
@@ -184,6 +185,8 @@ class ProfitConfig:
                      "comfort_lat_accel_ref_mps2", "objective_margin_m", "objective_min_speed_mps",
                      "apriori_lookahead_m", "energy_ref_power_w_per_kg"):
             _positive(getattr(self, name), f"profit.{name}")
+        _require(isinstance(self.objective_counts_blockers, bool), "profit.objective_counts_blockers",
+                 "must be a boolean")
         for name in ("safety_min_gap_m", "rear_time_headway_s", "lateral_margin_m", "overspeed_tolerance",
                      "objective_buffer_m", "energy_roll_coeff", "energy_aero_per_mass"):
             _non_negative(getattr(self, name), f"profit.{name}")
@@ -231,6 +234,20 @@ class SearchConfig:
 
 
 @dataclass(frozen=True)
+class RulesConfig:
+    """Behaviour rules the search must respect (feasibility), beyond physics."""
+
+    lane_end_buffer_m: float = 5.0  # [m] keep-lane maneuvers end this far before a lane end
+    no_lane_change_before_intersection_m: float = 30.0  # [m] no lane changes this close to a stop line
+    min_lane_change_speed_mps: float = 2.0  # [m/s] no lane changes slower than this (no sideways crawl)
+
+    def __post_init__(self) -> None:
+        _non_negative(self.min_lane_change_speed_mps, "rules.min_lane_change_speed_mps")
+        _non_negative(self.lane_end_buffer_m, "rules.lane_end_buffer_m")
+        _non_negative(self.no_lane_change_before_intersection_m, "rules.no_lane_change_before_intersection_m")
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """Everything the planner core needs besides the scene."""
 
@@ -239,6 +256,7 @@ class PlannerConfig:
     prediction: PredictionConfig = field(default_factory=PredictionConfig)
     profit: ProfitConfig = field(default_factory=ProfitConfig)
     search: SearchConfig = field(default_factory=SearchConfig)
+    rules: RulesConfig = field(default_factory=RulesConfig)
 
 
 ConfigT = TypeVar("ConfigT")

@@ -35,6 +35,7 @@ from .road import Road
 from .scene import MissionKind, Scene
 
 STANDSTILL_MPS = 0.1  # [m/s] below this the ego counts as standing
+MISSION_LATERAL_TOLERANCE_M = 0.05  # [m] a lane change barely begun when the mission is done did not happen
 
 
 class Outcome(enum.Enum):
@@ -189,7 +190,15 @@ class StepEvaluator:
         end = EgoNodeState(float(s_e[-1]), d_target, target, float(v_e[-1]), float(a_e[-1]),
                            state.sample + samples)
 
-        outcome = self._road_outcome(state, s_e, target)
+        outcome, index = self._road_outcome(state, s_e, target)
+        if outcome is Outcome.MISSION_DONE:
+            # the episode ends when the mission is done: score the step only up to there
+            samples = index + 1
+            s_e, v_e, a_e, d_e = s_e[:samples], v_e[:samples], a_e[:samples], d_e[:samples]
+            if abs(float(d_e[-1]) - state.d_m) < MISSION_LATERAL_TOLERANCE_M:
+                peak_lat, target = 0.0, state.lane
+            end = EgoNodeState(float(s_e[-1]), float(d_e[-1]), self.scene.mission.target_lane or target,
+                               float(v_e[-1]), float(a_e[-1]), state.sample + samples)
         gap_ratio, leader_speed, collided = self._agent_interaction(
             state, maneuver, s_e, d_e, v_e, samples)
         if collided:
@@ -214,14 +223,15 @@ class StepEvaluator:
         )
         return StepResult(end, profit_value(levels, profit_cfg), levels, outcome)
 
-    def _road_outcome(self, state: EgoNodeState, s_e: np.ndarray, target: int) -> Outcome:
+    def _road_outcome(self, state: EgoNodeState, s_e: np.ndarray, target: int) -> tuple[Outcome, int]:
         """First road event along the trajectory: off road, mission done or mission failed.
 
         During a lane change the ego's body occupies its origin lane until it has fully left
         it and the target lane from the moment it starts to enter it (sample indices
         precomputed from the lateral profile): both lanes must exist while occupied. The
         mission counts as done once the ego is fully inside the mission lane within the
-        window, and as failed when the ego passes the window's end without that. The ego's
+        window, and as failed when the ego passes the window's end without that. Returns the
+        outcome and the index of the sample at which it happens (``len(s_e)``: none). The ego's
         s grows monotonically, so each event is a search in a sorted array.
         """
         n = len(s_e)
@@ -243,7 +253,7 @@ class StepEvaluator:
         # ties: done before off road before failed (a turn lane "ends" at its stop line)
         index, outcome = min((first_done, 0, Outcome.MISSION_DONE), (first_off, 1, Outcome.OFF_ROAD),
                              (first_fail, 2, Outcome.MISSION_FAILED), key=lambda e: (e[0], e[1]))[::2]
-        return outcome if index < n else Outcome.RUNNING
+        return (outcome, int(index)) if index < n else (Outcome.RUNNING, n)
 
     def _first_off_road(self, s_e: np.ndarray, i0: int, i1: int, lane: int) -> int:
         """First sample in [i0, i1) at which the ego occupies ``lane`` where it is not drivable
@@ -353,7 +363,7 @@ class StepEvaluator:
         if changes == 0:
             return 0.0
         needed = lane_change_distance_m(changes, end.speed_mps, self.config.maneuver.lane_change_duration_s, pc)
-        if len(self.agents) == 0:
+        if len(self.agents) == 0 or not pc.objective_counts_blockers:
             return needed
         next_lane = end.lane + (1 if changes > 0 else -1)
         in_lane = self.agent_lane == next_lane
@@ -379,10 +389,13 @@ class StepEvaluator:
     def feasible_maneuvers(self, state: EgoNodeState, samples: int) -> list[Maneuver]:
         """The maneuvers physically and legally possible from ``state`` (the pruning rule).
 
-        Infeasible: a lane change into a lane that does not exist now or at the end of the
-        step; accelerating at the speed limit; decelerating or stopping when standing; a
-        keep-lane maneuver that runs past the end of the ego's lane (except the left-turn
-        lane of a TURN_LEFT mission, which "ends" at the stop line where the mission is done).
+        Infeasible: a lane change into a lane that does not exist now or ``lane_end_buffer_m``
+        beyond the end of the step, within ``no_lane_change_before_intersection_m`` of a stop
+        line, or slower than ``min_lane_change_speed_mps``; accelerating at the speed limit; decelerating or stopping when standing; a
+        keep-lane maneuver that ends closer than ``lane_end_buffer_m`` to the end of the ego's
+        lane (except the left-turn lane of a TURN_LEFT mission, which "ends" at the stop line
+        where the mission is done). So, in an ending lane, stopping before its end remains
+        feasible when nothing else is: the stop-at-boundary fallback.
         """
         road = self.road
         lanes = road.lane_count
@@ -392,7 +405,12 @@ class StepEvaluator:
         standing = v0 < STANDSTILL_MPS
         mission = self.scene.mission
         turn_lane = mission.kind is MissionKind.TURN_LEFT and mission.target_lane == lane
+        rules = self.config.rules
+        buffer_m = rules.lane_end_buffer_m
         lane_end = self._lane_ends[lane] if 0 <= lane < lanes else -math.inf
+        intersection = road.intersection
+        no_change_zone = intersection is not None and (
+            -half <= intersection.stop_line_s_m - s0 <= rules.no_lane_change_before_intersection_m)
         out: list[Maneuver] = []
         for maneuver in ALL_MANEUVERS:
             if standing and (maneuver is Maneuver.KEEP_LANE_DECELERATE or maneuver is Maneuver.STOP):
@@ -403,8 +421,9 @@ class StepEvaluator:
                 continue
             front_end = bounded_position_m(s0, v0, accel, bound, duration) + half
             if maneuver.is_lane_change:
-                if road.lane_exists(target, s0) and road.lane_exists(target, front_end):
+                if (not no_change_zone and v0 >= rules.min_lane_change_speed_mps and road.lane_exists(target, s0)
+                        and road.lane_exists(target, front_end + buffer_m)):
                     out.append(maneuver)
-            elif turn_lane or front_end <= lane_end:
+            elif turn_lane or front_end <= lane_end - buffer_m:
                 out.append(maneuver)
         return out

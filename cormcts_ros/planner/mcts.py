@@ -220,6 +220,7 @@ class CorMctsPlanner:
         self.config = config
         self.clock = clock
         self.name = "cor_mcts" if config.search.pruning else "cor_mcts_no_pruning"
+        self.last_root: TreeNode | None = None  # the tree of the last plan, for tree_to_dict
 
     def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
         """Search within the time budget (default: config) and the node budget."""
@@ -264,6 +265,7 @@ class CorMctsPlanner:
             if child.closed:
                 self._close_upward(leaf)
         elapsed = self.clock() - start
+        self.last_root = root
         return self._decide(root, root_feasible, pruned_at_root, nodes, max_depth, iterations, elapsed,
                             stop_reason)
 
@@ -358,7 +360,18 @@ class CorMctsPlanner:
     # --- decision -----------------------------------------------------------------------
 
     def _score(self, node: TreeNode) -> float:
-        return node.mean if self.config.search.decision_rule == "max_mean" else node.accumulated
+        """Decision score: U (paper, eq. 3) or U/m.
+
+        A closed child (terminal, e.g. the exit reached, or fully explored) cannot gain
+        visits any more, so under argmax U it is scored as if it had as many visits as its
+        most visited sibling: its value is known exactly, and a mission completed now must
+        not lose to a sibling that merely kept being explored.
+        """
+        if self.config.search.decision_rule == "max_mean":
+            return node.mean
+        if node.closed and node.parent is not None:
+            return node.mean * max(sibling.visits for sibling in node.parent.children)
+        return node.accumulated
 
     def _best_child(self, node: TreeNode) -> TreeNode | None:
         best: TreeNode | None = None
@@ -433,3 +446,24 @@ def _path_utilities(node: TreeNode, planner: CorMctsPlanner) -> dict[str, float]
 def fallback_maneuver(speed_mps: float) -> Maneuver:
     """The safe default when nothing is feasible: brake to a stop, or stand still."""
     return Maneuver.STOP if speed_mps >= 0.1 else Maneuver.KEEP_LANE_SAME_SPEED
+
+
+def tree_to_dict(node: TreeNode, max_depth: int = 100) -> dict:
+    """The (sub)tree as plain data for offline inspection (JSON-serialisable)."""
+    out = {
+        "maneuver": node.maneuver.name if node.maneuver is not None else "ROOT",
+        "depth": node.depth,
+        "v": round(node.value, 6),
+        "m": node.visits,
+        "U": round(node.accumulated, 6),
+        "mean": round(node.mean, 6),
+        "outcome": node.outcome.value,
+        "s_m": round(node.state.s_m, 3),
+        "lane": node.state.lane,
+        "speed_mps": round(node.state.speed_mps, 3),
+    }
+    if node.levels is not None:
+        out["resources"] = {k: round(v, 6) for k, v in node.levels.as_dict().items()}
+    if node.depth < max_depth and node.children:
+        out["children"] = [tree_to_dict(child, max_depth) for child in node.children]
+    return out

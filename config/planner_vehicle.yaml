@@ -1,0 +1,74 @@
+# Parameters of the cormcts_ros planner node: the VEHICLE profile.
+# Same planner and node budget as the paper (COR-MCTS, 50 nodes), but planning at 10 Hz with
+# a 50 ms deadline, so decisions follow the traffic closely; the 50-node search usually
+# finishes well inside the deadline (README, benchmark). Stale inputs are detected sooner.
+#
+#   planner_node --ros-args --params-file config/planner_vehicle.yaml
+/**:
+  ros__parameters:
+    # --- node ---
+    # Planner: one of cor_mcts, cor_mcts_no_pruning, cor_mp.
+    planner_name: "cor_mcts"
+    # [Hz] Planning timer rate; the period must exceed core.search.time_budget_s.
+    planning_rate_hz: 10.0
+    # [s] An input received longer ago than this is stale: fallback and diagnostics ERROR.
+    stale_timeout_s: 0.3
+    # Maneuver published when inputs are missing, stale or invalid: one of KEEP_LANE_DECELERATE, STOP, KEEP_LANE_SAME_SPEED.
+    fallback_maneuver: "KEEP_LANE_DECELERATE"
+    # Marker namespace of the tracked objects in perception/objects ('' = every namespace).
+    objects_namespace: "objects"
+    # Log every decision with its per-maneuver values (INFO).
+    log_decisions: true
+    # --- road and mission (read-only: fixed at startup) ---
+    # Scenario whose road and mission are used: a shipped name (lane_end, exit, intersection_left_turn, open_road) or a scenario file path; '' = use road.* and mission.*.
+    scenario: "lane_end"
+    # World frame of the road and of every input (inputs in another frame are rejected).
+    road_frame.frame_id: "map"
+    # [m] World x of the road origin (s = 0 on the centre of lane 0).
+    road_frame.origin_x_m: 0.0
+    # [m] World y of the road origin.
+    road_frame.origin_y_m: 0.0
+    # [rad] World yaw of the road direction (s grows along it).
+    road_frame.heading_rad: 0.0
+    # With scenario: "" the road and mission come from these instead (an example: the
+    # paper's two-lane road whose left lane ends at 160 m; exits need all four road.exit_* arrays):
+    # [m] Lane widths, lane 0 = rightmost (one entry per lane).
+    # road.lane_widths_m: [3.5, 3.5]
+    # [m/s] Speed limit per lane.
+    # road.lane_speed_limits_mps: [13.8888888889, 13.8888888889]
+    # [m] Station where each lane starts (-.inf: before the horizon).
+    # road.lane_start_s_m: [-.inf, -.inf]
+    # [m] Station where each lane ends (.inf: it does not).
+    # road.lane_end_s_m: [.inf, 160.0]
+    # Lane each exit ramp leaves from (one entry per exit; [] = none).
+    # road.exit_from_lanes: [0]
+    # [m] Station where each exit's diverge window opens.
+    # road.exit_diverge_start_s_m: [160.0]
+    # [m] Station where each exit's diverge window closes.
+    # road.exit_diverge_end_s_m: [220.0]
+    # Name of each exit.
+    # road.exit_names: ["exit"]
+    # Whether the road ends at an intersection.
+    # road.intersection.enabled: false
+    # [m] Station of the intersection's stop line.
+    # road.intersection.stop_line_s_m: 180.0
+    # Lane that turns left at the stop line.
+    # road.intersection.left_turn_lane: 1
+    # Name of the intersection.
+    # road.intersection.name: "intersection"
+    # Mission: one of drive_on, take_exit, turn_left.
+    # mission.kind: "drive_on"
+    # Exit to take (index into road.exit_*) when mission.kind is take_exit.
+    # mission.exit_index: 0
+    # [m] turn_left: be in the turn lane this long before the stop line.
+    # mission.window_m: 5.0
+    # --- planner core: core.<section>.<field>, every field of the core's PlannerConfig; the
+    # rest keep the core's defaults (list: docs/ros_interface.md) ---
+    # [-] nodes in the tree, root included (paper: 50) (core search.node_budget; validated by the planner core)
+    core.search.node_budget: 50
+    # [s] wall-clock deadline per plan (paper: 1 s) (core search.time_budget_s; validated by the planner core)
+    core.search.time_budget_s: 0.05
+    # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
+    core.search.max_depth: 12
+    # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)
+    core.search.seed: 0

@@ -1,0 +1,45 @@
+"""The shared ``main()`` of the node executables: init, spin, clean shutdown, startup errors.
+
+Jazzy idiom: spin until SIGINT/SIGTERM (``KeyboardInterrupt`` /
+``ExternalShutdownException``), then ``destroy_node()`` and ``rclpy.try_shutdown()``.
+One race is handled on top: when the signal handler shuts the context down while the
+executor is between two waits, rclpy raises ``RCLError`` ("the given context is not
+valid") instead of ExternalShutdownException; that is a shutdown too, not a crash.
+A :class:`ParamsError` while building the node is reported by name and exits with 2.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+
+from .ros_params import ParamsError
+
+STARTUP_ERROR_EXIT_CODE = 2
+
+
+def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
+    """Create the node with ``factory`` and spin it until shutdown; returns the exit code."""
+    rclpy.init(args=args)
+    node: Node | None = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParamsError as exc:
+        rclpy.logging.get_logger(name).fatal(f"invalid parameters: {exc}")
+        code = STARTUP_ERROR_EXIT_CODE
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise  # a real error, not the shutdown race
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

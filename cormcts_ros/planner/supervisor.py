@@ -1,0 +1,231 @@
+"""Tactical supervisor: the planner's decision made fit for a vehicle.
+
+Every planning cycle, :class:`TacticalSupervisor` takes the planner's decision and
+applies, in order:
+
+1. **Lane-change commitment** — once a lane change has started it is commanded until the
+   ego is inside the target lane; it is *aborted* (the opposite lane change is commanded,
+   back to the origin lane) when the safety gate finds the target gap unsafe before the
+   ego's centre has crossed the lane boundary.
+2. **Safety gate** — a new lane change must pass the RSS check
+   (:mod:`safety_gate`); otherwise the best safe maneuver replaces it.
+3. **Hold time** — no new lane change within ``lane_change_hold_s`` after one ended.
+4. **Hysteresis** — the previous maneuver is kept unless the new one is better by more
+   than ``hysteresis`` in U/m (both must be feasible).
+5. **Stuck recovery** — standing for more than ``stuck_time_s`` with the ego's lane ending
+   within ``stuck_lane_end_m`` triggers a lane change toward the continuing lane as soon
+   as the gate allows it.
+
+The supervisor is pure Python (no ROS) and deterministic; it keeps the little state the
+rules need (the running lane change, the hold timer, the stuck timer, the last output).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .config import ConfigError
+from .decision import Decision
+from .maneuvers import KEEP_LANE_MANEUVERS, Maneuver
+from .safety_gate import GateResult, SafetyGateConfig, check_lane_change
+from .scene import Scene
+
+LANE_CENTRE_TOLERANCE_M = 0.3  # [m] within this of the target centre a lane change is complete
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    """Parameters of the supervisor rules (docs/vehicle_readiness.md)."""
+
+    gate: SafetyGateConfig = field(default_factory=SafetyGateConfig)
+    commit_lane_changes: bool = True
+    lane_change_hold_s: float = 3.0  # [s] no new lane change this long after one ended
+    hysteresis: float = 0.02  # [-] U/m margin a new maneuver needs to replace the held one
+    stuck_speed_mps: float = 0.5  # [m/s] slower than this counts as standing
+    stuck_time_s: float = 5.0  # [s] standing this long counts as stuck
+    stuck_lane_end_m: float = 30.0  # [m] stuck recovery applies when the ego's lane ends this close
+
+    def __post_init__(self) -> None:
+        for name in ("lane_change_hold_s", "hysteresis", "stuck_speed_mps", "stuck_time_s", "stuck_lane_end_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ConfigError(f"supervisor.{name}: must be a finite number >= 0, got {value!r}")
+        if not isinstance(self.commit_lane_changes, bool):
+            raise ConfigError("supervisor.commit_lane_changes: must be a boolean")
+
+
+@dataclass(frozen=True)
+class SupervisedDecision:
+    """What to command this cycle, and why it may differ from the planner's choice."""
+
+    maneuver: Maneuver
+    decision: Decision
+    rule: str  # "planner", "commit", "abort", "gate", "hold", "hysteresis", "recovery", "fallback"
+    reason: str
+    gate: GateResult | None = None
+    lane_change_active: bool = False
+    stuck: bool = False
+
+
+@dataclass
+class _LaneChange:
+    origin_lane: int
+    target_lane: int
+    maneuver: Maneuver
+    aborted: bool = False
+
+
+class TacticalSupervisor:
+    """Stateful filter between the planner and the vehicle (one per ego)."""
+
+    def __init__(self, config: SupervisorConfig | None = None, ego_length_m: float = 4.5) -> None:
+        self.config = config or SupervisorConfig()
+        self.ego_length_m = ego_length_m
+        self._lane_change: _LaneChange | None = None
+        self._hold_until_s = -math.inf
+        self._standing_since_s: float | None = None
+        self._last: Maneuver | None = None
+
+    def reset(self) -> None:
+        """Forget all state (new episode, or inputs lost for long)."""
+        self.__init__(self.config, self.ego_length_m)  # type: ignore[misc]
+
+    @property
+    def lane_change_active(self) -> bool:
+        return self._lane_change is not None
+
+    def step(self, scene: Scene, decision: Decision, now_s: float) -> SupervisedDecision:
+        """The maneuver to command at time ``now_s`` [s] given the planner's ``decision``."""
+        self._track_lane_change(scene, now_s)
+        stuck = self._track_standing(scene, now_s)
+        out = self._choose(scene, decision, now_s, stuck)
+        self._remember(scene, out)
+        return out
+
+    # --- state tracking -------------------------------------------------------------------
+
+    def _track_lane_change(self, scene: Scene, now_s: float) -> None:
+        change = self._lane_change
+        if change is None:
+            return
+        road, ego = scene.road, scene.ego
+        goal = change.origin_lane if change.aborted else change.target_lane
+        if 0 <= goal < road.lane_count and abs(ego.d_m - road.lane_center_d_m(goal)) < LANE_CENTRE_TOLERANCE_M:
+            self._lane_change = None
+            self._hold_until_s = now_s + self.config.lane_change_hold_s
+
+    def _track_standing(self, scene: Scene, now_s: float) -> bool:
+        if scene.ego.speed_mps < self.config.stuck_speed_mps:
+            if self._standing_since_s is None:
+                self._standing_since_s = now_s
+            return now_s - self._standing_since_s >= self.config.stuck_time_s
+        self._standing_since_s = None
+        return False
+
+    def _remember(self, scene: Scene, out: SupervisedDecision) -> None:
+        self._last = out.maneuver
+        if out.maneuver.is_lane_change and self._lane_change is None:
+            origin = scene.road.lane_at_d(scene.ego.d_m)
+            self._lane_change = _LaneChange(origin, origin + out.maneuver.lane_offset, out.maneuver)
+
+    # --- rules ----------------------------------------------------------------------------
+
+    def _choose(self, scene: Scene, decision: Decision, now_s: float, stuck: bool) -> SupervisedDecision:
+        cfg = self.config
+        change = self._lane_change
+        if change is not None and cfg.commit_lane_changes:
+            return self._continue_lane_change(scene, decision, change, stuck)
+        wanted = decision.maneuver
+        if wanted.is_lane_change:
+            if now_s < self._hold_until_s:
+                alt = self._best(decision, lambda m: not m.is_lane_change)
+                return SupervisedDecision(alt, decision, "hold",
+                                          f"{wanted.name} held back: {self._hold_until_s - now_s:.1f} s of the "
+                                          f"post-lane-change hold left", stuck=stuck)
+            gate = check_lane_change(scene, wanted, cfg.gate, self.ego_length_m)
+            if not gate.safe:
+                alt = self._best_safe(scene, decision, exclude=wanted)
+                return SupervisedDecision(alt, decision, "gate", f"{wanted.name} unsafe ({gate.reason})",
+                                          gate, stuck=stuck)
+            return SupervisedDecision(wanted, decision, "planner", decision.reason, gate, stuck=stuck)
+        if stuck:
+            recovery = self._recovery(scene, decision)
+            if recovery is not None:
+                return recovery
+        held = self._hysteresis(decision)
+        if held is not None:
+            return SupervisedDecision(held, decision, "hysteresis",
+                                      f"kept {held.name}: {wanted.name} is not better by more than "
+                                      f"{cfg.hysteresis:.3f}", stuck=stuck)
+        return SupervisedDecision(wanted, decision, "fallback" if decision.fallback else "planner",
+                                  decision.reason, stuck=stuck)
+
+    def _continue_lane_change(self, scene: Scene, decision: Decision, change: _LaneChange,
+                              stuck: bool) -> SupervisedDecision:
+        if change.aborted:
+            back = Maneuver.CHANGE_LANE_LEFT if change.maneuver is Maneuver.CHANGE_LANE_RIGHT \
+                else Maneuver.CHANGE_LANE_RIGHT
+            return SupervisedDecision(back, decision, "abort", "returning to the origin lane",
+                                      lane_change_active=True, stuck=stuck)
+        gate = check_lane_change(scene, change.maneuver, self.config.gate, self.ego_length_m,
+                                 target_lane=change.target_lane)
+        road = scene.road
+        boundary_d = 0.5 * (road.lane_center_d_m(change.origin_lane) + road.lane_center_d_m(change.target_lane)) \
+            if 0 <= change.target_lane < road.lane_count else math.inf
+        crossed = (scene.ego.d_m - boundary_d) * change.maneuver.lane_offset > 0.0
+        if not gate.safe and not crossed:
+            change.aborted = True
+            back = Maneuver.CHANGE_LANE_LEFT if change.maneuver is Maneuver.CHANGE_LANE_RIGHT \
+                else Maneuver.CHANGE_LANE_RIGHT
+            return SupervisedDecision(back, decision, "abort", f"{change.maneuver.name} aborted ({gate.reason})",
+                                      gate, lane_change_active=True, stuck=stuck)
+        return SupervisedDecision(change.maneuver, decision, "commit",
+                                  f"{change.maneuver.name} in progress", gate, lane_change_active=True, stuck=stuck)
+
+    def _hysteresis(self, decision: Decision) -> Maneuver | None:
+        last = self._last
+        if last is None or last is decision.maneuver or last.is_lane_change or decision.maneuver.is_lane_change:
+            return None
+        held, new = decision.value_of(last), decision.value_of(decision.maneuver)
+        if not held.feasible or held.terminal or held.visits == 0:
+            return None
+        if new.mean_value - held.mean_value <= self.config.hysteresis:
+            return last
+        return None
+
+    def _recovery(self, scene: Scene, decision: Decision) -> SupervisedDecision | None:
+        road, ego = scene.road, scene.ego
+        lane = road.lane_at_d(ego.d_m)
+        lane_end = road.lane_end_s_m(lane)
+        mission = scene.mission
+        if mission.target_lane == lane or lane_end - ego.s_m > self.config.stuck_lane_end_m:
+            return None
+        other = road.continuing_lane_toward(lane, ego.s_m)
+        if other is None:
+            return None
+        maneuver = Maneuver.CHANGE_LANE_LEFT if other > lane else Maneuver.CHANGE_LANE_RIGHT
+        gate = check_lane_change(scene, maneuver, self.config.gate, self.ego_length_m)
+        if not gate.safe:
+            return None
+        return SupervisedDecision(maneuver, decision, "recovery",
+                                  f"stuck at the end of lane {lane}: {maneuver.name} into a safe gap", gate, stuck=True)
+
+    @staticmethod
+    def _best(decision: Decision, allowed) -> Maneuver:
+        candidates = [v for v in decision.values if v.feasible and v.visits > 0 and allowed(v.maneuver)]
+        if candidates:
+            return max(candidates, key=lambda v: (v.mean_value, -int(v.maneuver))).maneuver
+        feasible = [v.maneuver for v in decision.values if v.feasible and allowed(v.maneuver)]
+        if Maneuver.KEEP_LANE_SAME_SPEED in feasible:
+            return Maneuver.KEEP_LANE_SAME_SPEED
+        return feasible[0] if feasible else Maneuver.STOP
+
+    def _best_safe(self, scene: Scene, decision: Decision, exclude: Maneuver) -> Maneuver:
+        def allowed(m: Maneuver) -> bool:
+            if m is exclude:
+                return False
+            if m in KEEP_LANE_MANEUVERS or m is Maneuver.STOP:
+                return True
+            return check_lane_change(scene, m, self.config.gate, self.ego_length_m).safe
+        return self._best(decision, allowed)

@@ -1,0 +1,45 @@
+"""Topic names and QoS of the cormcts_ros nodes (one place, so every node and test agrees).
+
+Names are relative (remappable with ``--ros-args -r old:=new`` and namespaced with
+``-r __ns:=/vehicle``), except ``/diagnostics``, which is global by convention.
+
+QoS per topic (see docs/ros_interface.md):
+
+- perception inputs (ego odometry, objects): sensor-data QoS (best effort, keep last 5,
+  volatile). A best-effort subscriber accepts both reliable and best-effort publishers;
+  only the newest message matters.
+- decisions and values: reliable, keep last 10, volatile (every decision reaches every
+  subscriber that keeps up; late joiners do not get old decisions).
+- diagnostics: reliable, keep last 10 (what diagnostic aggregators expect).
+- markers: reliable, keep last 1 (RViz' default is reliable; only the newest matters).
+- fake perception outcome: reliable, keep last 1, transient local (a late subscriber
+  still gets the latest outcome).
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+EGO_ODOMETRY_TOPIC = "ego/odometry"
+OBJECTS_TOPIC = "perception/objects"
+MANEUVER_TOPIC = "planner/maneuver"
+VALUES_TOPIC = "planner/maneuver_values"
+MARKERS_TOPIC = "planner/markers"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+OUTCOME_TOPIC = "fake_perception/outcome"
+
+SENSOR_QOS: QoSProfile = qos_profile_sensor_data
+DECISION_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+DIAGNOSTICS_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+MARKERS_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+OUTCOME_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)

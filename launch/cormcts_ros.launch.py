@@ -1,0 +1,36 @@
+"""Launch the planner node (and, optionally, the fake perception) on a real ROS 2 install.
+
+    ros2 launch cormcts_ros cormcts_ros.launch.py
+    ros2 launch cormcts_ros cormcts_ros.launch.py profile:=vehicle fake_perception:=false
+    ros2 launch cormcts_ros cormcts_ros.launch.py params_file:=/path/to/planner.yaml
+
+``profile`` picks config/planner.yaml (paper, default) or config/planner_vehicle.yaml;
+``params_file`` overrides it. Needs the ``launch`` and ``launch_ros`` packages (apt), which
+are not on PyPI: the pip-only setup of this repository cannot run this file.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
+
+
+def generate_launch_description() -> LaunchDescription:
+    config_dir = PathJoinSubstitution([FindPackageShare("cormcts_ros"), "config"])
+    profile_file = PythonExpression(["'planner_vehicle.yaml' if '", LaunchConfiguration("profile"),
+                                     "' == 'vehicle' else 'planner.yaml'"])
+    default_params = PathJoinSubstitution([config_dir, profile_file])
+    return LaunchDescription([
+        DeclareLaunchArgument("profile", default_value="paper", description="paper (default) or vehicle"),
+        DeclareLaunchArgument("params_file", default_value=default_params,
+                              description="planner parameters file (overrides profile)"),
+        DeclareLaunchArgument("fake_perception", default_value="true",
+                              description="also start the fake perception (lane_end scenario)"),
+        Node(package="cormcts_ros", executable="planner_node", name="cormcts_planner", output="screen",
+             parameters=[LaunchConfiguration("params_file")]),
+        Node(package="cormcts_ros", executable="fake_perception", name="fake_perception", output="screen",
+             parameters=[PathJoinSubstitution([config_dir, "fake_perception.yaml"])],
+             condition=IfCondition(LaunchConfiguration("fake_perception"))),
+    ])

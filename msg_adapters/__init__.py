@@ -1,0 +1,41 @@
+"""Pure conversions between ROS messages (common_interfaces only) and cormcts_ros core types.
+
+This package is the only place that knows the wire encodings (see docs/ros_interface.md):
+
+- ego: ``nav_msgs/Odometry`` <-> :class:`~cormcts_ros.planner.EgoState`
+  (:func:`odometry_to_ego`, :func:`ego_to_odometry`);
+- tracked objects: ``visualization_msgs/MarkerArray`` of CUBE markers, velocity in
+  ``points[0]`` <-> :class:`~cormcts_ros.planner.Agent` (:func:`encode_objects`,
+  :func:`decode_objects`);
+- decisions: ``std_msgs/String`` maneuver name and a JSON values message
+  (:func:`maneuver_to_msg`, :func:`maneuver_from_msg`, :func:`decision_to_values_msg`,
+  :func:`values_from_msg`); RViz markers (:func:`decision_to_markers`);
+- diagnostics: :func:`status_msg`, :func:`diagnostics_msg`, :func:`status_values`.
+
+No function here spins a node or imports rclpy; every one is unit-tested on messages.
+Malformed input raises :class:`AdapterError`, never anything else.
+"""
+
+from .decision import (
+    MANEUVER_NAMES,
+    VALUES_SCHEMA,
+    decision_to_values_dict,
+    decision_to_values_msg,
+    maneuver_from_msg,
+    maneuver_to_msg,
+    values_from_msg,
+)
+from .diagnostics import Level, diagnostics_msg, status_level, status_msg, status_values
+from .ego import DEFAULT_CHILD_FRAME_ID, ego_to_odometry, odometry_to_ego
+from .errors import AdapterError
+from .markers import decision_to_markers
+from .objects import OBJECTS_NAMESPACE, DecodedObjects, decode_objects, encode_objects
+from .stamps import ns_from_time, time_from_ns
+
+__all__ = [
+    "AdapterError", "DEFAULT_CHILD_FRAME_ID", "DecodedObjects", "Level", "MANEUVER_NAMES", "OBJECTS_NAMESPACE",
+    "VALUES_SCHEMA", "decision_to_markers", "decision_to_values_dict", "decision_to_values_msg",
+    "decode_objects", "diagnostics_msg", "ego_to_odometry", "encode_objects", "maneuver_from_msg",
+    "maneuver_to_msg", "ns_from_time", "odometry_to_ego", "status_level", "status_msg", "status_values",
+    "time_from_ns", "values_from_msg",
+]

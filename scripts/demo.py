@@ -1,0 +1,122 @@
+"""The README demo: planner_node + fake_perception on the paper's lane_end scenario.
+
+Starts both nodes as separate processes with their default configuration (no
+arguments) on a private ROS domain (LOCALHOST discovery), prints every decision with
+its per-maneuver values as it arrives on ``planner/maneuver_values``, and the episode's
+outcome from ``fake_perception/outcome``; stops the nodes and exits when the episode
+ends (exit code 0 on success). Usage: ``python scripts/demo.py [--scenario NAME]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from cormcts_ros import ros_env
+from cormcts_ros.scenario import KPH_PER_MPS, load_scenario
+
+SHORT = {"CHANGE_LANE_LEFT": "left", "CHANGE_LANE_RIGHT": "right", "KEEP_LANE_ACCELERATE": "accel",
+         "KEEP_LANE_SAME_SPEED": "same", "KEEP_LANE_DECELERATE": "decel", "STOP": "stop"}
+EXTRA_TIME_S = 60.0  # [s] allowed beyond the scenario's own duration (start-up, discovery)
+
+
+def _executable(name: str, module: str) -> list[str]:
+    script = Path(sys.executable).parent / name
+    return [str(script)] if script.exists() else [sys.executable, "-m", module]
+
+
+def _decision_line(v: dict[str, Any], t0: float) -> str:
+    ego = v.get("ego") or {}
+    where = (f"s={ego['s_m']:6.1f} m lane {ego['lane']} {ego['speed_mps'] * KPH_PER_MPS:5.1f} km/h"
+             if ego else "ego unknown")
+    values = "  ".join(
+        f"{SHORT[e['maneuver']]}:{'--' if not e['feasible'] else format(e['accumulated_value'], '.2f')}"
+        for e in v["maneuvers"])
+    tag = " FALLBACK" if v["fallback"] else f" {v['nodes']} nodes {v['planning_time_ms']:.1f} ms"
+    return f"t={time.monotonic() - t0:5.1f} s  {where}  -> {v['chosen']:<21}| U: {values} |{tag}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="", help="scenario for both nodes (default: their default, lane_end)")
+    args = parser.parse_args(argv)
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import String
+
+    from cormcts_ros import ros_topics as topics
+
+    duration_s = load_scenario(args.scenario or "lane_end").nominal().duration_s
+    domain_id = ros_env.claim_domain_id()
+    env = ros_env.ros_child_env(domain_id)
+    logs = Path(tempfile.mkdtemp(prefix="cormcts_demo_"))
+    extra = ["--ros-args", "-p", f"scenario:={args.scenario}"] if args.scenario else []
+    processes = []
+    for name, module in (("fake_perception", "cormcts_ros.fake_perception"),
+                         ("planner_node", "cormcts_ros.planner_node")):
+        with open(logs / f"{name}.log", "wb") as log:
+            processes.append(subprocess.Popen(_executable(name, module) + extra, env=env, stdout=log,
+                                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))
+    print(f"demo: planner_node + fake_perception on ROS domain {domain_id} (LOCALHOST), scenario "
+          f"{args.scenario or 'lane_end (default)'}; node logs in {logs}")
+    print("U = accumulated value of each maneuver (paper eq. 3: the largest wins; -- = infeasible)")
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = Node("cormcts_demo", context=context)
+    state: dict[str, Any] = {"outcome": None, "t0": time.monotonic()}
+
+    def on_values(msg: String) -> None:
+        print(_decision_line(json.loads(msg.data), state["t0"]), flush=True)
+
+    def on_outcome(msg: String) -> None:
+        state["outcome"] = json.loads(msg.data)
+
+    node.create_subscription(String, topics.VALUES_TOPIC, on_values, topics.DECISION_QOS)
+    node.create_subscription(String, topics.OUTCOME_TOPIC, on_outcome, topics.OUTCOME_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    deadline = time.monotonic() + duration_s + EXTRA_TIME_S
+    outcome: dict[str, Any] | None = None
+    try:
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+            outcome = state["outcome"]
+            if outcome and outcome["status"] != "running":
+                break
+            if any(p.poll() is not None for p in processes):
+                print("demo: a node exited early; see its log", file=sys.stderr)
+                break
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for process in processes:
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        for process in processes:
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    if not outcome or outcome["status"] == "running":
+        print(f"demo: no outcome before the deadline; node logs in {logs}", file=sys.stderr)
+        return 1
+    for event in outcome["events"]:
+        print(f"event: {event}")
+    print(f"OUTCOME ({outcome['scenario']}): {outcome['status'].upper()} - {outcome['message']} "
+          f"(simulated t={outcome['t_s']:.1f} s, {outcome['lane_changes']} lane changes)")
+    return 0 if outcome["status"] == "success" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""ament_python package cormcts_ros (also pip-installable: ``pip install -e .[test]``).
+
+ROS itself (rclpy, the message packages) is not in install_requires: on a real ROS
+install it comes from apt (package.xml), here from the PyPI wheels in
+requirements-ros.txt. Exact versions of everything live in constraints.txt.
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "cormcts_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="COR-MCTS tactical maneuver planner for ROS 2 Jazzy",
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "msg_adapters", "msg_adapters.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        (f"share/{PACKAGE}/config/scenarios", sorted(glob("config/scenarios/*.yaml"))),
+        (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
+    ],
+    python_requires=">=3.11",
+    install_requires=[
+        "numpy>=2.0,<2.6",
+        "PyYAML>=6.0,<7",
+    ],
+    extras_require={
+        "test": ["pytest>=9.0,<10", "hypothesis>=6.170,<7", "pytest-timeout>=2.4,<3"],
+        "eval": ["matplotlib>=3.11,<4", "tqdm>=4.70,<5"],
+        "sumo": ["eclipse-sumo==1.28.0", "libsumo==1.28.0", "sumolib==1.28.0"],
+        "bag": ["rosbags>=0.11,<0.12", "mcap-ros2-support>=0.6,<0.7"],
+    },
+    zip_safe=True,
+    maintainer="cormcts_ros maintainers",
+    maintainer_email="maintainers@cormcts-ros.example.org",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "planner_node = cormcts_ros.planner_node:main",
+            "fake_perception = cormcts_ros.fake_perception:main",
+            "cormcts_bench = cormcts_ros.bench:main",
+            "cormcts_bench_ros = cormcts_ros.bench_ros:main",
+            "cormcts_eval = cormcts_ros.eval:main",
+            "cormcts_sumo_eval = cormcts_ros.sumo_eval:main",
+            "sumo_bridge = cormcts_ros.sumo_bridge:main",
+        ],
+    },
+)

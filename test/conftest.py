@@ -1,0 +1,58 @@
+"""Shared test setup: LOCALHOST discovery and a private ROS domain for every test process.
+
+Runs before any test module imports rclpy, so every context created in a test, and
+every child process started with :func:`ros_support.child_env`, uses
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` that no other
+process on the machine holds (see :mod:`cormcts_ros.ros_env`; pytest-xdist workers
+each claim their own).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:  # running from a source tree without installing
+    sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from cormcts_ros import ros_env  # noqa: E402 - after the path set-up
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = ros_env.DISCOVERY_RANGE
+os.environ["ROS_DOMAIN_ID"] = str(ros_env.claim_domain_id())
+os.environ["AMENT_PREFIX_PATH"] = ros_env.ament_prefixes()
+os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+
+
+@pytest.fixture
+def ros_domain() -> Iterator[int]:
+    """A domain id of its own for one test's child processes (released afterwards)."""
+    domain_id = ros_env.claim_domain_id()
+    try:
+        yield domain_id
+    finally:
+        ros_env.release_domain_id(domain_id)
+
+
+@pytest.fixture
+def ros_context(request: pytest.FixtureRequest) -> Iterator[object]:
+    """A private, initialised rclpy Context; ``@pytest.mark.ros_args([...])`` passes ROS args."""
+    import rclpy
+
+    marker = request.node.get_closest_marker("ros_args")
+    args = ["--ros-args", *marker.args[0]] if marker else []
+    context = rclpy.Context()
+    rclpy.init(context=context, args=args)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "ros_args(args): ROS arguments for the ros_context fixture")

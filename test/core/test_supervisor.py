@@ -1,0 +1,139 @@
+"""Safety gate (RSS), lane-change commitment / abort, hold, hysteresis, stuck recovery."""
+
+import math
+
+import pytest
+
+from cormcts_ros.planner import Agent, EgoState, Lane, Maneuver, PlannerConfig, Road, Scene, make_planner
+from cormcts_ros.planner.decision import Decision, ManeuverValue
+from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
+from cormcts_ros.planner.mcts import tree_to_dict
+from cormcts_ros.planner.safety_gate import SafetyGateConfig, check_lane_change, rss_safe_distance_m
+from cormcts_ros.planner.supervisor import SupervisorConfig, TacticalSupervisor
+from helpers import lead, nominal_scene, scene, two_lane_road
+
+GATE = SafetyGateConfig()
+
+
+def test_rss_distance_hand_case():
+    # rear 10 m/s, front 10 m/s: 10*0.5 + 0.5*1.5*0.25 + (10.75)^2/6 - 100/12 + 2
+    expected = 5.0 + 0.1875 + 10.75 ** 2 / 6.0 - 100.0 / 12.0 + 2.0
+    assert rss_safe_distance_m(10.0, 10.0, GATE) == pytest.approx(expected)
+    assert rss_safe_distance_m(0.0, 30.0, GATE) == pytest.approx(2.0)  # never below the minimum gap
+
+
+def test_gate_checks_leader_and_follower_in_the_target_lane():
+    left = two_lane_road().lane_center_d_m(1)
+    ok = scene([Agent(2, 80.0, left, 10.0), Agent(3, -60.0, left, 5.0)], ego_speed_mps=8.0)
+    assert check_lane_change(ok, Maneuver.CHANGE_LANE_LEFT, GATE, 4.5).safe
+    close_follower = scene([Agent(3, -8.0, left, 12.0)], ego_speed_mps=8.0)
+    result = check_lane_change(close_follower, Maneuver.CHANGE_LANE_LEFT, GATE, 4.5)
+    assert not result.safe and "follower 3" in result.reason
+    assert result.follower_gap_m == pytest.approx(8.0 - 4.5)
+    close_leader = scene([Agent(2, 10.0, left, 2.0)], ego_speed_mps=8.0)
+    assert "leader 2" in check_lane_change(close_leader, Maneuver.CHANGE_LANE_LEFT, GATE, 4.5).reason
+    assert not check_lane_change(scene(), Maneuver.CHANGE_LANE_RIGHT, GATE, 4.5).safe  # no such lane
+
+
+def fake_decision(chosen, means=None, feasible=None):
+    means = means or {}
+    feasible = feasible if feasible is not None else set(ALL_MANEUVERS) - {Maneuver.CHANGE_LANE_RIGHT}
+    values = tuple(ManeuverValue(m, m in feasible, means.get(m, 0.5), means.get(m, 0.5), means.get(m, 0.5) * 5,
+                                 5 if m in feasible else 0) for m in ALL_MANEUVERS)
+    return Decision(chosen, values, "test", 50, 3, 49, 0.001, (chosen,), "node_budget", 5.0)
+
+
+def ego_scene(d_m, agents=(), speed=8.0):
+    return Scene.build(EgoState(0.0, d_m, speed), list(agents), two_lane_road())
+
+
+def test_unsafe_lane_change_is_replaced_by_the_best_safe_maneuver():
+    sup = TacticalSupervisor()
+    left = two_lane_road().lane_center_d_m(1)
+    sc = ego_scene(0.0, [Agent(3, -6.0, left, 12.0)])
+    means = {Maneuver.CHANGE_LANE_LEFT: 0.8, Maneuver.KEEP_LANE_SAME_SPEED: 0.6, Maneuver.KEEP_LANE_DECELERATE: 0.55}
+    out = sup.step(sc, fake_decision(Maneuver.CHANGE_LANE_LEFT, means), 0.0)
+    assert out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED and out.rule == "gate"
+    assert "follower 3" in out.reason and not out.gate.safe
+
+
+def test_lane_change_is_committed_then_held_back():
+    sup = TacticalSupervisor(SupervisorConfig(lane_change_hold_s=3.0))
+    means = {Maneuver.CHANGE_LANE_LEFT: 0.8}
+    out = sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, means), 0.0)
+    assert out.maneuver is Maneuver.CHANGE_LANE_LEFT and out.rule == "planner"
+    # mid-change the planner flips to keep lane: the change is committed
+    out = sup.step(ego_scene(1.0), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 1.0)
+    assert out.maneuver is Maneuver.CHANGE_LANE_LEFT and out.rule == "commit" and out.lane_change_active
+    # arrived in the left lane at t = 3 s: done; a new change at t = 4 s is held back
+    sup.step(ego_scene(3.5), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 3.0)
+    assert not sup.lane_change_active
+    out = sup.step(ego_scene(3.5), fake_decision(Maneuver.CHANGE_LANE_RIGHT,
+                                                 feasible=set(ALL_MANEUVERS)), 4.0)
+    assert out.maneuver is not Maneuver.CHANGE_LANE_RIGHT and out.rule == "hold"
+    out = sup.step(ego_scene(3.5), fake_decision(Maneuver.CHANGE_LANE_RIGHT, feasible=set(ALL_MANEUVERS)), 6.5)
+    assert out.maneuver is Maneuver.CHANGE_LANE_RIGHT
+
+
+def test_running_lane_change_is_aborted_when_the_gap_closes_before_the_boundary():
+    sup = TacticalSupervisor()
+    sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
+    left = two_lane_road().lane_center_d_m(1)
+    fast_follower = Agent(9, -5.0, left, 15.0)
+    out = sup.step(ego_scene(0.8, [fast_follower]), fake_decision(Maneuver.CHANGE_LANE_LEFT), 0.5)
+    assert out.maneuver is Maneuver.CHANGE_LANE_RIGHT and out.rule == "abort" and "follower 9" in out.reason
+    out = sup.step(ego_scene(0.5, [fast_follower]), fake_decision(Maneuver.CHANGE_LANE_LEFT), 1.0)
+    assert out.maneuver is Maneuver.CHANGE_LANE_RIGHT  # keeps returning until back in its lane
+    out = sup.step(ego_scene(0.05, [fast_follower]), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 1.5)
+    assert not sup.lane_change_active
+
+
+def test_past_the_boundary_a_lane_change_is_completed_not_aborted():
+    sup = TacticalSupervisor()
+    sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
+    left = two_lane_road().lane_center_d_m(1)
+    out = sup.step(ego_scene(2.5, [Agent(9, -5.0, left, 15.0)]), fake_decision(Maneuver.CHANGE_LANE_LEFT), 1.5)
+    assert out.maneuver is Maneuver.CHANGE_LANE_LEFT and out.rule == "commit"
+
+
+def test_hysteresis_keeps_the_previous_maneuver_on_small_differences():
+    sup = TacticalSupervisor(SupervisorConfig(hysteresis=0.02))
+    sup.step(ego_scene(0.0), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.0)
+    slight = {Maneuver.KEEP_LANE_ACCELERATE: 0.51, Maneuver.KEEP_LANE_SAME_SPEED: 0.5}
+    out = sup.step(ego_scene(0.0), fake_decision(Maneuver.KEEP_LANE_ACCELERATE, slight), 0.1)
+    assert out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED and out.rule == "hysteresis"
+    clear = {Maneuver.KEEP_LANE_ACCELERATE: 0.6, Maneuver.KEEP_LANE_SAME_SPEED: 0.5}
+    out = sup.step(ego_scene(0.0), fake_decision(Maneuver.KEEP_LANE_ACCELERATE, clear), 0.2)
+    assert out.maneuver is Maneuver.KEEP_LANE_ACCELERATE and out.rule == "planner"
+
+
+def test_stuck_at_a_lane_end_recovers_into_a_safe_gap():
+    road = Road((Lane(), Lane(end_s_m=15.0)))
+    sup = TacticalSupervisor(SupervisorConfig(stuck_time_s=5.0))
+    stopped = Scene.build(EgoState(0.0, road.lane_center_d_m(1), 0.0), [], road)
+    out = sup.step(stopped, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 0.0)
+    assert out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED and not out.stuck
+    out = sup.step(stopped, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 5.5)
+    assert out.stuck and out.rule == "recovery" and out.maneuver is Maneuver.CHANGE_LANE_RIGHT
+    blocked = Scene.build(EgoState(0.0, road.lane_center_d_m(1), 0.0), [Agent(4, 1.0, 0.0, 0.0)], road)
+    sup2 = TacticalSupervisor(SupervisorConfig(stuck_time_s=0.0))
+    out = sup2.step(blocked, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 0.0)
+    assert out.stuck and out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED  # no safe gap: wait
+
+
+def test_no_lane_change_close_to_the_stop_line():
+    sc = nominal_scene("intersection_left_turn")
+    near = Scene.build(EgoState(90.0, sc.ego.d_m, 5.0), [], sc.road, sc.mission)
+    decision = make_planner("cor_mcts").plan(near)
+    assert not decision.value_of(Maneuver.CHANGE_LANE_RIGHT).feasible
+
+
+def test_tree_dump_is_plain_data():
+    planner = make_planner("cor_mcts", PlannerConfig())
+    planner.plan(scene([lead()]))
+    tree = tree_to_dict(planner.last_root)
+    import json
+    text = json.dumps(tree)
+    assert tree["maneuver"] == "ROOT" and tree["children"]
+    count = text.count('"maneuver"')
+    assert count == 50 - (len([1 for _ in []]))  or count <= 50

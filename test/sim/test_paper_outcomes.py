@@ -1,0 +1,53 @@
+"""The paper's qualitative result, closed loop on the nominal scenarios (Fig. 5c/d).
+
+Scenario 1 (lane_end): the fixed-horizon COR-MP overtakes and gets stuck in the ending
+left lane; COR-MCTS keeps its lane and drives on. Scenario 2 (exit): COR-MP overtakes and
+misses the exit; COR-MCTS keeps its lane and takes the exit. Deterministic: nominal
+instances, the planners' fixed seeds, node budget (not the wall-clock deadline) binding.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from cormcts_ros.planner import Maneuver
+from cormcts_ros.scenario import load_scenario
+from cormcts_ros.sim import EpisodeOutcome, EpisodeRun, make_eval_planner, run_episode
+
+LEFT_LANE_D_M = 3.5
+KEPT_LANE_MAX_D_M = 0.5  # [m] never moved more than this toward the left lane
+
+
+def closed_loop(scenario: str, planner: str) -> EpisodeRun:
+    return run_episode(load_scenario(scenario).nominal(), make_eval_planner(planner))
+
+
+def describe(run: EpisodeRun) -> str:
+    """The decision stream and path, for the failure message (what the planner did)."""
+    lines = [f"{run.planner} on {run.instance.name}: {run.outcome.value} after {run.duration_s:.1f} s"]
+    last = None
+    tr = run.trace
+    for plan in run.plans:
+        if plan.maneuver != last:
+            k = min(int(round(plan.time_s / 0.1)), len(tr.s_m) - 1)
+            lines.append(f"  t={plan.time_s:5.1f}s s={tr.s_m[k]:6.1f} d={tr.d_m[k]:4.2f} v={tr.speed_mps[k]:5.2f} "
+                         f"-> {Maneuver(plan.maneuver).name}")
+            last = plan.maneuver
+    return "\n".join(lines)
+
+
+@pytest.mark.parametrize("scenario,failure", [("lane_end", EpisodeOutcome.STUCK),
+                                              ("exit", EpisodeOutcome.MISSED_EXIT)])
+def test_cor_mp_overtakes_and_fails(scenario: str, failure: EpisodeOutcome) -> None:
+    run = closed_loop(scenario, "cor_mp")
+    assert run.lane_changes >= 1 and max(run.trace.d_m) >= LEFT_LANE_D_M - 1e-6, describe(run)
+    assert run.outcome is failure, describe(run)
+    assert run.instance.road.lane_at_d(run.trace.d_m[-1]) == 1, describe(run)  # it ended in the left lane
+
+
+@pytest.mark.parametrize("scenario,success", [("lane_end", EpisodeOutcome.GOAL_REACHED),
+                                              ("exit", EpisodeOutcome.EXIT_TAKEN)])
+def test_cor_mcts_keeps_its_lane_and_succeeds(scenario: str, success: EpisodeOutcome) -> None:
+    run = closed_loop(scenario, "cor_mcts")
+    assert run.outcome is success, describe(run)
+    assert run.lane_changes == 0 and max(run.trace.d_m) <= KEPT_LANE_MAX_D_M, describe(run)

@@ -1,0 +1,55 @@
+"""The sumo_eval command: options, parallel workers, results.json rows and results.md."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from sumo_support import require_sumo
+
+require_sumo()
+pytestmark = pytest.mark.sumo
+
+from cormcts_ros import sumo_eval  # noqa: E402
+
+ROW_KEYS = {"scenario", "planner", "nominal", "episodes", "success_rate", "collisions", "stuck", "missed",
+            "teleports", "mean_speed_mps", "plan_time_median_ms"}
+
+
+def _rows(out) -> dict[tuple[str, str], dict]:
+    rows = json.loads((out / "results.json").read_text())
+    return {(r["scenario"], r["planner"]): r for r in rows}
+
+
+def test_family_sweep_in_two_worker_processes(tmp_path) -> None:
+    out = tmp_path / "sweep"
+    code = sumo_eval.main(["--scenarios", "lane_end,exit", "--planners", "scripted_keep_lane,scripted_always_left",
+                           "--episodes", "2", "--seed", "40", "--out", str(out), "--jobs", "2", "--quiet"])
+    assert code == 0
+    rows = _rows(out)
+    assert set(rows) == {(s, p) for s in ("lane_end", "exit") for p in ("scripted_keep_lane", "scripted_always_left")}
+    for row in rows.values():
+        assert ROW_KEYS <= set(row) and row["episodes"] == 2 and row["nominal"] is False and row["errors"] == 0
+    assert rows[("lane_end", "scripted_keep_lane")]["success_rate"] == 1.0
+    assert rows[("exit", "scripted_keep_lane")]["success_rate"] == 1.0
+    assert rows[("exit", "scripted_always_left")]["missed"] == 2
+    episodes = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert sorted(e["seed"] for e in episodes if e["scenario"] == "exit" and e["planner"] == "scripted_keep_lane") \
+        == [40, 41]
+    md = (out / "results.md").read_text()
+    assert "| lane_end | scripted_keep_lane | 2 | 100.0 % |" in md and "--episodes 2" in md
+
+
+def test_nominal_runs_one_deterministic_episode(tmp_path) -> None:
+    out = tmp_path / "nominal"
+    assert sumo_eval.main(["--scenarios", "lane_end", "--planners", "scripted_always_left", "--episodes", "5",
+                           "--nominal", "--out", str(out), "--jobs", "1", "--quiet"]) == 0
+    row = _rows(out)[("lane_end", "scripted_always_left")]
+    assert row["nominal"] is True and row["episodes"] == 1 and row["stuck"] == 1 and row["success_rate"] == 0.0
+
+
+def test_unknown_names_are_rejected(tmp_path, capsys) -> None:
+    assert sumo_eval.main(["--planners", "banana", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "unknown 'banana'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        sumo_eval.main(["--episodes", "0"])
