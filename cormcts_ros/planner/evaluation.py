@@ -91,7 +91,8 @@ class StepEvaluator:
         m = config.maneuver
         self.dt_s = m.sample_dt_s
         self.agents = select_agents(scene.agents, scene.ego, config.prediction)
-        self.forecast = AgentForecast(self.agents, self.road, config.prediction, self.dt_s)
+        self.forecast = AgentForecast(self.agents, self.road, config.prediction, self.dt_s, scene.ego,
+                                      config.vehicle.length_m)
         ego_len, ego_w = config.vehicle.length_m, config.vehicle.width_m
         self.ego_half_length_m = 0.5 * ego_len
         self.half_length_sum_m = 0.5 * (self.agents.length_m + ego_len)
@@ -279,9 +280,13 @@ class StepEvaluator:
         ds = s_a - s_e[:, None]
         dd = np.abs(agent_d - d_e[:, None])
         gap = np.abs(ds) - half_length_sum
-        if bool(np.any((gap < 0.0) & (dd < half_width_sum))):
+        # a vehicle behind the ego in the lane it starts from is responsible for its gap
+        start_s, _ = self.forecast.window(state.sample, state.sample)
+        follower = (start_s[0, columns] < state.s_m) & (np.abs(agent_d - state.d_m) < corridor)
+        overlap = (gap < 0.0) & (dd < half_width_sum) & ~follower
+        if bool(np.any(overlap)):
             return 0.0, math.inf, True
-        in_corridor = dd < corridor
+        in_corridor = (dd < corridor) & ~follower
         ahead = in_corridor & (ds > 0.0)
         need_front = pc.safety_min_gap_m + v_e * pc.safety_time_headway_s
         closing = np.maximum(v_e[:, None] - v_a, 1e-6)  # [m/s] ego closing on agents ahead

@@ -56,37 +56,54 @@ class AgentForecast:
     Arrays have shape (samples + 1, agents); row 0 is the current state.
     """
 
-    def __init__(self, agents: AgentArrays, road: Road, config: PredictionConfig, dt_s: float) -> None:
+    def __init__(self, agents: AgentArrays, road: Road, config: PredictionConfig, dt_s: float,
+                 ego: EgoState | None = None, ego_length_m: float = 4.5) -> None:
         self.agents = agents
         self.dt_s = dt_s
         self._config = config
         n = len(agents)
+        # With IDM, agents behind the ego in its lane follow the ego, assumed to keep its
+        # current speed (a path-independent stand-in, so the forecast stays shared by all
+        # nodes): otherwise they would be predicted to drive through it. The ego is the
+        # extra last column of the internal arrays; ``window`` returns the agents only.
+        with_ego = ego is not None and config.model == "idm" and n > 0
+        columns = n + 1 if with_ego else n
+        self._n = n
         self._filled = 0  # predicted samples after the current state
-        self._s = np.empty((INITIAL_CAPACITY, n))
-        self._v = np.empty((INITIAL_CAPACITY, n))
-        self._s[0] = agents.s_m
-        self._v[0] = agents.speed_mps
+        self._s = np.empty((INITIAL_CAPACITY, columns))
+        self._v = np.empty((INITIAL_CAPACITY, columns))
+        self._s[0, :n] = agents.s_m
+        self._v[0, :n] = agents.speed_mps
         self.d_m = agents.d_m.copy()  # agents keep their lateral position
         self.half_length_m = 0.5 * agents.length_m
         self.half_width_m = 0.5 * agents.width_m
-        leader = self._leaders(road) if config.model == "idm" else np.full(n, -1)
+        all_s, all_d, all_half_length = agents.s_m, agents.d_m, self.half_length_m
+        if with_ego:
+            assert ego is not None
+            self._s[0, n], self._v[0, n] = ego.s_m, max(ego.speed_mps, 0.0)
+            all_s, all_d = np.append(agents.s_m, ego.s_m), np.append(agents.d_m, ego.d_m)
+            all_half_length = np.append(self.half_length_m, 0.5 * ego_length_m)
+        leader = self._leaders(road, all_s, all_d) if config.model == "idm" else np.full(columns, -1)
+        if with_ego:
+            leader[n] = -1  # the stand-in ego itself moves at constant speed
         # Only followers need integrating: an agent without a leader stays at its desired
         # speed (= its current speed), i.e. moves at constant velocity.
         self._followers = np.flatnonzero(leader >= 0)
         self._follower_leaders = leader[self._followers]
-        self._follower_half_gap_m = self.half_length_m[self._followers] + self.half_length_m[self._follower_leaders]
+        self._follower_half_gap_m = all_half_length[self._followers] + all_half_length[self._follower_leaders]
         self._follower_desired_mps = np.maximum(
-            agents.speed_mps[self._followers] * config.idm_desired_speed_factor, 0.1)
+            self._v[0, self._followers] * config.idm_desired_speed_factor, 0.1)
         self._sqrt_ab = 2.0 * np.sqrt(config.idm_max_accel_mps2 * config.idm_comfort_decel_mps2)
 
-    def _leaders(self, road: Road) -> np.ndarray:
-        """Index of the nearest agent ahead in the same lane, -1 if none."""
-        n = len(self.agents)
+    @staticmethod
+    def _leaders(road: Road, s_m: np.ndarray, d_m: np.ndarray) -> np.ndarray:
+        """Index of the nearest vehicle ahead in the same lane, -1 if none."""
+        n = len(s_m)
         leader = np.full(n, -1, dtype=np.int64)
         if n < 2:
             return leader
-        lanes = road.lane_index_array(self.agents.d_m)
-        order = np.lexsort((self.agents.s_m, lanes))
+        lanes = road.lane_index_array(d_m)
+        order = np.lexsort((s_m, lanes))
         same_lane_next = lanes[order][1:] == lanes[order][:-1]
         leader[order[:-1][same_lane_next]] = order[1:][same_lane_next]
         return leader
@@ -104,7 +121,7 @@ class AgentForecast:
         if samples + 1 > self._s.shape[0]:
             capacity = max(samples + 1, 2 * self._s.shape[0])
             for name in ("_s", "_v"):
-                grown = np.empty((capacity, self._s.shape[1]))
+                grown = np.empty((capacity, getattr(self, name).shape[1]))
                 grown[: self._filled + 1] = getattr(self, name)[: self._filled + 1]
                 setattr(self, name, grown)
         dt = self.dt_s
@@ -137,4 +154,4 @@ class AgentForecast:
     def window(self, first: int, last: int) -> tuple[np.ndarray, np.ndarray]:
         """(s, v) for samples ``first..last`` inclusive, shape (last - first + 1, agents)."""
         self.ensure(last)
-        return self._s[first: last + 1], self._v[first: last + 1]
+        return self._s[first: last + 1, : self._n], self._v[first: last + 1, : self._n]
