@@ -1,24 +1,27 @@
 """COR-MCTS: the anytime Monte Carlo tree search of the paper (section Method).
 
 Node n = <v, m, U, UCB>: immediate profit v of the state (COR-MP), visits m, accumulated
-profit U, and UCB(n) = U/m + c sqrt(ln M / m), M the parent's visits.
+profit U, and UCB(n) = U/m + c sqrt(ln M / m), c = sqrt(2), M the parent's visits (with
+``normalize_ucb``, U/m is first rescaled to [0, 1] over the tree's value range).
 
-One iteration adds exactly one node:
+An iteration:
 
 1. Selection: from the root, descend by UCB through fully expanded nodes to a node that
-   still has untried maneuvers. Subtrees with nothing left to expand are *closed* and
-   skipped, so no iteration is wasted.
+   still has untried maneuvers. With pruning, subtrees with nothing left to expand are
+   *closed* and skipped.
 2. Expansion: draw one untried maneuver, uniformly, except that after a lane change
    keep-lane maneuvers get weight ``keep_lane_bias`` (the paper "slightly favours" them).
 3. Simulation: predict the ego under the maneuver and the agents over one step, score
    the reached state with COR-MP: v in [0, 1] (0 for collisions, off road, failed mission).
-4. Backpropagation: U(n) <- U(n) + gamma^t v along the path, t = distance from the new
-   leaf (t = 0 at the leaf); m(n) <- m(n) + 1.
+4. Backpropagation, ``backup``: "paper" is eq. 2, U(n) <- U(n) + gamma^t v with t the
+   distance from the new leaf; "horizon_return" (default) adds to each node the
+   normalised discounted return of the path below it; "max_return" keeps U/m equal to the
+   best path's value. m(n) <- m(n) + 1 in all three (docs/planner.md).
 
-It stops when the tree holds ``node_budget`` nodes (root included), when the wall-clock
-deadline has passed (checked before every expansion, so it overshoots by at most one
-expansion), or when nothing is left to expand. The decision is the root child with the
-largest U (paper, eq. 3) or, as an option, the largest U/m.
+It stops when the tree holds ``node_budget`` nodes (root included; pruned nodes count),
+when the wall-clock deadline has passed (checked before every expansion, so it overshoots
+by at most one expansion), or when nothing is left to expand. The decision is the root
+child with the largest U (paper, eq. 3) or, as an option, the largest U/m.
 
 Terminal states (collision, off road, mission failed or done) are never expanded (paper).
 Pruning (the paper measures with and without, without defining it; our reading): with
