@@ -158,6 +158,7 @@ class ProfitConfig:
     safety_min_gap_m: float = 2.0  # [m] bumper-to-bumper gap always required
     safety_time_headway_s: float = 1.0  # [s] gap per speed required to a leader
     rear_time_headway_s: float = 0.5  # [s] gap per speed a follower needs after a lane change
+    cut_in_safe_decel_mps2: float = 2.0  # [m/s^2] braking a cut-in may ask of the new follower
     safety_ttc_ref_s: float = 4.0  # [s] time-to-collision at and above which closing in is safe
     lateral_margin_m: float = 0.3  # [m] added to half widths to decide "same corridor"
     # speed / efficiency
@@ -181,7 +182,7 @@ class ProfitConfig:
     def __post_init__(self) -> None:
         _require(math.isfinite(self.loss_aversion) and self.loss_aversion >= 1.0,
                  "profit.loss_aversion", f"must be >= 1 (losses weigh at least as much as gains), got {self.loss_aversion!r}")
-        for name in ("safety_time_headway_s", "safety_ttc_ref_s", "speed_lookahead_m", "comfort_long_accel_ref_mps2",
+        for name in ("safety_time_headway_s", "safety_ttc_ref_s", "cut_in_safe_decel_mps2", "speed_lookahead_m", "comfort_long_accel_ref_mps2",
                      "comfort_lat_accel_ref_mps2", "objective_margin_m", "objective_min_speed_mps",
                      "apriori_lookahead_m", "energy_ref_power_w_per_kg"):
             _positive(getattr(self, name), f"profit.{name}")
