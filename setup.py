@@ -33,6 +33,7 @@ setup(
         "eval": ["matplotlib>=3.11,<4", "tqdm>=4.70,<5"],
         "sumo": ["eclipse-sumo==1.28.0", "libsumo==1.28.0", "sumolib==1.28.0"],
         "bag": ["rosbags>=0.11,<0.12", "mcap-ros2-support>=0.6,<0.7"],
+        "fast": ["numba==0.68.1"],  # compiled hot-path kernel; pure numpy without it
     },
     zip_safe=True,
     maintainer="cormcts_ros maintainers",
@@ -47,6 +48,8 @@ setup(
             "cormcts_eval = cormcts_ros.eval:main",
             "cormcts_sumo_eval = cormcts_ros.sumo_eval:main",
             "sumo_bridge = cormcts_ros.sumo_bridge:main",
+            "cormcts_bag = cormcts_ros.bag_tools:main",
+            "cormcts_soak_ros = cormcts_ros.soak_ros:main",
         ],
     },
 )

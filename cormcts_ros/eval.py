@@ -5,9 +5,10 @@
 
 Runs the nominal case of every scenario once per planner and, unless ``--nominal``,
 ``--episodes`` randomised instances of each scenario's family (the same seeds for all
-planners), in parallel over processes. Writes to ``--out``: ``results.json`` (one row per
-scenario x planner x nominal/family), ``results.md``, ``episodes.jsonl`` (one line per
-episode), ``trajectories/`` (the nominal episodes) and ``plots/`` (paths as the paper's
+planners), in parallel over processes. With ``--supervisor`` every planner's decisions go
+through the core's TacticalSupervisor before the controller executes them. Writes to
+``--out``: ``results.json`` (one row per scenario x planner x nominal/family),
+``results.md``, ``episodes.jsonl`` (one line per episode), ``trajectories/`` (the nominal episodes) and ``plots/`` (paths as the paper's
 Fig. 5c/d, planning-time violins as Fig. 5e). See docs/evaluation.md.
 """
 
@@ -55,6 +56,7 @@ class Task:
     replan_rate_hz: float
     time_budget_s: float | None
     keep_trace: bool
+    supervisor: bool = False
 
 
 def episode_seed(base_seed: int, scenario: str, episode: int) -> int:
@@ -76,7 +78,8 @@ def run_task(task: Task) -> tuple[dict[str, Any], dict[str, Any] | None]:
     instance = scenario.nominal() if task.nominal else sample_instance(scenario, int(task.seed or 0))
     planner = make_eval_planner(task.planner, config_from_dict(PlannerConfig, task.planner_config))
     world_config = config_from_dict(WorldConfig, task.world_config)
-    run = run_episode(instance, planner, EpisodeConfig(task.replan_rate_hz, task.time_budget_s), world_config)
+    episode = EpisodeConfig(task.replan_rate_hz, task.time_budget_s, supervisor=task.supervisor)
+    run = run_episode(instance, planner, episode, world_config)
     record = episode_record(run, world_config.dt_s, task.nominal, task.episode)
     record["scenario"] = task.scenario
     return record, (_trace_payload(run) if task.keep_trace else None)
@@ -85,8 +88,10 @@ def run_task(task: Task) -> tuple[dict[str, Any], dict[str, Any] | None]:
 def _trace_payload(run: EpisodeRun) -> dict[str, Any]:
     return {"scenario": run.instance.name, "planner": run.planner, "outcome": run.outcome.value,
             "trace": run.trace.as_dict(),
-            "plans": [{"time_s": p.time_s, "maneuver": p.maneuver, "elapsed_ms": round(p.elapsed_ms, 3),
-                       "nodes": p.nodes, "depth": p.depth} for p in run.plans]}
+            "supervisor": run.supervised,
+            "plans": [{"time_s": p.time_s, "maneuver": p.maneuver, "planner_maneuver": p.planner_maneuver,
+                       "rule": p.rule, "elapsed_ms": round(p.elapsed_ms, 3), "nodes": p.nodes, "depth": p.depth}
+                      for p in run.plans]}
 
 
 def run_tasks(tasks: Sequence[Task], jobs: int, progress: bool) -> Iterator[tuple[dict[str, Any], dict | None]]:
@@ -133,6 +138,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--node-budget", type=int, default=None, help="COR-MCTS node budget (paper: 50)")
     parser.add_argument("--planner-config", default=None, help="YAML file with PlannerConfig overrides")
     parser.add_argument("--world-config", default=None, help="YAML file with WorldConfig overrides")
+    parser.add_argument("--supervisor", action="store_true",
+                        help="run every planner through the TacticalSupervisor (commitment, gate, hold, "
+                             "hysteresis, recovery)")
     parser.add_argument("--no-plots", action="store_true", help="do not render the PNG plots")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
@@ -168,13 +176,13 @@ def build_tasks(args: argparse.Namespace, scenarios: Sequence[Scenario], planner
     for scenario in scenarios:
         for planner in planners:
             tasks.append(Task(scenario.source, scenario.name, planner, True, 0, None, pc, wc, args.rate_hz,
-                              args.time_budget_s, True))
+                              args.time_budget_s, True, args.supervisor))
             if args.nominal:
                 continue
             for k in range(args.episodes):
                 tasks.append(Task(scenario.source, scenario.name, planner, False, k,
                                   episode_seed(args.seed, scenario.name, k), pc, wc, args.rate_hz,
-                                  args.time_budget_s, False))
+                                  args.time_budget_s, False, args.supervisor))
     return tasks
 
 
@@ -275,6 +283,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append(f"--time-budget-s {args.time_budget_s:g}")
     if args.node_budget is not None:
         parts.append(f"--node-budget {args.node_budget}")
+    if args.supervisor:
+        parts.append("--supervisor")
     return " ".join(parts)
 
 

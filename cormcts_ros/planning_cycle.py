@@ -132,6 +132,7 @@ class CycleResult:
     problems: tuple[str, ...]
     plan_error: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    scene: Scene | None = None  # the scene the planner planned on (None: input fallback / planner raised)
 
 
 def run_cycle(snapshot: InputSnapshot, road: RoadSettings, settings: PlanningSettings, planner: Planner,
@@ -152,7 +153,7 @@ def run_cycle(snapshot: InputSnapshot, road: RoadSettings, settings: PlanningSet
         return CycleResult(fallback_decision(settings, assessment.ego, error), assessment, Level.ERROR,
                            assessment.problems + (error,), plan_error=error)
     level, problems = cycle_level(decision, assessment, settings)
-    return CycleResult(decision, assessment, level, problems)
+    return CycleResult(decision, assessment, level, problems, scene=scene)
 
 
 def cycle_level(decision: Decision, assessment: InputAssessment, settings: PlanningSettings) -> tuple[Level, tuple[str, ...]]:

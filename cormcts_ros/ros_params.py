@@ -15,7 +15,11 @@ Parameter groups (docs/ros_interface.md lists them all):
   non-empty the road and mission come from it), otherwise ``road.*`` and ``mission.*``;
   ``road_frame.*`` places the straight road in the world frame;
 - core: ``core.<section>.<field>``, generated from the core's config dataclasses
-  (``core.search.node_budget``, ``core.profit.weights.safety``...), validated by the core.
+  (``core.search.node_budget``, ``core.profit.weights.safety``...), validated by the core;
+- supervisor (runtime-changeable): ``supervisor.enabled`` and ``supervisor.<field>`` /
+  ``supervisor.gate.<field>``, generated from the core's ``SupervisorConfig`` and
+  ``SafetyGateConfig`` (commitment, hold time, hysteresis, stuck recovery, RSS gate);
+- debug (runtime-changeable): ``debug.dump_tree``, ``debug.tree_max_depth``.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import typing
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
+from cormcts_ros.planner.supervisor import SupervisorConfig
 from cormcts_ros.planner import (
     PLANNER_NAMES,
     ConfigError,
@@ -49,6 +54,16 @@ class ParamsError(ConfigError):
 
 
 CORE_PREFIX = "core."
+SUPERVISOR_PREFIX = "supervisor."
+SUPERVISOR_ENABLED = "supervisor.enabled"
+GATE_MESSAGE_PREFIX = "safety_gate"  # the core's SafetyGateConfig names its errors like this
+MAX_SUPERVISOR_VALUE = 1e6  # [-] upper end of the declared ranges of the supervisor's numbers
+SUPERVISOR_DESCRIPTIONS = {  # fields the core documents without an inline comment
+    "gate.enabled": "Check lane changes against the RSS gaps to the target lane's leader and follower",
+    "commit_lane_changes": "Keep commanding a started lane change until the ego is in the target lane "
+                           "(or abort it back when the gate finds the gap unsafe)",
+}
+DEFAULT_TREE_MAX_DEPTH = 3  # [-] tree levels below the root in the optional debug tree dump
 FALLBACK_CHOICES: tuple[str, ...] = ("KEEP_LANE_DECELERATE", "STOP", "KEEP_LANE_SAME_SPEED")
 MISSION_KINDS: tuple[str, ...] = ("drive_on", "take_exit", "turn_left")
 PAPER_RATE_HZ = 0.9  # [Hz] fastest round rate whose period (1.11 s) exceeds the paper's 1 s deadline
@@ -187,9 +202,10 @@ def _unit_of(name: str) -> str:
     return "-"
 
 
-def core_specs(config: PlannerConfig | None = None, prefix: str = "") -> list[ParamSpec]:
-    """One parameter per scalar field of the core config, named ``core.<section>.<field>``."""
-    config = config if config is not None else PlannerConfig()
+def dataclass_specs(config: Any, name_prefix: str, prefix: str = "",
+                    ranges: Mapping[str, tuple[float, float]] | None = None, origin: str = "core") -> list[ParamSpec]:
+    """One parameter per scalar field of a (nested) config dataclass, named ``<name_prefix><dotted field>``."""
+    ranges = ranges or {}
     specs: list[ParamSpec] = []
     hints = typing.get_type_hints(type(config))
     comments = _field_comments(type(config))
@@ -197,22 +213,53 @@ def core_specs(config: PlannerConfig | None = None, prefix: str = "") -> list[Pa
         value = getattr(config, f.name)
         dotted = f"{prefix}{f.name}"
         if dataclasses.is_dataclass(hints[f.name]):
-            specs += core_specs(value, prefix=f"{dotted}.")
+            specs += dataclass_specs(value, name_prefix, f"{dotted}.", ranges, origin)
             continue
         comment = comments.get(f.name, "")
         unit = _unit_of(f.name)
         if not comment.startswith("["):
             comment = f"[{unit}] {comment}".strip()
-        low, high = CORE_RANGES.get(dotted, (None, None))
-        specs.append(ParamSpec(f"{CORE_PREFIX}{dotted}", value,
-                               f"{comment} (core {dotted}; validated by the planner core)", min_value=low,
+        low, high = ranges.get(dotted, (None, None))
+        specs.append(ParamSpec(f"{name_prefix}{dotted}", value,
+                               f"{comment} ({origin} {dotted}; validated by the planner core)", min_value=low,
                                max_value=high))
     return specs
 
 
+def core_specs(config: PlannerConfig | None = None, prefix: str = "") -> list[ParamSpec]:
+    """One parameter per scalar field of the core config, named ``core.<section>.<field>``."""
+    return dataclass_specs(config if config is not None else PlannerConfig(), CORE_PREFIX, prefix, CORE_RANGES)
+
+
+def supervisor_specs() -> list[ParamSpec]:
+    """``supervisor.enabled`` and one parameter per field of the core's SupervisorConfig (gate under ``gate.``)."""
+    config = SupervisorConfig()
+    specs = []
+    for spec in dataclass_specs(config, SUPERVISOR_PREFIX, origin="supervisor"):
+        field_name = spec.name[len(SUPERVISOR_PREFIX):]
+        if field_name in SUPERVISOR_DESCRIPTIONS:
+            spec = dataclasses.replace(spec, description=f"{SUPERVISOR_DESCRIPTIONS[field_name]} (supervisor "
+                                                         f"{field_name}; validated by the planner core)")
+        if spec.kind == "double":
+            spec = dataclasses.replace(spec, min_value=0.0, max_value=MAX_SUPERVISOR_VALUE)
+        specs.append(spec)
+    return [ParamSpec(SUPERVISOR_ENABLED, True,
+                      "Run every decision through the tactical supervisor (lane-change commitment, RSS safety gate, "
+                      "hold time, hysteresis, stuck recovery); false = publish the planner's choice as is.")] + specs
+
+
+def debug_specs() -> list[ParamSpec]:
+    """Parameters of the ``planner/debug`` output."""
+    return [
+        ParamSpec("debug.dump_tree", False, "Include the search tree (tree_to_dict of the last plan) in planner/debug."),
+        ParamSpec("debug.tree_max_depth", DEFAULT_TREE_MAX_DEPTH,
+                  "[-] Tree levels below the root in the planner/debug tree dump.", min_value=0, max_value=100),
+    ]
+
+
 def planner_specs() -> list[ParamSpec]:
     """Every parameter of the planner node."""
-    return node_specs() + road_specs() + core_specs()
+    return node_specs() + road_specs() + core_specs() + supervisor_specs() + debug_specs()
 
 
 # --- settings -------------------------------------------------------------------------------
@@ -238,6 +285,10 @@ class PlanningSettings:
     objects_namespace: str
     log_decisions: bool
     core: PlannerConfig
+    supervisor_enabled: bool = True
+    supervisor: SupervisorConfig = dataclasses.field(default_factory=SupervisorConfig)
+    dump_tree: bool = False
+    tree_max_depth: int = DEFAULT_TREE_MAX_DEPTH
 
     @property
     def period_s(self) -> float:
@@ -265,8 +316,34 @@ def planning_settings_from_values(values: Mapping[str, Any]) -> PlanningSettings
     budget = core.search.time_budget_s
     _require(budget < 1.0 / rate, f"{CORE_PREFIX}search.time_budget_s",
              f"must be less than the planning period 1/planning_rate_hz = {1.0 / rate:.3g} s, got {budget:g} s")
+    supervisor = supervisor_config_from_values(values)
+    depth = int(values["debug.tree_max_depth"])
+    _require(0 <= depth <= 100, "debug.tree_max_depth", f"must be in [0, 100], got {depth}")
     return PlanningSettings(name, rate, stale, Maneuver[fallback], str(values["objects_namespace"]),
-                            bool(values["log_decisions"]), core)
+                            bool(values["log_decisions"]), core, bool(values[SUPERVISOR_ENABLED]), supervisor,
+                            bool(values["debug.dump_tree"]), depth)
+
+
+def supervisor_config_from_values(values: Mapping[str, Any]) -> SupervisorConfig:
+    """The core's SupervisorConfig from the ``supervisor.*`` values (the core validates; errors name the key)."""
+    nested: dict[str, Any] = {}
+    for key, value in values.items():
+        if not key.startswith(SUPERVISOR_PREFIX) or key == SUPERVISOR_ENABLED:
+            continue
+        node = nested
+        parts = key[len(SUPERVISOR_PREFIX):].split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    try:
+        return config_from_dict(SupervisorConfig, nested, prefix=SUPERVISOR_PREFIX)
+    except ConfigError as exc:
+        message = str(exc)
+        if message.startswith(GATE_MESSAGE_PREFIX):  # the gate's own checks say "safety_gate.<field>"
+            message = f"{SUPERVISOR_PREFIX}gate{message[len(GATE_MESSAGE_PREFIX):]}"
+        elif not message.startswith(SUPERVISOR_PREFIX):
+            message = f"{SUPERVISOR_PREFIX}{message}"
+        raise ParamsError(message) from exc
 
 
 def core_config_from_values(values: Mapping[str, Any]) -> PlannerConfig:

@@ -8,7 +8,7 @@ QoS per topic (see docs/ros_interface.md):
 - perception inputs (ego odometry, objects): sensor-data QoS (best effort, keep last 5,
   volatile). A best-effort subscriber accepts both reliable and best-effort publishers;
   only the newest message matters.
-- decisions and values: reliable, keep last 10, volatile (every decision reaches every
+- decisions, values and debug: reliable, keep last 10, volatile (every decision reaches every
   subscriber that keeps up; late joiners do not get old decisions).
 - diagnostics: reliable, keep last 10 (what diagnostic aggregators expect).
 - markers: reliable, keep last 1 (RViz' default is reliable; only the newest matters).
@@ -31,6 +31,7 @@ OBJECTS_TOPIC = "perception/objects"
 MANEUVER_TOPIC = "planner/maneuver"
 VALUES_TOPIC = "planner/maneuver_values"
 MARKERS_TOPIC = "planner/markers"
+DEBUG_TOPIC = "planner/debug"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 OUTCOME_TOPIC = "fake_perception/outcome"
 

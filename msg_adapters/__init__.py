@@ -10,6 +10,7 @@ This package is the only place that knows the wire encodings (see docs/ros_inter
 - decisions: ``std_msgs/String`` maneuver name and a JSON values message
   (:func:`maneuver_to_msg`, :func:`maneuver_from_msg`, :func:`decision_to_values_msg`,
   :func:`values_from_msg`); RViz markers (:func:`decision_to_markers`);
+- debug: the ``planner/debug`` JSON (:func:`debug_to_msg`, :func:`debug_from_msg`);
 - diagnostics: :func:`status_msg`, :func:`diagnostics_msg`, :func:`status_values`.
 
 No function here spins a node or imports rclpy; every one is unit-tested on messages.
@@ -25,6 +26,7 @@ from .decision import (
     maneuver_to_msg,
     values_from_msg,
 )
+from .debug import DEBUG_SCHEMA, debug_dict, debug_from_msg, debug_to_msg, gate_dict
 from .diagnostics import Level, diagnostics_msg, status_level, status_msg, status_values
 from .ego import DEFAULT_CHILD_FRAME_ID, ego_to_odometry, odometry_to_ego
 from .errors import AdapterError
@@ -33,9 +35,9 @@ from .objects import OBJECTS_NAMESPACE, DecodedObjects, decode_objects, encode_o
 from .stamps import ns_from_time, time_from_ns
 
 __all__ = [
-    "AdapterError", "DEFAULT_CHILD_FRAME_ID", "DecodedObjects", "Level", "MANEUVER_NAMES", "OBJECTS_NAMESPACE",
-    "VALUES_SCHEMA", "decision_to_markers", "decision_to_values_dict", "decision_to_values_msg",
-    "decode_objects", "diagnostics_msg", "ego_to_odometry", "encode_objects", "maneuver_from_msg",
-    "maneuver_to_msg", "ns_from_time", "odometry_to_ego", "status_level", "status_msg", "status_values",
-    "time_from_ns", "values_from_msg",
+    "AdapterError", "DEBUG_SCHEMA", "DEFAULT_CHILD_FRAME_ID", "DecodedObjects", "Level", "MANEUVER_NAMES",
+    "OBJECTS_NAMESPACE", "VALUES_SCHEMA", "debug_dict", "debug_from_msg", "debug_to_msg", "decision_to_markers",
+    "decision_to_values_dict", "decision_to_values_msg", "decode_objects", "diagnostics_msg", "ego_to_odometry",
+    "encode_objects", "gate_dict", "maneuver_from_msg", "maneuver_to_msg", "ns_from_time", "odometry_to_ego",
+    "status_level", "status_msg", "status_values", "time_from_ns", "values_from_msg",
 ]

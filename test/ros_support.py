@@ -77,6 +77,14 @@ class NodeProcess:
         return self.process.returncode
 
 
+def rss_kib(pid: int) -> int:
+    """Resident set size of a process [KiB] (VmRSS in /proc/<pid>/status)."""
+    for line in Path(f"/proc/{pid}/status").read_text(encoding="utf-8").splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    raise RuntimeError(f"no VmRSS for pid {pid}")
+
+
 def make_recorder(context: Any) -> Any:
     """A node that records planner outputs and the fake perception outcome (in ``context``)."""
     from diagnostic_msgs.msg import DiagnosticArray
@@ -92,6 +100,7 @@ def make_recorder(context: Any) -> Any:
             self.values: list[tuple[float, dict[str, Any]]] = []
             self.outcomes: list[dict[str, Any]] = []
             self.diagnostics: list[Any] = []
+            self.debug: list[dict[str, Any]] = []
             self.create_subscription(String, topics.MANEUVER_TOPIC, lambda m: self.maneuvers.append(m.data),
                                      topics.DECISION_QOS)
             self.create_subscription(String, topics.VALUES_TOPIC,
@@ -101,5 +110,49 @@ def make_recorder(context: Any) -> Any:
                                      lambda m: self.outcomes.append(json.loads(m.data)), topics.OUTCOME_QOS)
             self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, self.diagnostics.append,
                                      topics.DIAGNOSTICS_QOS)
+            self.create_subscription(String, topics.DEBUG_TOPIC, lambda m: self.debug.append(json.loads(m.data)),
+                                     topics.DECISION_QOS)
 
     return Recorder()
+
+
+class Session:
+    """Node processes on one private domain, and a recorder in this process on the same domain."""
+
+    def __init__(self, domain_id: int, tmp_path: Path) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.env = child_env(domain_id)
+        self.tmp_path = tmp_path
+        self.processes: list[NodeProcess] = []
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.recorder = make_recorder(self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.recorder)
+
+    def start(self, name: str, module: str, *ros_args: str) -> NodeProcess:
+        argv = executable(name, module) + (["--ros-args", *ros_args] if ros_args else [])
+        return self.start_argv(name, argv)
+
+    def start_argv(self, label: str, argv: list[str]) -> NodeProcess:
+        """Start any command on this session's domain (log: ``<label>-<n>.log``)."""
+        process = NodeProcess(argv, self.env, self.tmp_path / f"{label}-{len(self.processes)}.log").start()
+        self.processes.append(process)
+        return process
+
+    def wait_for(self, predicate: Any, timeout_s: float) -> bool:
+        return spin_until(self.executor, predicate, timeout_s)
+
+    def logs(self) -> str:
+        return "\n".join(f"--- {p.argv[0]} ---\n{p.output()[-3000:]}" for p in self.processes)
+
+    def close(self) -> None:
+        import rclpy
+
+        for process in self.processes:
+            process.stop()
+        self.executor.shutdown()
+        self.recorder.destroy_node()
+        rclpy.try_shutdown(context=self.context)

@@ -10,51 +10,13 @@ from typing import Any, Iterator
 import pytest
 
 from msg_adapters import MANEUVER_NAMES
-from ros_support import DISCOVERY_DEADLINE_S, NodeProcess, child_env, executable, make_recorder, spin_until
+from ros_support import DISCOVERY_DEADLINE_S, Session
 
 pytestmark = [pytest.mark.ros, pytest.mark.integration]
 
 ROOT = Path(__file__).resolve().parent.parent
 LANE_END_DEADLINE_S = 150.0  # [s] the nominal lane_end episode takes about 50 s of real time
 RATE_TOLERANCE = 0.2  # [-] measured decision rate within 20 % of the configured one
-
-
-class Session:
-    """Node processes on one private domain, and a recorder in this process on the same domain."""
-
-    def __init__(self, domain_id: int, tmp_path: Path) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.env = child_env(domain_id)
-        self.tmp_path = tmp_path
-        self.processes: list[NodeProcess] = []
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.recorder = make_recorder(self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.recorder)
-
-    def start(self, name: str, module: str, *ros_args: str) -> NodeProcess:
-        argv = executable(name, module) + (["--ros-args", *ros_args] if ros_args else [])
-        process = NodeProcess(argv, self.env, self.tmp_path / f"{name}.log").start()
-        self.processes.append(process)
-        return process
-
-    def wait_for(self, predicate: Any, timeout_s: float) -> bool:
-        return spin_until(self.executor, predicate, timeout_s)
-
-    def logs(self) -> str:
-        return "\n".join(f"--- {p.argv[0]} ---\n{p.output()[-3000:]}" for p in self.processes)
-
-    def close(self) -> None:
-        import rclpy
-
-        for process in self.processes:
-            process.stop()
-        self.executor.shutdown()
-        self.recorder.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture

@@ -194,6 +194,11 @@ def test_shipped_params_files_load(name: str) -> None:
     ({"scenario": "", "road.lane_widths_m": [3.5], "road.lane_speed_limits_mps": [10.0, 10.0]},
      "road.lane_speed_limits_mps"),
     ({"planner_name": "alpha_zero"}, "planner_name"),
+    ({"supervisor.hysterisis": 0.1}, "supervisor.hysterisis"),  # unknown supervisor key
+    ({"supervisor.enabled": 1}, "supervisor.enabled"),  # integer for a bool
+    ({"supervisor.gate.reaction_time_s": "slow"}, "supervisor.gate.reaction_time_s"),  # wrong type
+    ({"supervisor.gate.min_brake_mps2": 0.0}, "supervisor.gate"),  # core validation: braking must be > 0
+    ({"debug.tree_max_depth": 1000}, "debug.tree_max_depth"),  # out of range
 ])
 def test_bad_params_file_is_a_clear_startup_error(tmp_path: Path, params: dict[str, Any], key: str) -> None:
     import rclpy
@@ -225,6 +230,10 @@ def test_invalid_updates_rejected_with_reason_and_old_values_kept(ros_context: A
             (Parameter("fallback_maneuver", value="CHANGE_LANE_LEFT"), "fallback_maneuver"),
             (Parameter("scenario", value="exit"), "read-only"),
             (Parameter("planning_rate_hz", value="fast"), "type"),
+            (Parameter("supervisor.gate.min_brake_mps2", value=0.0), "braking decelerations must be > 0"),
+            (Parameter("supervisor.hysteresis", value=-0.5), "out of range"),
+            (Parameter("supervisor.commit_lane_changes", value="yes"), "type"),
+            (Parameter("debug.tree_max_depth", value=-1), "out of range"),
         ]
         for parameter, reason in cases:
             result = node.set_parameters([parameter])[0]
@@ -232,6 +241,11 @@ def test_invalid_updates_rejected_with_reason_and_old_values_kept(ros_context: A
             assert reason in result.reason, (parameter.name, result.reason)
         assert node.settings == before
         assert node.get_parameter("core.search.time_budget_s").value == 0.05
+        # a valid supervisor update is applied (and builds a new supervisor with the new rules)
+        old_supervisor = node._supervisor
+        assert node.set_parameters([Parameter("supervisor.lane_change_hold_s", value=1.5)])[0].successful
+        assert node.settings.supervisor.lane_change_hold_s == 1.5 and node._supervisor is not old_supervisor
+        assert node._supervisor.config.lane_change_hold_s == 1.5
         # a valid update is applied: a new planner config and a new timer period
         result = node.set_parameters([Parameter("planning_rate_hz", value=4.0),
                                       Parameter("core.search.node_budget", value=20)])
@@ -311,3 +325,54 @@ def test_invalid_objects_fall_back_to_the_configured_maneuver(harness: Harness) 
     assert values[-1]["chosen"] == "STOP" and any("duplicate object id 3" in p for p in values[-1]["problems"])
     harness.ego = EgoState(0.0, 0.0, 0.0)  # standing: the fallback holds instead of braking
     assert harness.wait_for(lambda: harness.recorder.values[-1][1]["chosen"] == "KEEP_LANE_SAME_SPEED")
+
+
+# --- supervisor and planner/debug ---------------------------------------------------------
+
+@pytest.mark.ros_args(FAST + ["-p", "debug.dump_tree:=true", "-p", "debug.tree_max_depth:=1"])
+def test_debug_topic_explains_the_supervised_choice(harness: Harness) -> None:
+    harness.wait_level(Level.OK, count=3)
+    assert harness.wait_for(lambda: any(not d["fallback"] and d["level"] == "OK" for d in harness.recorder.debug))
+    debug = [d for d in harness.recorder.debug if not d["fallback"] and d["level"] == "OK"][-1]
+    assert debug["schema"] == "cormcts_ros/debug/1"
+    assert debug["rule"] in ("planner", "commit", "abort", "gate", "hold", "hysteresis", "recovery")
+    assert debug["decided_by"] and isinstance(debug["rule_reason"], str)
+    assert debug["planner_maneuver"] in {e["maneuver"] for e in debug["maneuvers"]}
+    assert sum(e["visits"] for e in debug["maneuvers"]) > 0 and debug["nodes"] > 1 and debug["depth"] >= 1
+    assert debug["stop_reason"] and isinstance(debug["stuck"], bool)
+    tree = debug["tree"]  # tree dump limited to one level below the root
+    assert tree["maneuver"] == "ROOT" and tree["m"] > 0 and tree["children"]
+    assert all("children" not in child for child in tree["children"])
+    # the published maneuver is the supervised one, and the values message says so too
+    values = [v for _, v in harness.recorder.values if v["cycle"] == debug["cycle"]][0]
+    assert values["chosen"] == debug["chosen"] and values["planner_maneuver"] == debug["planner_maneuver"]
+    assert debug["chosen"] in harness.recorder.maneuvers
+    diag = status_values(harness.last_status())
+    for key in ("supervisor_rule", "supervisor_reason", "planner_maneuver", "stuck", "lane_change_active"):
+        assert key in diag, key
+
+
+@pytest.mark.ros_args(FAST + ["-p", "supervisor.enabled:=false"])
+def test_supervisor_disabled_publishes_the_planners_choice(harness: Harness) -> None:
+    harness.wait_level(Level.OK, count=3)
+    assert harness.wait_for(lambda: len([d for d in harness.recorder.debug if not d["fallback"]]) >= 3)
+    planned = [d for d in harness.recorder.debug if not d["fallback"]]
+    assert all(d["rule"] == "disabled" and d["chosen"] == d["planner_maneuver"] for d in planned)
+    assert planned[-1]["tree"] is None  # debug.dump_tree defaults to false
+
+
+@pytest.mark.ros_args(FAST + ["-p", "scenario:=open_road"])
+def test_gate_blocks_a_lane_change_into_an_occupied_gap(harness: Harness) -> None:
+    """A slow leader invites an overtake; a faster car close behind in the left lane makes it unsafe (RSS)."""
+    harness.ego = EgoState(0.0, 0.0, 8.0)
+    harness.agents = [Agent(1, 30.0, 0.0, 20.0 / 3.6), Agent(2, -15.0, 3.5, 12.0)]
+    harness.wait_level(Level.OK, count=3)
+    wanted = lambda: [d for d in harness.recorder.debug if d["planner_maneuver"] == "CHANGE_LANE_LEFT"]  # noqa: E731
+    assert harness.wait_for(lambda: len(wanted()) >= 3), harness.recorder.debug[-1:]
+    for d in wanted():
+        assert d["chosen"] != "CHANGE_LANE_LEFT" and d["rule"] == "gate", d  # never into the unsafe gap
+        gate = d["gate"]
+        assert gate["safe"] is False and gate["target_lane"] == 1 and "follower 2" in gate["reason"]
+        assert gate["follower_gap_m"] < gate["follower_required_m"]
+    assert "CHANGE_LANE_LEFT" not in harness.recorder.maneuvers
+    assert status_values(harness.last_status())["supervisor_rule"] == "gate"

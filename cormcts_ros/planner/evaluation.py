@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
 from .config import PlannerConfig
 from .maneuvers import ALL_MANEUVERS, Maneuver, bounded_motion, bounded_position_m, lateral_profile
 from .prediction import AgentForecast, select_agents
@@ -277,52 +278,18 @@ class StepEvaluator:
         pc = self.config.profit
         s_all, v_all = self.forecast.window(state.sample + 1, state.sample + samples)
         s_a, v_a = s_all[:, columns], v_all[:, columns]
-        ds = s_a - s_e[:, None]
-        dd = np.abs(agent_d - d_e[:, None])
-        gap = np.abs(ds) - half_length_sum
         # Vehicles behind the ego when the step starts follow it: the prediction does not
         # make them react, so their overlaps are not the ego's collisions. Those in the lane
         # the ego starts from are responsible for their gap; those in a lane the ego moves
-        # into are judged by the braking the ego's cut-in asks of them (below).
+        # into are judged by the braking the ego's cut-in asks of them (MOBIL-style).
         start_s, start_v = self.forecast.window(state.sample, state.sample)
         start_s, start_v = start_s[0, columns], start_v[0, columns]
         follower = start_s < state.s_m
-        overlap = (gap < 0.0) & (dd < half_width_sum) & ~follower
-        if bool(np.any(overlap)):
-            return 0.0, math.inf, True
-        in_corridor = (dd < corridor) & ~follower
-        ahead = in_corridor & (ds > 0.0)
-        need_front = pc.safety_min_gap_m + v_e * pc.safety_time_headway_s
-        closing = np.maximum(v_e[:, None] - v_a, 1e-6)  # [m/s] ego closing on agents ahead
-        ratio = np.where(ahead, np.minimum(gap / need_front[:, None], gap / (closing * pc.safety_ttc_ref_s)),
-                         math.inf)
-        min_ratio = float(ratio.min())
-        if maneuver.is_lane_change:
-            entered = follower & (np.abs(agent_d - state.d_m) >= corridor) & (dd[-1] < corridor)
-            if entered.any():
-                min_ratio = min(min_ratio, self._cut_in_ratio(
-                    start_s[entered], start_v[entered], half_length_sum[entered], state))
-        leaders = ahead[-1] & (gap[-1] < pc.speed_lookahead_m)
-        leader_speed = float(v_a[-1][leaders].min()) if leaders.any() else math.inf
-        return min_ratio, leader_speed, False
-
-    def _cut_in_ratio(self, follower_s_m: np.ndarray, follower_v_mps: np.ndarray, half_length_sum_m: np.ndarray,
-                      state: EgoNodeState) -> float:
-        """Safety ratio of a cut-in in front of the followers of the target lane.
-
-        ratio = min(gap / (s_min + v_f T_rear), b_safe / b_needed), where b_needed is the
-        constant deceleration that lets the follower match the ego's speed at the minimum
-        gap (MOBIL's safe-braking criterion, with b_safe = ``cut_in_safe_decel_mps2``).
-        """
-        pc = self.config.profit
-        gap = state.s_m - follower_s_m - half_length_sum_m
-        need_gap = pc.safety_min_gap_m + follower_v_mps * pc.rear_time_headway_s
-        closing = np.maximum(follower_v_mps - state.speed_mps, 0.0)
-        room = np.maximum(gap - pc.safety_min_gap_m, 1e-6)
-        needed_decel = closing * closing / (2.0 * room)
-        braking = np.where(needed_decel > 0.0, pc.cut_in_safe_decel_mps2 / np.maximum(needed_decel, 1e-9), math.inf)
-        ratio = np.minimum(np.where(gap > 0.0, gap / need_gap, 0.0), braking)
-        return float(ratio.min())
+        return kernels.interaction(
+            s_e, d_e, v_e, s_a, v_a, agent_d, half_length_sum, half_width_sum, corridor, follower, start_s, start_v,
+            state.s_m, state.d_m, state.speed_mps, maneuver.is_lane_change, pc.safety_min_gap_m,
+            pc.safety_time_headway_s, pc.safety_ttc_ref_s, pc.rear_time_headway_s, pc.cut_in_safe_decel_mps2,
+            pc.speed_lookahead_m)
 
     def _lateral_subset(self, d0_m: float, d1_m: float) -> tuple[np.ndarray, ...] | None:
         """Agents whose corridor the ego can touch moving laterally from d0 to d1 (cached).

@@ -376,9 +376,11 @@ class CorMctsPlanner:
             return node.mean * max(sibling.visits for sibling in node.parent.children)
         return node.accumulated
 
-    def _best_child(self, node: TreeNode) -> TreeNode | None:
+    def _best_child(self, node: TreeNode, allowed: Callable[[TreeNode], bool] | None = None) -> TreeNode | None:
         best: TreeNode | None = None
         for child in node.children:  # ties go to the first maneuver in Maneuver order
+            if allowed is not None and not allowed(child):
+                continue
             if best is None or self._score(child) > self._score(best) or (
                     self._score(child) == self._score(best) and child.maneuver < best.maneuver):
                 best = child
@@ -390,13 +392,15 @@ class CorMctsPlanner:
         values = tuple(
             ManeuverValue(m, False, 0.0, 0.0, 0.0, 0, True) if m in pruned_at_root
             else self._maneuver_value(m, by_maneuver.get(m), root_feasible[m]) for m in ALL_MANEUVERS)
-        best = self._best_child(root)
+        # Without pruning the search also tries infeasible maneuvers; the decision never
+        # picks one, nor a maneuver whose first step fails.
+        best = self._best_child(root, lambda c: root_feasible[c.maneuver] and not c.outcome.failure)
         step_s = self.config.maneuver.step_duration_s
         if best is None:
             chosen = fallback_maneuver(root.state.speed_mps)
             return Decision(chosen, values, self.name, nodes, depth, iterations, elapsed_s, (chosen,),
                             stop_reason, step_s, fallback=True, reason="no feasible maneuver: fallback")
-        sequence = self._best_path(root)
+        sequence = [best] + self._best_path(best)
         return Decision(best.maneuver, values, self.name, nodes, depth, iterations, elapsed_s,
                         tuple(n.maneuver for n in sequence), stop_reason, step_s * len(sequence),
                         reason=self._explain(root, best))
@@ -409,6 +413,7 @@ class CorMctsPlanner:
                              child.outcome.terminal)
 
     def _best_path(self, root: TreeNode) -> list[TreeNode]:
+        """The most promising path below ``root`` (``root`` excluded)."""
         path: list[TreeNode] = []
         node = self._best_child(root)
         while node is not None:

@@ -12,9 +12,10 @@ applies, in order:
 3. **Hold time** — no new lane change within ``lane_change_hold_s`` after one ended.
 4. **Hysteresis** — the previous maneuver is kept unless the new one is better by more
    than ``hysteresis`` in U/m (both must be feasible).
-5. **Stuck recovery** — standing for more than ``stuck_time_s`` with the ego's lane ending
-   within ``stuck_lane_end_m`` triggers a lane change toward the continuing lane as soon
-   as the gate allows it.
+5. **Stuck recovery** (checked before 2-4) — standing (slower than ``stuck_speed_mps``) for
+   more than ``stuck_time_s`` with the ego's lane ending within ``stuck_lane_end_m``
+   triggers a lane change toward the continuing lane as soon as the gap passes the gate
+   without its reaction-time terms (a zipper merge from standstill).
 
 The supervisor is pure Python (no ROS) and deterministic; it keeps the little state the
 rules need (the running lane change, the hold timer, the stuck timer, the last output).
@@ -22,6 +23,7 @@ rules need (the running lane change, the hold timer, the stuck timer, the last o
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -42,8 +44,8 @@ class SupervisorConfig:
     commit_lane_changes: bool = True
     lane_change_hold_s: float = 3.0  # [s] no new lane change this long after one ended
     hysteresis: float = 0.02  # [-] U/m margin a new maneuver needs to replace the held one
-    stuck_speed_mps: float = 0.5  # [m/s] slower than this counts as standing
-    stuck_time_s: float = 5.0  # [s] standing this long counts as stuck
+    stuck_speed_mps: float = 1.0  # [m/s] slower than this counts as standing
+    stuck_time_s: float = 3.0  # [s] standing this long counts as stuck
     stuck_lane_end_m: float = 30.0  # [m] stuck recovery applies when the ego's lane ends this close
 
     def __post_init__(self) -> None:
@@ -137,6 +139,10 @@ class TacticalSupervisor:
         if change is not None and cfg.commit_lane_changes:
             return self._continue_lane_change(scene, decision, change, stuck)
         wanted = decision.maneuver
+        if stuck:
+            recovery = self._recovery(scene, decision)
+            if recovery is not None:
+                return recovery
         if wanted.is_lane_change:
             if now_s < self._hold_until_s:
                 alt = self._best(decision, lambda m: not m.is_lane_change)
@@ -149,10 +155,6 @@ class TacticalSupervisor:
                 return SupervisedDecision(alt, decision, "gate", f"{wanted.name} unsafe ({gate.reason})",
                                           gate, stuck=stuck)
             return SupervisedDecision(wanted, decision, "planner", decision.reason, gate, stuck=stuck)
-        if stuck:
-            recovery = self._recovery(scene, decision)
-            if recovery is not None:
-                return recovery
         held = self._hysteresis(decision)
         if held is not None:
             return SupervisedDecision(held, decision, "hysteresis",
@@ -205,7 +207,10 @@ class TacticalSupervisor:
         if other is None:
             return None
         maneuver = Maneuver.CHANGE_LANE_LEFT if other > lane else Maneuver.CHANGE_LANE_RIGHT
-        gate = check_lane_change(scene, maneuver, self.config.gate, self.ego_length_m)
+        # standing at a lane end, the ego has no reaction time to cover and does not
+        # accelerate into the gap: the gate drops those two terms (zipper merge)
+        relaxed = dataclasses.replace(self.config.gate, reaction_time_s=0.0, max_accel_mps2=0.0)
+        gate = check_lane_change(scene, maneuver, relaxed, self.ego_length_m)
         if not gate.safe:
             return None
         return SupervisedDecision(maneuver, decision, "recovery",

@@ -12,8 +12,14 @@ jerk-limited and bounded:
 - CHANGE_LANE_LEFT / RIGHT: toward the target lane's limit at up to ``lane_change_accel_mps2``.
 
 Lateral: a lane change starts when a lane-change decision arrives and no change is in
-progress (decisions are edge-triggered: one decision starts at most one change); it
-follows a cosine profile over ``lane_change_duration_s`` and always completes (no abort).
+progress; it follows a cosine profile over ``lane_change_duration_s``. While it is in
+progress, a lane-change decision in the *same* direction continues it (one change per
+run of decisions), one in the *opposite* direction aborts it: the ego moves back to the
+origin lane's centre on a new cosine from its current lateral position, over
+``lane_change_duration_s * sqrt(fraction travelled)`` (which keeps the peak lateral
+acceleration of a full change; the lateral speed restarts from 0). An abort is final:
+while returning, lane-change decisions are ignored until the ego is back in the origin
+lane. Aborts are counted (``lane_change_aborts``); they do not count as lane changes.
 Lateral progress is scaled by min(1, v / lateral_min_speed_mps): a car cannot move
 sideways while standing. The controller does NOT check the target lane: a change into an
 occupied gap, off the road edge or into an ending lane is executed, and the world
@@ -88,7 +94,11 @@ class EgoController:
         self.lc_from_d_m = d_m
         self.lc_to_d_m = d_m
         self.lc_phase: float | None = None  # None when no lane change is in progress
+        self.lc_duration_s = config.lane_change_duration_s  # [s] of the lateral move in progress
+        self.lc_direction = 0  # +1 left, -1 right: the direction of the lateral move in progress
+        self.lc_aborting = False  # the move in progress returns to the origin lane
         self.lane_changes_started = 0
+        self.lane_change_aborts = 0
         self.aeb_active = False
         self.aeb_interventions = 0
         self.aeb_time_s = 0.0
@@ -106,14 +116,40 @@ class EgoController:
         if maneuver is Maneuver.KEEP_LANE_SAME_SPEED:
             self.hold_speed_mps = self.speed_mps
         self.maneuver = maneuver
-        if not maneuver.is_lane_change or self.changing_lane:
+        if not maneuver.is_lane_change:
+            return False
+        if self.changing_lane:
+            if maneuver.lane_offset == -self.lc_direction and not self.lc_aborting:
+                self._abort_lane_change()
             return False
         self.lane += maneuver.lane_offset
-        self.lc_from_d_m = self.d_m
-        self.lc_to_d_m = self.lane_center_or_outside_m(self.lane)
-        self.lc_phase = 0.0
+        self._start_lateral_move(self.lane_center_or_outside_m(self.lane), maneuver.lane_offset,
+                                 self.config.lane_change_duration_s)
         self.lane_changes_started += 1
         return True
+
+    def _start_lateral_move(self, to_d_m: float, direction: int, duration_s: float) -> None:
+        self.lc_from_d_m = self.d_m
+        self.lc_to_d_m = to_d_m
+        self.lc_direction = direction
+        self.lc_duration_s = duration_s
+        self.lc_phase = 0.0
+
+    def _abort_lane_change(self) -> None:
+        """Reverse the running lane change: back to the origin lane from the current position."""
+        full_m = abs(self.lc_to_d_m - self.lc_from_d_m)
+        self.lane -= self.lc_direction
+        origin_d_m = self.lane_center_or_outside_m(self.lane)
+        travelled = min(1.0, abs(self.d_m - origin_d_m) / full_m) if full_m > 0.0 else 0.0
+        self.lane_change_aborts += 1
+        if travelled <= PHASE_EPS:  # had not moved yet: nothing to undo
+            self.lc_phase = None
+            self.lc_direction = 0
+            self.d_m = origin_d_m
+            return
+        self._start_lateral_move(origin_d_m, -self.lc_direction,
+                                 self.config.lane_change_duration_s * math.sqrt(travelled))
+        self.lc_aborting = True
 
     def lane_center_or_outside_m(self, lane: int) -> float:
         """Centre of ``lane``; for a lane beyond the road edge, one lane width further out."""
@@ -188,7 +224,7 @@ class EgoController:
             return
         c = self.config
         progress = min(1.0, self.speed_mps / c.lateral_min_speed_mps)
-        self.lc_phase = min(1.0, self.lc_phase + progress * dt_s / c.lane_change_duration_s)
+        self.lc_phase = min(1.0, self.lc_phase + progress * dt_s / self.lc_duration_s)
         if self.lc_phase > 1.0 - PHASE_EPS:
             self.lc_phase = 1.0
         d_next = lateral_position_m(self.lc_from_d_m, self.lc_to_d_m, self.lc_phase)
@@ -197,6 +233,8 @@ class EgoController:
         if self.lc_phase >= 1.0:
             self.lc_phase = None
             self.d_m = self.lc_to_d_m
+            self.lc_direction = 0
+            self.lc_aborting = False
 
     @property
     def heading_rad(self) -> float:

@@ -5,6 +5,12 @@ the world (``World.scene``: the core's ``Scene.build``) and its decision goes to
 ego's controller; between replans the controller keeps executing the last decision.
 Planning takes no world time (the world waits for the planner; its wall-clock time is
 measured and reported separately).
+
+With ``EpisodeConfig.supervisor`` the planner's decision first goes through the core's
+:class:`TacticalSupervisor` (lane-change commitment / abort, safety gate, hold time,
+hysteresis, stuck recovery), and the supervised maneuver is what the controller executes
+and what the plan records (and so the decision-stability metrics) contain; the rule
+that decided each cycle is recorded as well.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import numpy as np
 
 from ..planner.api import Planner
 from ..planner.config import ConfigError
+from ..planner.supervisor import SupervisorConfig, TacticalSupervisor
 from ..scenario import ScenarioInstance
 from .config import WorldConfig
 from .world import EpisodeOutcome, World
@@ -27,6 +34,8 @@ class EpisodeConfig:
 
     replan_rate_hz: float = 5.0  # [Hz] planner calls per second of world time
     time_budget_s: float | None = None  # [s] passed to plan(); None: the planner's configured budget
+    supervisor: bool = False  # run the decisions through the core's TacticalSupervisor
+    supervisor_config: SupervisorConfig | None = None  # None: the supervisor's defaults
 
     def __post_init__(self) -> None:
         if not (isinstance(self.replan_rate_hz, (int, float)) and math.isfinite(self.replan_rate_hz)
@@ -35,6 +44,8 @@ class EpisodeConfig:
         if self.time_budget_s is not None and not (math.isfinite(self.time_budget_s)
                                                    and 0.0 < self.time_budget_s <= 1.0):
             raise ConfigError(f"episode.time_budget_s: must be in (0, 1] s, got {self.time_budget_s!r}")
+        if not isinstance(self.supervisor, bool):
+            raise ConfigError("episode.supervisor: must be a boolean")
 
     def replan_every_steps(self, dt_s: float) -> int:
         """World steps between planner calls; the rate must be a whole number of steps."""
@@ -85,7 +96,7 @@ class Trace:
 
 @dataclass(frozen=True)
 class PlanRecord:
-    """One planner call."""
+    """One planner call (``maneuver``: the one executed, after the supervisor if any)."""
 
     time_s: float
     maneuver: int
@@ -94,6 +105,8 @@ class PlanRecord:
     depth: int
     fallback: bool
     lane_change_started: bool
+    planner_maneuver: int = -1  # the planner's own choice (= maneuver without a supervisor)
+    rule: str = "planner"  # the supervisor rule that decided (SupervisedDecision.rule)
 
 
 @dataclass
@@ -110,6 +123,8 @@ class EpisodeRun:
     aeb_time_s: float
     traffic_collisions: int
     duration_s: float  # world time when the episode ended
+    lane_change_aborts: int = 0  # running lane changes the controller reversed
+    supervised: bool = False  # the decisions went through the TacticalSupervisor
 
 
 def run_episode(instance: ScenarioInstance, planner: Planner, episode: EpisodeConfig | None = None,
@@ -118,11 +133,13 @@ def run_episode(instance: ScenarioInstance, planner: Planner, episode: EpisodeCo
     episode = episode or EpisodeConfig()
     world = World(instance, world_config, rng)
     every = episode.replan_every_steps(world.config.dt_s)
+    supervisor = TacticalSupervisor(episode.supervisor_config, world.config.ego_length_m) \
+        if episode.supervisor else None
     trace, plans = Trace(), []
     step = 0
     while True:
         if step % every == 0:
-            plans.append(_plan_once(world, planner, episode))
+            plans.append(_plan_once(world, planner, episode, supervisor))
         trace.record(world)
         outcome = world.step()
         step += 1
@@ -132,11 +149,17 @@ def run_episode(instance: ScenarioInstance, planner: Planner, episode: EpisodeCo
     e = world.ego
     return EpisodeRun(instance, getattr(planner, "name", type(planner).__name__), outcome, trace, plans,
                       e.lane_changes_started, e.aeb_interventions, e.aeb_time_s, world.traffic.traffic_collisions,
-                      world.time_s)
+                      world.time_s, e.lane_change_aborts, supervisor is not None)
 
 
-def _plan_once(world: World, planner: Planner, episode: EpisodeConfig) -> PlanRecord:
-    decision = planner.plan(world.scene(), episode.time_budget_s)
-    started = world.command(decision.maneuver)
-    return PlanRecord(world.time_s, int(decision.maneuver), 1000.0 * decision.elapsed_s, decision.nodes,
-                      decision.depth, decision.fallback, started)
+def _plan_once(world: World, planner: Planner, episode: EpisodeConfig,
+               supervisor: TacticalSupervisor | None) -> PlanRecord:
+    scene = world.scene()
+    decision = planner.plan(scene, episode.time_budget_s)
+    executed, rule = decision.maneuver, "planner"
+    if supervisor is not None:
+        supervised = supervisor.step(scene, decision, world.time_s)
+        executed, rule = supervised.maneuver, supervised.rule
+    started = world.command(executed)
+    return PlanRecord(world.time_s, int(executed), 1000.0 * decision.elapsed_s, decision.nodes,
+                      decision.depth, decision.fallback, started, int(decision.maneuver), rule)

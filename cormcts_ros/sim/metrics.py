@@ -10,8 +10,13 @@ can produce the same keys. Definitions (docs/evaluation.md, "Metrics"):
   acceleration (jerk = its finite difference per world step).
 - ``min_ttc_s``: smallest time-to-collision with a vehicle in the ego's path, ahead or
   behind, over the episode (None when nothing ever closed in).
-- ``decision_changes_per_min``: planner outputs that differ from the previous output,
-  per minute of world time; ``reversals``: A -> B -> A where B lasted at most 2 s.
+- ``decision_changes_per_min``: executed decisions (the supervisor's output when it is in
+  the loop, else the planner's) that differ from the previous one, per minute of world
+  time; ``reversals``: A -> B -> A where B lasted at most 2 s. The planner's own stream
+  is kept as ``planner_decision_changes_per_min`` / ``planner_reversals``.
+- ``supervisor_rules``: planning cycles decided by each supervisor rule (gate, abort,
+  hold, hysteresis, recovery, commit); ``lane_change_aborts``: running lane changes the
+  controller reversed.
 """
 
 from __future__ import annotations
@@ -28,7 +33,9 @@ ROW_KEYS: tuple[str, ...] = (
     "scenario", "planner", "nominal", "episodes", "success_rate", "collisions", "stuck", "missed", "off_road",
     "timeouts", "mean_speed_mps", "time_to_complete_s", "lane_changes_per_km", "max_abs_accel_mps2",
     "max_abs_jerk_mps3", "min_ttc_s", "plan_time_median_ms", "plan_time_p95_ms", "plan_time_max_ms",
-    "decision_changes_per_min", "reversals", "aeb_interventions", "traffic_collisions", "plans")
+    "decision_changes_per_min", "reversals", "aeb_interventions", "traffic_collisions", "plans",
+    "supervisor", "lane_change_aborts", "supervisor_rules")
+SUPERVISOR_RULES: tuple[str, ...] = ("gate", "abort", "hold", "hysteresis", "recovery", "commit")
 
 
 def _finite_or_none(value: float | None) -> float | None:
@@ -50,6 +57,11 @@ def count_reversals(times_s: Sequence[float], maneuvers: Sequence[int], window_s
                if runs[k - 1][0] == runs[k + 1][0] and runs[k + 1][1] - runs[k][1] <= window_s + 1e-9)
 
 
+def supervisor_rule_counts(rules: Sequence[str]) -> dict[str, int]:
+    """Planning cycles decided by each supervisor rule (zeros without a supervisor)."""
+    return {name: sum(1 for r in rules if r == name) for name in SUPERVISOR_RULES}
+
+
 def max_abs_jerk_mps3(accel_mps2: Sequence[float], dt_s: float) -> float:
     if len(accel_mps2) < 2:
         return 0.0
@@ -63,6 +75,7 @@ def episode_record(run: EpisodeRun, dt_s: float, nominal: bool, episode: int = 0
     duration = max(run.duration_s, dt_s)
     times = [p.time_s for p in run.plans]
     maneuvers = [p.maneuver for p in run.plans]
+    planner_maneuvers = [p.planner_maneuver if p.planner_maneuver >= 0 else p.maneuver for p in run.plans]
     plan_ms = np.array([p.elapsed_ms for p in run.plans], dtype=float)
     ttc = min(trace.ttc_s) if trace.ttc_s else math.inf
     return {
@@ -78,6 +91,10 @@ def episode_record(run: EpisodeRun, dt_s: float, nominal: bool, episode: int = 0
         "min_ttc_s": _finite_or_none(ttc),
         "decision_changes_per_min": decision_changes(maneuvers) / (duration / 60.0),
         "reversals": count_reversals(times, maneuvers),
+        "planner_decision_changes_per_min": decision_changes(planner_maneuvers) / (duration / 60.0),
+        "planner_reversals": count_reversals(times, planner_maneuvers),
+        "supervisor": run.supervised, "lane_change_aborts": run.lane_change_aborts,
+        "supervisor_rules": supervisor_rule_counts([p.rule for p in run.plans]),
         "aeb_interventions": run.aeb_interventions, "aeb_time_s": round(run.aeb_time_s, 3),
         "traffic_collisions": run.traffic_collisions,
         "fallbacks": sum(1 for p in run.plans if p.fallback), "plans": len(run.plans),
@@ -123,6 +140,10 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "plan_time_max_ms": float(np.max(plan_ms)) if plan_ms.size else None,
         "decision_changes_per_min": _mean(r["decision_changes_per_min"] for r in records),
         "reversals": sum(r["reversals"] for r in records),
+        "supervisor": first.get("supervisor", False),
+        "lane_change_aborts": sum(r.get("lane_change_aborts", 0) for r in records),
+        "supervisor_rules": {name: sum(r.get("supervisor_rules", {}).get(name, 0) for r in records)
+                             for name in SUPERVISOR_RULES},
         "aeb_interventions": sum(r["aeb_interventions"] for r in records),
         "traffic_collisions": sum(r["traffic_collisions"] for r in records),
         "plans": int(plan_ms.size),

@@ -60,6 +60,19 @@ def family_table(rows: Sequence[dict[str, Any]]) -> list[str]:
                    "decision changes/min", "reversals", "AEB"], lines)
 
 
+def stability_table(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Decision stability per row: executed decision changes, reversals, aborts, supervisor rules."""
+    lines = []
+    for r in rows:
+        rules = r.get("supervisor_rules") or {}
+        lines.append([r["scenario"], r["planner"], "nominal" if r["nominal"] else f"family ({r['episodes']})",
+                      _fmt(bool(r.get("supervisor", False))), _fmt(r["decision_changes_per_min"], 1),
+                      str(r["reversals"]), str(r.get("lane_change_aborts", 0))]
+                     + [str(rules.get(name, 0)) for name in ("gate", "abort", "hold", "hysteresis", "recovery")])
+    return _table(["scenario", "planner", "episodes", "supervisor", "decision changes/min", "reversals",
+                   "aborts", "gate", "abort cycles", "hold", "hysteresis", "recovery"], lines)
+
+
 def pooled_plan_times_ms(records: Sequence[dict[str, Any]], planners: Sequence[str]) -> dict[str, np.ndarray]:
     """All planning times per planner, over every episode of the run."""
     pooled = {}
@@ -96,6 +109,7 @@ def results_markdown(rows: Sequence[dict[str, Any]], records: Sequence[dict[str,
     family = family_table(rows)
     if len(family) > 2:
         parts += ["", "## Randomised families", ""] + family
+    parts += ["", "## Decision stability (executed decisions)", ""] + stability_table(rows)
     parts += ["", "## Planning time (all episodes of this run)", ""] + runtime_table(records, planners)
     if plots:
         parts += ["", "## Plots", ""] + [f"![{name}](plots/{name})" for name in plots]

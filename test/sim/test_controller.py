@@ -9,7 +9,7 @@ import numpy as np
 from cormcts_ros.planner import ALL_MANEUVERS, Maneuver
 from cormcts_ros.sim import ControllerConfig, EgoController, PathObstacle
 
-from conftest import LIMIT_MPS, road
+from sim_helpers import LIMIT_MPS, road
 
 DT = 0.1
 
@@ -120,3 +120,45 @@ def test_heading_follows_the_lateral_motion() -> None:
     for _ in range(15):
         ego.step(DT, None)
     assert 0.0 < ego.heading_rad < math.radians(20.0)
+
+
+def test_opposite_lane_change_aborts_back_to_the_origin_lane() -> None:
+    ego = make(8.0)  # in lane 1 (d = 3.5) of three
+    ego.command(Maneuver.CHANGE_LANE_LEFT)
+    for _ in range(10):  # 1 s of a 3 s change: part way toward lane 2
+        ego.step(DT, None)
+    d_abort = ego.d_m
+    assert 3.5 < d_abort < 5.25
+    assert not ego.command(Maneuver.CHANGE_LANE_LEFT)  # same direction: continues, no new change
+    assert ego.lane == 2 and ego.lane_change_aborts == 0
+    assert not ego.command(Maneuver.CHANGE_LANE_RIGHT)  # opposite direction: abort, not a new change
+    assert ego.lane == 1 and ego.lane_change_aborts == 1 and ego.changing_lane
+    d = [ego.d_m]
+    while ego.changing_lane and len(d) < 100:
+        ego.command(Maneuver.CHANGE_LANE_LEFT)  # ignored while returning: the abort is final
+        ego.step(DT, None)
+        d.append(ego.d_m)
+    assert all(b <= a + 1e-12 for a, b in zip(d, d[1:]))  # straight back, never toward lane 2 again
+    assert max(d) <= d_abort + 1e-12 and d[-1] == 3.5
+    assert ego.lane_changes_started == 1 and ego.lane_change_aborts == 1
+
+
+def test_abort_takes_the_fraction_of_the_duration_that_keeps_lateral_acceleration() -> None:
+    ego = make(8.0)
+    ego.command(Maneuver.CHANGE_LANE_LEFT)
+    for _ in range(15):  # half way in time = half way laterally (cosine)
+        ego.step(DT, None)
+    ego.command(Maneuver.CHANGE_LANE_RIGHT)
+    expected_s = ControllerConfig().lane_change_duration_s * math.sqrt(0.5)
+    steps = 0
+    while ego.changing_lane and steps < 100:
+        ego.step(DT, None)
+        steps += 1
+    assert abs(steps * DT - expected_s) <= DT + 1e-9 and ego.d_m == 3.5
+
+
+def test_abort_before_any_lateral_motion_cancels_the_change() -> None:
+    ego = make(8.0)
+    ego.command(Maneuver.CHANGE_LANE_RIGHT)
+    ego.command(Maneuver.CHANGE_LANE_LEFT)
+    assert not ego.changing_lane and ego.lane == 1 and ego.d_m == 3.5 and ego.lane_change_aborts == 1

@@ -58,3 +58,19 @@ def test_cli_rejects_unknown_planner_and_scenario(tmp_path: Path, capsys) -> Non
     bad.write_text("controller: {aeb: false}\n")
     assert main(["--world-config", str(bad), "--out", str(tmp_path)]) == 2
     assert "controller.aeb" in capsys.readouterr().err
+
+
+def test_cli_supervisor_flag_records_the_rules(tmp_path: Path) -> None:
+    out = tmp_path / "sup"
+    assert main(["--scenarios", "open_road", "--planners", "cor_mp", "--nominal", "--supervisor", "--jobs", "1",
+                 "--no-plots", "--no-progress", "--out", str(out)]) == 0
+    (row,) = json.loads((out / "results.json").read_text())
+    assert row["supervisor"] is True and set(row["supervisor_rules"]) >= {"gate", "abort", "hold", "hysteresis",
+                                                                        "recovery"}
+    assert sum(row["supervisor_rules"].values()) > 0  # at least one cycle was decided by a supervisor rule
+    (episode,) = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert episode["supervisor"] is True and "planner_decision_changes_per_min" in episode
+    trace = json.loads((out / "trajectories" / "open_road__cor_mp.json").read_text())
+    assert {p["rule"] for p in trace["plans"]} - {"planner"}  # per-cycle rules are in the trajectory dump
+    text = (out / "results.md").read_text()
+    assert "--supervisor" in text and "Decision stability" in text

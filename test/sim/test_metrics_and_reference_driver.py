@@ -7,7 +7,7 @@ from cormcts_ros.scenario import VehicleSpec, load_scenario
 from cormcts_ros.sim import (EpisodeOutcome, IdmMobilPlanner, World, aggregate, count_reversals, decision_changes,
                              episode_record, make_eval_planner, run_episode)
 
-from conftest import instance, road
+from sim_helpers import instance, road
 
 A, B, C = 2, 3, 4
 

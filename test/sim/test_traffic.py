@@ -10,7 +10,7 @@ from cormcts_ros.sim import Body, IdmParams, Traffic, WorldConfig
 from cormcts_ros.sim.idm import idm_accel
 from cormcts_ros.sim.mobil import MobilInputs, mobil_accepts
 
-from conftest import road
+from sim_helpers import road
 
 DT = 0.1
 FAR_BEHIND = Body(-1000.0, 0.0, 0.0, 4.5, 1.8, 0)  # an ego that interacts with nobody

@@ -11,7 +11,7 @@ from cormcts_ros.scenario import VehicleSpec, load_scenario
 from cormcts_ros.sim import (ControllerConfig, EpisodeConfig, EpisodeOutcome, ScriptedPolicy, World, WorldConfig,
                              constant_policy, run_episode)
 
-from conftest import instance, road
+from sim_helpers import instance, road
 
 NO_AEB = WorldConfig(controller=ControllerConfig(aeb_enabled=False))
 M = Maneuver
