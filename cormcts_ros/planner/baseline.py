@@ -13,7 +13,7 @@ from .config import PlannerConfig
 from .decision import Decision, ManeuverValue
 from .evaluation import StepEvaluator
 from .maneuvers import ALL_MANEUVERS
-from .mcts import Clock, fallback_maneuver
+from .mcts import Clock, fallback_maneuver, non_finite_ego_decision
 from .profit import weighted_utilities
 from .scene import Scene
 
@@ -31,6 +31,8 @@ class CorMpPlanner:
         """Score every feasible maneuver over the fixed horizon; ``time_budget_s`` is unused."""
         start = self.clock()
         m = self.config.maneuver
+        if not scene.ego.is_finite():
+            return non_finite_ego_decision(self.name, scene, m.baseline_horizon_s)
         samples = max(1, int(round(m.baseline_horizon_s / m.sample_dt_s)))
         evaluator = StepEvaluator(scene, self.config)
         root = evaluator.root_state()

@@ -38,7 +38,7 @@ class Decision:
     iterations: int  # search iterations run
     elapsed_s: float  # wall-clock time of the plan call
     best_sequence: tuple[Maneuver, ...]  # most promising maneuver sequence from the root
-    stop_reason: str  # "node_budget", "deadline", "exhausted", "single_step"
+    stop_reason: str  # "node_budget", "deadline", "exhausted", "iteration_cap", "single_step", "invalid_input"
     horizon_s: float  # time covered by best_sequence
     fallback: bool = False  # True when no maneuver was feasible and a safe default was returned
     reason: str = ""  # short human-readable explanation (which resource decided)

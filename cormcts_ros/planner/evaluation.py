@@ -36,6 +36,7 @@ from .road import Road
 from .scene import MissionKind, Scene
 
 STANDSTILL_MPS = 0.1  # [m/s] below this the ego counts as standing
+MAX_EGO_SPEED_MPS = 100.0  # [m/s] a faster ego speed is a measurement error: clamped
 MISSION_LATERAL_TOLERANCE_M = 0.05  # [m] a lane change barely begun when the mission is done did not happen
 
 
@@ -130,8 +131,8 @@ class StepEvaluator:
 
     def root_state(self) -> EgoNodeState:
         ego = self.scene.ego
-        return EgoNodeState(ego.s_m, ego.d_m, self.road.lane_at_d(ego.d_m), max(ego.speed_mps, 0.0),
-                            ego.accel_mps2, 0)
+        return EgoNodeState(ego.s_m, ego.d_m, self.road.lane_at_d(ego.d_m),
+                            min(max(ego.speed_mps, 0.0), MAX_EGO_SPEED_MPS), ego.accel_mps2, 0)
 
     def times(self, samples: int) -> np.ndarray:
         """Sample times 1*dt .. samples*dt relative to the start of a step."""

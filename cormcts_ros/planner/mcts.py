@@ -228,6 +228,8 @@ class CorMctsPlanner:
     def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
         """Search within the time budget (default: config) and the node budget."""
         start = self.clock()
+        if not scene.ego.is_finite():
+            return non_finite_ego_decision(self.name, scene, self.config.maneuver.step_duration_s)
         sc = self.config.search
         deadline = start + (sc.time_budget_s if time_budget_s is None else time_budget_s)
         rng = np.random.default_rng(sc.seed)
@@ -449,6 +451,15 @@ def _path_utilities(node: TreeNode, planner: CorMctsPlanner) -> dict[str, float]
         for key, value in weighted_utilities(n.levels, planner.config.profit).items():
             totals[key] = totals.get(key, 0.0) + value / len(path)
     return totals
+
+
+def non_finite_ego_decision(planner: str, scene: Scene, horizon_s: float) -> Decision:
+    """The fallback decision for an ego state with NaN or inf: nothing can be planned."""
+    speed = scene.ego.speed_mps if math.isfinite(scene.ego.speed_mps) else 1.0  # unknown: assume moving
+    chosen = fallback_maneuver(speed)
+    values = tuple(ManeuverValue(m, False, 0.0, 0.0, 0.0, 0) for m in ALL_MANEUVERS)
+    return Decision(chosen, values, planner, 0, 0, 0, 0.0, (chosen,), "invalid_input", horizon_s,
+                    fallback=True, reason="non-finite ego state: fallback")
 
 
 def fallback_maneuver(speed_mps: float) -> Maneuver:

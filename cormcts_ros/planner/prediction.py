@@ -24,6 +24,7 @@ from .road import Road
 from .scene import AgentArrays, EgoState
 
 IDM_MIN_GAP_FLOOR_M = 0.1  # [m] keeps the IDM interaction term finite when boxes touch
+MAX_AGENT_SPEED_MPS = 100.0  # [m/s] faster perceived speeds are clamped (a perception error, 360 km/h)
 INITIAL_CAPACITY = 64  # [samples] preallocated rows of the forecast, grown by doubling
 IDM_SAMPLES_PER_STEP = 2  # IDM is integrated every 2 samples (0.5 s at the default 0.25 s)
 
@@ -45,8 +46,8 @@ def select_agents(agents: AgentArrays, ego: EgoState, config: PredictionConfig) 
         index = index[np.argpartition(distance, config.max_agents - 1)[: config.max_agents]]
         index.sort()
     selected = agents.take(index)
-    # Sanitise what cannot be predicted: no reversing, no degenerate boxes.
-    return AgentArrays(selected.ids, selected.s_m, selected.d_m, np.maximum(selected.speed_mps, 0.0),
+    # Sanitise what cannot be predicted: no reversing, no absurd speeds, no degenerate boxes.
+    return AgentArrays(selected.ids, selected.s_m, selected.d_m, np.clip(selected.speed_mps, 0.0, MAX_AGENT_SPEED_MPS),
                        np.clip(selected.length_m, 0.5, 30.0), np.clip(selected.width_m, 0.3, 5.0))
 
 

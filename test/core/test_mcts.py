@@ -225,3 +225,14 @@ def test_all_paper_planners_share_the_interface():
         decision = make_planner(name, config()).plan(sc)
         assert decision.planner == name
         assert len(decision.values) == 6 and decision.elapsed_s >= 0.0
+
+
+@pytest.mark.parametrize("name", ["cor_mcts", "cor_mcts_no_pruning", "cor_mp"])
+def test_non_finite_ego_gives_the_fallback_without_searching(name):
+    from cormcts_ros.planner import EgoState, Scene
+    from helpers import two_lane_road
+    sc = Scene.build(EgoState(float("nan"), 0.0, 5.0), [], two_lane_road())
+    decision = make_planner(name, config()).plan(sc)
+    assert decision.fallback and decision.stop_reason == "invalid_input"
+    assert decision.maneuver is Maneuver.STOP and decision.nodes == 0
+    assert not any(v.feasible for v in decision.values)
