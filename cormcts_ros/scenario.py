@@ -295,12 +295,3 @@ def _set_path(data: Any, path: str, value: float) -> None:
         node[int(last)] = value
     else:
         node[last] = value
-
-
-def instance_description(instance: ScenarioInstance) -> str:
-    """One line describing an instance (for logs and tables)."""
-    lead = next((v for v in instance.vehicles if v.role == "lead"), None)
-    lead_text = f", lead {lead.s_m - instance.ego_s_m:.0f} m ahead at {lead.speed_mps * KPH_PER_MPS:.0f} km/h" \
-        if lead else ""
-    return (f"{instance.name} (seed {instance.seed}): ego {instance.ego_speed_mps * KPH_PER_MPS:.0f} km/h in lane "
-            f"{instance.ego_lane}{lead_text}, {len(instance.vehicles)} vehicles")

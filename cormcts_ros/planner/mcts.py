@@ -82,11 +82,15 @@ class TreeNode:
         return self.accumulated / self.visits if self.visits else 0.0
 
 
-def ucb(child: TreeNode, parent_visits: int, exploration_c: float) -> float:
-    """UCB(n) = U(n)/m(n) + c sqrt(ln M / m(n)); unvisited children come first."""
+def ucb(child: TreeNode, parent_visits: int, exploration_c: float, exploit: float | None = None) -> float:
+    """UCB(n) = U(n)/m(n) + c sqrt(ln M / m(n)); unvisited children come first.
+
+    ``exploit`` replaces U/m (the normalised value, see :func:`select_child`).
+    """
     if child.visits == 0:
         return math.inf
-    return child.accumulated / child.visits + exploration_c * math.sqrt(math.log(parent_visits) / child.visits)
+    value = child.accumulated / child.visits if exploit is None else exploit
+    return value + exploration_c * math.sqrt(math.log(max(parent_visits, 1)) / child.visits)
 
 
 class ValueBounds:
@@ -121,15 +125,13 @@ def select_child(node: TreeNode, exploration_c: float, bounds: ValueBounds | Non
     does), so that c = sqrt(2) balances exploration against the spread of values the
     tree actually sees rather than against the nominal [0, 1] range of v.
     """
-    log_parent = math.log(node.visits) if node.visits > 0 else 0.0
     best, best_score = None, -math.inf
     for child in node.children:
         if child.closed:
             continue
         if child.visits == 0:
             return child
-        exploit = bounds.normalize(child.mean) if bounds is not None else child.mean
-        score = exploit + exploration_c * math.sqrt(log_parent / child.visits)
+        score = ucb(child, node.visits, exploration_c, bounds.normalize(child.mean) if bounds is not None else None)
         if score > best_score:
             best, best_score = child, score
     return best
