@@ -56,3 +56,15 @@ def ros_context(request: pytest.FixtureRequest) -> Iterator[object]:
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "ros_args(args): ROS arguments for the ros_context fixture")
+
+
+@pytest.fixture
+def session(ros_domain: int, tmp_path: Path):
+    """A group of node processes on this test's private ROS domain, closed afterwards."""
+    from ros_support import Session  # noqa: PLC0415 - test/ is on sys.path by now
+
+    s = Session(ros_domain, tmp_path)
+    try:
+        yield s
+    finally:
+        s.close()

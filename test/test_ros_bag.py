@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Iterator
 
 import pytest
 
@@ -25,15 +24,6 @@ PLANNER_ARGS = ("-p", "planning_rate_hz:=5.0", "-p", "core.search.time_budget_s:
                 "-p", "core.search.seed:=7")
 RECORD_S = 12.0  # [s] of recording (about 50 decisions at 5 Hz after discovery)
 MIN_RECORDED = 20  # recorded planned decisions needed for a meaningful comparison
-
-
-@pytest.fixture
-def session(ros_domain: int, tmp_path: Path) -> Iterator[Session]:
-    s = Session(ros_domain, tmp_path)
-    try:
-        yield s
-    finally:
-        s.close()
 
 
 def _tool(*args: str) -> list[str]:

@@ -16,7 +16,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import pytest
 
@@ -44,15 +44,6 @@ RATE_TOLERANCE = 0.2  # [-] the decision rate during the burst stays within 20 %
 # little. A leak of one decoded 50-object list per message (~2,500 lists of >= 20 KiB as Python objects) would be
 # >= 50 MB, far above this bound.
 RSS_GROWTH_BOUND_KIB = 12 * 1024
-
-
-@pytest.fixture
-def session(ros_domain: int, tmp_path: Path) -> Iterator[Session]:
-    s = Session(ros_domain, tmp_path)
-    try:
-        yield s
-    finally:
-        s.close()
 
 
 def _planned(session: Session, at_least: int, since: int = 0, timeout_s: float = DISCOVERY_DEADLINE_S + 20.0) -> None:

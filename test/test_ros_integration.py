@@ -5,7 +5,7 @@ from __future__ import annotations
 import signal
 import statistics
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import pytest
 
@@ -17,15 +17,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.integration]
 ROOT = Path(__file__).resolve().parent.parent
 LANE_END_DEADLINE_S = 150.0  # [s] the nominal lane_end episode takes about 50 s of real time
 RATE_TOLERANCE = 0.2  # [-] measured decision rate within 20 % of the configured one
-
-
-@pytest.fixture
-def session(ros_domain: int, tmp_path: Path) -> Iterator[Session]:
-    s = Session(ros_domain, tmp_path)
-    try:
-        yield s
-    finally:
-        s.close()
 
 
 def _decision_rate_hz(values: list[tuple[float, dict[str, Any]]]) -> float:

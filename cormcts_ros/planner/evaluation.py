@@ -288,7 +288,8 @@ class StepEvaluator:
         follower = start_s < state.s_m
         return kernels.interaction(
             s_e, d_e, v_e, s_a, v_a, agent_d, half_length_sum, half_width_sum, corridor, follower, start_s, start_v,
-            state.s_m, state.d_m, state.speed_mps, maneuver.is_lane_change, pc.safety_min_gap_m,
+            float(state.s_m), float(state.d_m), float(state.speed_mps), bool(maneuver.is_lane_change),
+            pc.safety_min_gap_m,
             pc.safety_time_headway_s, pc.safety_ttc_ref_s, pc.rear_time_headway_s, pc.cut_in_safe_decel_mps2,
             pc.speed_lookahead_m)
 

@@ -1,6 +1,5 @@
 """One simulated step: outcomes (collision, off road, mission) and feasibility rules."""
 
-import math
 
 import pytest
 

@@ -1,6 +1,6 @@
 """Safety gate (RSS), lane-change commitment / abort, hold, hysteresis, stuck recovery."""
 
-import math
+import json
 
 import pytest
 
@@ -130,10 +130,11 @@ def test_no_lane_change_close_to_the_stop_line():
 
 def test_tree_dump_is_plain_data():
     planner = make_planner("cor_mcts", PlannerConfig())
-    planner.plan(scene([lead()]))
+    decision = planner.plan(scene([lead()]))
     tree = tree_to_dict(planner.last_root)
-    import json
-    text = json.dumps(tree)
-    assert tree["maneuver"] == "ROOT" and tree["children"]
-    count = text.count('"maneuver"')
-    assert count == 50 - (len([1 for _ in []]))  or count <= 50
+    text = json.dumps(tree)  # JSON-serialisable
+    assert tree["maneuver"] == "ROOT" and tree["m"] > 0
+    assert {c["maneuver"] for c in tree["children"]} == {v.maneuver.name for v in decision.values if v.visits}
+    assert 1 < text.count('"maneuver"') <= decision.nodes  # pruned nodes are not in the tree
+    shallow = tree_to_dict(planner.last_root, max_depth=1)
+    assert all("children" not in c for c in shallow["children"])
