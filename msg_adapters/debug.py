@@ -22,8 +22,7 @@ from std_msgs.msg import String
 from cormcts_ros.planner.safety_gate import GateResult
 from cormcts_ros.planner.supervisor import SupervisedDecision
 
-from .decision import maneuver_value_dict
-from .errors import AdapterError
+from .decision import json_payload, maneuver_value_dict
 
 DEBUG_SCHEMA = "cormcts_ros/debug/1"
 
@@ -82,10 +81,4 @@ def _non_json(value: Any) -> Any:
 
 def debug_from_msg(msg: String) -> dict[str, Any]:
     """Parse and check a debug message; :class:`AdapterError` when it is not one."""
-    try:
-        payload = json.loads(msg.data)
-    except json.JSONDecodeError as exc:
-        raise AdapterError(f"debug: not JSON ({exc})") from exc
-    if not isinstance(payload, dict) or payload.get("schema") != DEBUG_SCHEMA:
-        raise AdapterError(f"debug: schema is not {DEBUG_SCHEMA!r}")
-    return payload
+    return json_payload(msg, "debug", DEBUG_SCHEMA)

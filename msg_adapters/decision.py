@@ -80,14 +80,20 @@ def decision_to_values_msg(decision: Decision, cycle: Mapping[str, Any] | None =
     return String(data=json.dumps(decision_to_values_dict(decision, cycle), separators=(",", ":")))
 
 
-def values_from_msg(msg: String) -> dict[str, Any]:
-    """Parse and check a values message; :class:`AdapterError` when it is not one."""
+def json_payload(msg: String, what: str, schema: str) -> dict[str, Any]:
+    """The JSON object carried by a String message, checked for its ``schema`` field."""
     try:
         payload = json.loads(msg.data)
     except json.JSONDecodeError as exc:
-        raise AdapterError(f"maneuver_values: not JSON ({exc})") from exc
-    if not isinstance(payload, dict) or payload.get("schema") != VALUES_SCHEMA:
-        raise AdapterError(f"maneuver_values: schema is not {VALUES_SCHEMA!r}")
+        raise AdapterError(f"{what}: not JSON ({exc})") from exc
+    if not isinstance(payload, dict) or payload.get("schema") != schema:
+        raise AdapterError(f"{what}: schema is not {schema!r}")
+    return payload
+
+
+def values_from_msg(msg: String) -> dict[str, Any]:
+    """Parse and check a values message; :class:`AdapterError` when it is not one."""
+    payload = json_payload(msg, "maneuver_values", VALUES_SCHEMA)
     entries = payload.get("maneuvers")
     if not isinstance(entries, list) or [e.get("maneuver") for e in entries] != list(MANEUVER_NAMES):
         raise AdapterError("maneuver_values: 'maneuvers' must list all six maneuvers in order")
