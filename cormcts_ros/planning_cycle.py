@@ -75,41 +75,33 @@ def _age_s(received_ns: int | None, now_ns: int) -> float:
     return math.inf if received_ns is None else max(0.0, (now_ns - received_ns) / NS_PER_S)
 
 
+def _check_input(name: str, msg: Any, age_s: float, stale_s: float, decode: Callable[[Any], Any]
+                 ) -> tuple[Any, Level, str | None]:
+    """(decoded value or None, level, problem) of one cached input."""
+    if msg is None:
+        return None, Level.WARN, f"{name}: not received yet"
+    if age_s > stale_s:
+        return None, Level.ERROR, f"{name}: stale (age {age_s:.2f} s > {stale_s:g} s)"
+    try:
+        return decode(msg), Level.OK, None
+    except AdapterError as exc:
+        return None, Level.ERROR, str(exc)
+
+
 def assess_inputs(snapshot: InputSnapshot, road: RoadSettings, settings: PlanningSettings) -> InputAssessment:
     """Decode and check the snapshot's inputs (pure; no exception escapes for bad input)."""
-    problems: list[str] = []
-    level = Level.OK
     ego_age = _age_s(snapshot.ego_received_ns, snapshot.now_ns)
     objects_age = _age_s(snapshot.objects_received_ns, snapshot.now_ns)
-    ego: EgoState | None = None
-    agents: tuple[Agent, ...] | None = None
-    ignored = 0
-    if snapshot.ego_msg is None:
-        problems.append("ego odometry: not received yet")
-        level = max(level, Level.WARN)
-    elif ego_age > settings.stale_timeout_s:
-        problems.append(f"ego odometry: stale (age {ego_age:.2f} s > {settings.stale_timeout_s:g} s)")
-        level = Level.ERROR
-    else:
-        try:
-            ego = odometry_to_ego(snapshot.ego_msg, road.frame)
-        except AdapterError as exc:
-            problems.append(str(exc))
-            level = Level.ERROR
-    if snapshot.objects_msg is None:
-        problems.append("objects: not received yet")
-        level = max(level, Level.WARN)
-    elif objects_age > settings.stale_timeout_s:
-        problems.append(f"objects: stale (age {objects_age:.2f} s > {settings.stale_timeout_s:g} s)")
-        level = Level.ERROR
-    else:
-        try:
-            decoded = decode_objects(snapshot.objects_msg, road.frame, settings.objects_namespace)
-            agents, ignored = decoded.agents, decoded.ignored_markers
-        except AdapterError as exc:
-            problems.append(str(exc))
-            level = Level.ERROR
-    return InputAssessment(ego, agents, ego_age, objects_age, level, tuple(problems), ignored)
+    ego, ego_level, ego_problem = _check_input(
+        "ego odometry", snapshot.ego_msg, ego_age, settings.stale_timeout_s,
+        lambda msg: odometry_to_ego(msg, road.frame))
+    decoded, objects_level, objects_problem = _check_input(
+        "objects", snapshot.objects_msg, objects_age, settings.stale_timeout_s,
+        lambda msg: decode_objects(msg, road.frame, settings.objects_namespace))
+    agents = decoded.agents if decoded is not None else None
+    ignored = decoded.ignored_markers if decoded is not None else 0
+    problems = tuple(p for p in (ego_problem, objects_problem) if p is not None)
+    return InputAssessment(ego, agents, ego_age, objects_age, max(ego_level, objects_level), problems, ignored)
 
 
 def fallback_decision(settings: PlanningSettings, ego: EgoState | None, reason: str) -> Decision:
