@@ -23,6 +23,7 @@ from msg_adapters import ego_to_odometry, encode_objects
 WRONG_FRAME = "odom"
 PATTERN = ("in_order", "out_of_order", "duplicate", "wrong_frame")  # cycled message by message
 PAST_NS = 1_000_000_000  # [ns] out-of-order stamps lie this far in the past
+DISCOVERY_WAIT_S = 15.0  # [s] longest wait for the planner's subscriptions before the burst
 
 
 def _restamp(ego, objects, stamp: Time, frame_id: str) -> None:
@@ -42,6 +43,12 @@ def main(rate_hz: float, duration_s: float, n_objects: int) -> dict:
                              frame, Time())
     ego_pub = node.create_publisher(type(ego), topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS)
     objects_pub = node.create_publisher(type(objects), topics.OBJECTS_TOPIC, topics.SENSOR_QOS)
+    # Discovery takes up to ~3 s here: wait (with a deadline) until the planner's
+    # subscriptions are matched, so that the burst is not sent into the void.
+    deadline = time.monotonic() + DISCOVERY_WAIT_S
+    while (ego_pub.get_subscription_count() == 0 or objects_pub.get_subscription_count() == 0) \
+            and time.monotonic() < deadline:
+        time.sleep(0.01)
     counts = {k: 0 for k in PATTERN}
     period_s = 1.0 / rate_hz
     start = time.perf_counter()

@@ -21,6 +21,7 @@ from typing import Any
 import pytest
 
 from msg_adapters import Level, status_level
+from burst_publisher import DISCOVERY_WAIT_S
 from ros_support import DISCOVERY_DEADLINE_S, Session, rss_kib
 
 pytestmark = [pytest.mark.ros, pytest.mark.integration]
@@ -111,7 +112,7 @@ def test_message_burst_keeps_rate_and_memory(session: Session) -> None:
     start_ns = time.time_ns()
     since = len(rec.values)
     flood = session.start_argv("burst", burst + [str(BURST_RATE_HZ), str(BURST_DURATION_S), str(BURST_OBJECTS)])
-    assert session.wait_for(lambda: not flood.running(), BURST_DURATION_S + DISCOVERY_DEADLINE_S), session.logs()
+    assert session.wait_for(lambda: not flood.running(), BURST_DURATION_S + DISCOVERY_WAIT_S + DISCOVERY_DEADLINE_S), session.logs()
     end_ns = time.time_ns()
     assert flood.process is not None and flood.process.returncode == 0, flood.output()
     # a few more cycles after the burst, so that the RSS reading is not taken mid-burst
