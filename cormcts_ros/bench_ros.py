@@ -141,14 +141,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             if any(p.poll() is not None for p in processes):
                 break
     finally:
-        for process in processes:
-            if process.poll() is None:
-                process.send_signal(2)
-        for process in processes:
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
+        ros_env.stop_processes(processes)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import fcntl
 import os
+import signal
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import IO
+from typing import IO, Sequence
 
 DISCOVERY_RANGE = "LOCALHOST"
 FIRST_DOMAIN_ID = 1  # 0 is the default domain: leave it to interactive use
@@ -85,3 +87,16 @@ def ros_child_env(domain_id: int, extra_prefixes: list[str] | None = None,
     env.setdefault("PYTHONUNBUFFERED", "1")
     env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
     return env
+
+
+def stop_processes(processes: Sequence[subprocess.Popen], timeout_s: float = 10.0) -> None:
+    """SIGINT every still-running node process (the Jazzy shutdown path), then wait for
+    each up to ``timeout_s`` and kill the ones that do not exit."""
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    for process in processes:
+        try:
+            process.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            process.kill()
