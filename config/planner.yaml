@@ -75,3 +75,7 @@
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)
     core.search.seed: 0
+    # Keep the subtree under the running maneuver across cycles while the world matches the
+    # prediction (time-anchored steps; tolerances core.reuse.*; docs/planner.md "Tree reuse")
+    # (core reuse.enabled; validated by the planner core)
+    core.reuse.enabled: false

@@ -141,6 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--supervisor", action="store_true",
                         help="run every planner through the TacticalSupervisor (commitment, gate, hold, "
                              "hysteresis, recovery)")
+    parser.add_argument("--tree-reuse", action="store_true",
+                        help="COR-MCTS keeps its tree across cycles (core reuse.enabled; docs/planner.md)")
     parser.add_argument("--no-plots", action="store_true", help="do not render the PNG plots")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
@@ -165,6 +167,8 @@ def planner_config_from_args(args: argparse.Namespace) -> PlannerConfig:
         search["node_budget"] = args.node_budget
     data = config_to_dict(config)
     data["search"] = search
+    if args.tree_reuse:
+        data["reuse"]["enabled"] = True
     return config_from_dict(PlannerConfig, data)
 
 
@@ -285,6 +289,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append(f"--node-budget {args.node_budget}")
     if args.supervisor:
         parts.append("--supervisor")
+    if args.tree_reuse:
+        parts.append("--tree-reuse")
     return " ".join(parts)
 
 

@@ -29,7 +29,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from cormcts_ros.planner import make_planner
+from cormcts_ros.planner import make_planner, note_executed
 from cormcts_ros.planner.mcts import tree_to_dict
 from msg_adapters import (
     Level,
@@ -162,6 +162,7 @@ class PlannerNode(Node):
                                  objects[0] if objects else None, objects[1] if objects else None, self._now_ns())
         result = run_cycle(snapshot, self._road, self._settings, self._planner, tick_perf_s)
         supervision = supervise(self._supervisor, result, self._settings, snapshot.now_ns / NS_PER_S)
+        note_executed(self._planner, supervision.supervised.maneuver)  # a kept tree must match what runs
         self._maneuver_pub.publish(maneuver_to_msg(supervision.supervised.maneuver))
         latency_ms = 1000.0 * (time.perf_counter() - tick_perf_s)
         self._cycle += 1

@@ -104,6 +104,13 @@ def assess_inputs(snapshot: InputSnapshot, road: RoadSettings, settings: Plannin
     return InputAssessment(ego, agents, ego_age, objects_age, max(ego_level, objects_level), problems, ignored)
 
 
+def scene_time_s(snapshot: InputSnapshot) -> float:
+    """The time of the scene on the node clock [s]: when the ego odometry arrived (the ego
+    state is the one the tree-reuse check compares with its prediction), else the tick."""
+    received_ns = snapshot.ego_received_ns if snapshot.ego_received_ns is not None else snapshot.now_ns
+    return received_ns / NS_PER_S
+
+
 def fallback_decision(settings: PlanningSettings, ego: EgoState | None, reason: str) -> Decision:
     """The documented input fallback as a Decision (no maneuver evaluated: all values zero)."""
     maneuver = settings.fallback_maneuver
@@ -139,7 +146,8 @@ def run_cycle(snapshot: InputSnapshot, road: RoadSettings, settings: PlanningSet
     scene = Scene.build(assessment.ego, assessment.agents, road.road, road.mission)
     remaining_s = settings.core.search.time_budget_s - (clock() - tick_perf_s)
     try:
-        decision = planner.plan(scene, time_budget_s=max(MIN_PLAN_BUDGET_S, remaining_s))
+        decision = planner.plan(scene, time_budget_s=max(MIN_PLAN_BUDGET_S, remaining_s),
+                                now_s=scene_time_s(snapshot))
     except Exception as exc:  # noqa: BLE001 - the node must never crash on a planner bug
         error = f"planner raised {type(exc).__name__}: {exc}"
         return CycleResult(fallback_decision(settings, assessment.ego, error), assessment, Level.ERROR,

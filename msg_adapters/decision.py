@@ -8,6 +8,8 @@
   :class:`Maneuver` order (``maneuver``, ``feasible``, ``immediate_value``,
   ``mean_value``, ``accumulated_value``, ``visits``, ``terminal``). Labels travel with
   the numbers, so any language with a JSON parser can read it without this package.
+  With tree reuse on it also carries ``tree_reuse`` (rebuilt / continued / advanced),
+  ``tree_reuse_reason`` and ``reused_nodes`` (nodes carried over from earlier cycles).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from cormcts_ros.planner import Decision, Maneuver, ManeuverValue
 from .errors import AdapterError
 
 VALUES_SCHEMA = "cormcts_ros/maneuver_values/1"
+REUSE_FIELDS: tuple[str, ...] = ("tree_reuse", "tree_reuse_reason", "reused_nodes")  # Decision.extra keys
 MANEUVER_NAMES: tuple[str, ...] = tuple(m.name for m in Maneuver)
 VALUE_FIELDS: tuple[str, ...] = ("feasible", "immediate_value", "mean_value", "accumulated_value", "visits",
                                  "terminal")
@@ -71,6 +74,9 @@ def decision_to_values_dict(decision: Decision, cycle: Mapping[str, Any] | None 
         "best_sequence": [m.name for m in decision.best_sequence],
         "maneuvers": [maneuver_value_dict(v) for v in decision.values],
     }
+    for key in REUSE_FIELDS:  # present when tree reuse is enabled (core.reuse.enabled)
+        if key in decision.extra:
+            payload[key] = decision.extra[key]
     payload.update(dict(cycle or {}))
     return payload
 

@@ -7,7 +7,7 @@ Typical use::
     decision = make_planner("cor_mcts", PlannerConfig()).plan(scene)
 """
 
-from .api import PLANNER_NAMES, Planner, make_planner
+from .api import PLANNER_NAMES, Planner, make_planner, note_executed
 from .baseline import CorMpPlanner
 from .config import (
     ConfigError,
@@ -17,6 +17,7 @@ from .config import (
     ProfitConfig,
     ResourceReferences,
     ResourceWeights,
+    ReuseConfig,
     RulesConfig,
     SearchConfig,
     VehicleConfig,
@@ -36,7 +37,7 @@ __all__ = [
     "EgoNodeState", "EgoState", "ExitRamp", "Intersection", "Lane", "Maneuver", "ManeuverConfig",
     "ManeuverValue", "Mission", "MissionKind", "Outcome", "PLANNER_NAMES", "Planner", "PlannerConfig",
     "PredictionConfig", "ProfitConfig", "RESOURCE_NAMES", "ResourceLevels", "ResourceReferences",
-    "ResourceWeights", "Road", "RulesConfig", "RoadFrame", "Scene", "SearchConfig", "StepEvaluator", "StepResult",
+    "ResourceWeights", "ReuseConfig", "Road", "RulesConfig", "RoadFrame", "Scene", "SearchConfig", "StepEvaluator", "StepResult",
     "StraightRoadFrame", "VehicleConfig", "config_from_dict", "config_to_dict", "fallback_maneuver",
-    "make_planner",
+    "make_planner", "note_executed",
 ]

@@ -9,6 +9,7 @@ from typing import Protocol
 from .baseline import CorMpPlanner
 from .config import ConfigError, PlannerConfig
 from .decision import Decision
+from .maneuvers import Maneuver
 from .mcts import Clock, CorMctsPlanner
 from .scene import Scene
 
@@ -20,8 +21,23 @@ class Planner(Protocol):
 
     name: str
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
-        """Plan once; ``time_budget_s`` overrides the configured wall-clock budget."""
+    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
+        """Plan once; ``time_budget_s`` overrides the configured wall-clock budget.
+
+        ``now_s`` is the time of the scene on the caller's clock [s]; planners that keep
+        state between cycles (COR-MCTS with tree reuse) anchor on it, others ignore it.
+        """
+
+
+def note_executed(planner: Planner, maneuver: Maneuver) -> None:
+    """Tell a stateful planner which maneuver was actually commanded this cycle.
+
+    A supervisor may replace the planner's choice; COR-MCTS with tree reuse then drops
+    the tree it kept for its own choice. Planners without state ignore it.
+    """
+    hook = getattr(planner, "note_executed", None)
+    if hook is not None:
+        hook(maneuver)
 
 
 def make_planner(name: str, config: PlannerConfig | None = None, clock: Clock = time.perf_counter) -> Planner:

@@ -27,7 +27,7 @@ class CorMpPlanner:
         self.config = config
         self.clock = clock
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
+    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
         """Score every feasible maneuver over the fixed horizon; ``time_budget_s`` is unused."""
         start = self.clock()
         m = self.config.maneuver

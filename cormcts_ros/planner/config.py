@@ -249,6 +249,41 @@ class RulesConfig:
 
 
 @dataclass(frozen=True)
+class ReuseConfig:
+    """Tree reuse across planning cycles (docs/planner.md, "Tree reuse").
+
+    Steps are anchored in time: the maneuver chosen at time t0 runs until t0 + one step,
+    and while the world matches the tree's prediction, each cycle grows the subtree under
+    it (the plan for the next step) instead of starting a new tree. At the step boundary
+    that subtree becomes the root and its best child the next maneuver. Any mismatch
+    beyond the tolerances, a new or vanished agent nearby, a time jump or a different
+    executed maneuver rebuilds the tree from the current state.
+    """
+
+    enabled: bool = False  # off by default: measured trade-offs in docs/planner.md
+    ego_position_tolerance_m: float = 1.0  # [m] |s| error of the ego against its predicted motion
+    ego_lateral_tolerance_m: float = 0.3  # [m] |d| error of the ego
+    ego_speed_tolerance_mps: float = 0.5  # [m/s] speed error of the ego
+    agent_position_tolerance_m: float = 2.0  # [m] |s| error of a nearby agent against its forecast
+    agent_lateral_tolerance_m: float = 0.5  # [m] |d| error of a nearby agent (a lane change shows here)
+    agent_speed_tolerance_mps: float = 1.0  # [m/s] speed error of a nearby agent
+    agent_range_ahead_m: float = 120.0  # [m] agents this far ahead of the ego are checked
+    agent_range_behind_m: float = 60.0  # [m] and this far behind
+    boundary_early_s: float = 0.15  # [s] a cycle this close before the step boundary counts as at it
+    boundary_late_s: float = 0.3  # [s] later than this past the boundary: the step was missed, rebuild
+    max_tree_nodes: int = 20_000  # [-] a reused tree never grows beyond this (memory bound)
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.enabled, bool), "reuse.enabled", "must be a boolean")
+        for name in ("ego_position_tolerance_m", "ego_lateral_tolerance_m", "ego_speed_tolerance_mps",
+                     "agent_position_tolerance_m", "agent_lateral_tolerance_m", "agent_speed_tolerance_mps",
+                     "agent_range_ahead_m", "agent_range_behind_m", "boundary_early_s", "boundary_late_s"):
+            _non_negative(getattr(self, name), f"reuse.{name}")
+        _require(isinstance(self.max_tree_nodes, int) and 2 <= self.max_tree_nodes <= 1_000_000,
+                 "reuse.max_tree_nodes", f"must be an integer in [2, 1000000], got {self.max_tree_nodes!r}")
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """Everything the planner core needs besides the scene."""
 
@@ -258,6 +293,7 @@ class PlannerConfig:
     profit: ProfitConfig = field(default_factory=ProfitConfig)
     search: SearchConfig = field(default_factory=SearchConfig)
     rules: RulesConfig = field(default_factory=RulesConfig)
+    reuse: ReuseConfig = field(default_factory=ReuseConfig)
 
 
 ConfigT = TypeVar("ConfigT")

@@ -35,8 +35,10 @@ which costs an iteration and adds no node: the paper's "stuck in the tree".
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -47,6 +49,14 @@ from .evaluation import EgoNodeState, Outcome, StepEvaluator, StepResult
 from .maneuvers import ALL_MANEUVERS, KEEP_LANE_MANEUVERS, Maneuver
 from .profit import ResourceLevels, weighted_utilities
 from .scene import Scene
+from .tree_reuse import (
+    ReuseAnchor,
+    ReuseVerdict,
+    check_reuse,
+    continuation_maneuver,
+    detach_subtree,
+    recompute_closed,
+)
 
 UNSAFE_SAFETY_LEVEL = 0.25  # [-] with pruning, states below this safety level are not expanded
 MAX_ITERATIONS_PER_NODE = 100  # [-] iterations may not exceed this times the node budget
@@ -58,7 +68,7 @@ class TreeNode:
     """One node of the search tree (a state reached by a maneuver)."""
 
     __slots__ = ("maneuver", "parent", "children", "untried", "depth", "state", "value", "visits",
-                 "accumulated", "outcome", "levels", "closed", "best_return")
+                 "accumulated", "outcome", "levels", "closed", "best_return", "failed")
 
     def __init__(self, maneuver: Maneuver | None, parent: "TreeNode | None", state: EgoNodeState,
                  value: float, levels: ResourceLevels | None, outcome: Outcome) -> None:
@@ -75,6 +85,7 @@ class TreeNode:
         self.levels = levels
         self.closed = False
         self.best_return = 0.0  # raw discounted return of the best known path (max_return backup)
+        self.failed: list[Maneuver] = []  # maneuvers whose step failed from here (pruned from the tree)
 
     @property
     def mean(self) -> float:
@@ -111,6 +122,10 @@ class ValueBounds:
             if mean > self.high:
                 self.high = mean
             node = node.parent
+
+    def include(self, mean: float) -> None:
+        self.low = min(self.low, mean)
+        self.high = max(self.high, mean)
 
     def normalize(self, mean: float) -> float:
         span = self.high - self.low
@@ -218,35 +233,191 @@ def draw_maneuver(untried: list[Maneuver], after_lane_change: bool, keep_lane_bi
     return untried.pop()
 
 
+@dataclass
+class SearchStats:
+    """What one run of the search loop did."""
+
+    nodes: int  # nodes in the tree afterwards (pruned ones counted as evaluated)
+    iterations: int
+    max_depth: int
+    stop_reason: str
+
+
 class CorMctsPlanner:
-    """The COR-MCTS planner. ``plan`` is deterministic for a given seed, scene and config."""
+    """The COR-MCTS planner. ``plan`` is deterministic for a given seed, scene and config.
+
+    With ``reuse.enabled`` it is deterministic for a given sequence of (scene, time) inputs
+    and executed maneuvers (see :mod:`.tree_reuse`).
+    """
 
     def __init__(self, config: PlannerConfig, clock: Clock = time.perf_counter) -> None:
         self.config = config
         self.clock = clock
         self.name = "cor_mcts" if config.search.pruning else "cor_mcts_no_pruning"
         self.last_root: TreeNode | None = None  # the tree of the last plan, for tree_to_dict
+        self._bounds = ValueBounds()
+        self._anchor: ReuseAnchor | None = None  # the kept tree (reuse enabled)
+        self._rng = np.random.default_rng(config.search.seed)
+        self._drop_reason = "no tree yet"
+        self._last_output = Maneuver.KEEP_LANE_SAME_SPEED  # the maneuver of the last decision (reuse)
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
-        """Search within the time budget (default: config) and the node budget."""
+    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
+        """Search within the time budget (default: config) and the node budget.
+
+        ``now_s`` is the time of the scene on the caller's clock [s]; with tree reuse on,
+        it anchors the maneuver steps (without it every plan starts a new tree).
+        """
         start = self.clock()
         if not scene.ego.is_finite():
+            self.drop_tree("non-finite ego state")
             return non_finite_ego_decision(self.name, scene, self.config.maneuver.step_duration_s)
         sc = self.config.search
         deadline = start + (sc.time_budget_s if time_budget_s is None else time_budget_s)
-        rng = np.random.default_rng(sc.seed)
+        if self._anchor is not None:
+            if now_s is None:
+                self.drop_tree("no time stamp")
+            else:
+                verdict, why = check_reuse(self._anchor, scene, now_s, self.config.reuse)
+                if verdict is ReuseVerdict.CONTINUE:
+                    return self._continue_step(start, deadline, why, now_s - self._anchor.start_time_s)
+                decision = self._advance_step(start, deadline) if verdict is ReuseVerdict.BOUNDARY else None
+                if decision is not None:
+                    return decision
+                self.drop_tree(why if verdict is ReuseVerdict.REBUILD else "nothing to continue at the boundary")
+        return self._fresh_plan(scene, start, deadline, now_s)
+
+    @property
+    def kept_tree(self) -> ReuseAnchor | None:
+        """The tree kept for the next cycle (None: the next plan starts from scratch)."""
+        return self._anchor
+
+    def note_executed(self, maneuver: Maneuver) -> None:
+        """The maneuver the vehicle was actually commanded (e.g. after a supervisor override).
+
+        A kept tree predicts the ego under the maneuver the planner chose; when something
+        else runs, the tree is dropped.
+        """
+        if self._anchor is not None and maneuver != self._last_output:
+            self.drop_tree(f"{maneuver.name} executed instead of {self._last_output.name}")
+
+    def drop_tree(self, reason: str) -> None:
+        """Forget the kept tree (the next plan starts from scratch)."""
+        self._anchor = None
+        self._drop_reason = reason
+
+    # --- one cycle ----------------------------------------------------------------------
+
+    def _fresh_plan(self, scene: Scene, start: float, deadline: float, now_s: float | None) -> Decision:
+        """A new tree rooted at the scene (the paper's algorithm)."""
+        sc = self.config.search
+        self._rng = np.random.default_rng(sc.seed)
         self._bounds = ValueBounds()
         evaluator = StepEvaluator(scene, self.config)
         samples = self.config.maneuver.samples_per_step
         root = TreeNode(None, None, evaluator.root_state(), 0.0, None, Outcome.RUNNING)
-        feasible_at_root = evaluator.feasible_maneuvers(root.state, samples)
-        root_feasible = {m: m in feasible_at_root for m in ALL_MANEUVERS}
+        root_feasible = self._feasibility(root, evaluator)
         root.untried = [m for m in ALL_MANEUVERS if root_feasible[m] or not sc.pruning]
-        nodes, iterations, max_depth = 1, 0, 0
-        pruned_at_root: dict[Maneuver, TreeNode] = {}
+        stats = self._search(root, evaluator, deadline, 1, sc.node_budget)
+        self.last_root = root
+        decision = self._decide(root, root_feasible, stats, self.clock() - start)
+        reuse = self.config.reuse
+        if reuse.enabled:
+            rebuilt_because = self._drop_reason
+            self._anchor_on(decision, root, evaluator, now_s)
+            self._last_output = decision.maneuver
+            decision = _with_reuse_info(decision, "rebuilt", rebuilt_because, 0)
+        return decision
+
+    def _continue_step(self, start: float, deadline: float, why: str, elapsed_s: float) -> Decision:
+        """Mid-step: keep executing the running maneuver, grow the plan beyond its end."""
+        anchor = self._anchor
+        assert anchor is not None
+        command = continuation_maneuver(anchor.maneuver, elapsed_s, self.config.maneuver)
+        carried = anchor.tree_nodes
+        stats = self._grow_pending(anchor, deadline)
+        root = anchor.pending_root
+        self.last_root = root
+        sequence = (anchor.maneuver,) + tuple(n.maneuver for n in self._best_path(root))
+        step_s = self.config.maneuver.step_duration_s
+        decision = dataclasses.replace(
+            anchor.decision, maneuver=command, nodes=stats.nodes, depth=stats.max_depth + 1, iterations=stats.iterations,
+            elapsed_s=self.clock() - start, best_sequence=sequence, stop_reason=stats.stop_reason,
+            horizon_s=step_s * len(sequence),
+            reason=f"{anchor.maneuver.name}: {why}, planning the next step ({stats.nodes} nodes)", extra={})
+        self._last_output = command
+        return _with_reuse_info(decision, "continued", why, carried)
+
+    def _advance_step(self, start: float, deadline: float) -> Decision | None:
+        """At the boundary: the pending root is now; choose its best child from the kept tree.
+
+        None when the kept tree cannot decide (the pending state is a leaf, or nothing
+        feasible is left): the caller rebuilds.
+        """
+        anchor = self._anchor
+        assert anchor is not None
+        root = anchor.pending_root
+        if self._is_leaf_state(root) or root.outcome.terminal:
+            return None
+        carried = anchor.tree_nodes
+        root_feasible = self._feasibility(root, anchor.evaluator)
+        stats = self._grow_pending(anchor, deadline)
+        decision = self._decide(root, root_feasible, stats, self.clock() - start)
+        if decision.fallback:
+            return None
+        self.last_root = root
+        step_s = self.config.maneuver.step_duration_s
+        self._anchor_on(decision, root, anchor.evaluator, anchor.start_time_s + step_s)
+        self._last_output = decision.maneuver
+        return _with_reuse_info(decision, "advanced", "at the step boundary", carried)
+
+    def _grow_pending(self, anchor: ReuseAnchor, deadline: float) -> SearchStats:
+        """Run the search loop on the kept tree: up to ``node_budget - 1`` new nodes."""
+        sc = self.config.search
+        limit = min(anchor.tree_nodes + sc.node_budget - 1, self.config.reuse.max_tree_nodes)
+        stats = self._search(anchor.pending_root, anchor.evaluator, deadline, anchor.tree_nodes,
+                             max(limit, anchor.tree_nodes))
+        anchor.tree_nodes = stats.nodes
+        anchor.max_depth = max(anchor.max_depth, stats.max_depth)
+        return dataclasses.replace(stats, max_depth=anchor.max_depth)
+
+    def _anchor_on(self, decision: Decision, root: TreeNode, evaluator: StepEvaluator, now_s: float | None) -> None:
+        """Keep the subtree under the chosen maneuver for the next cycles (reuse enabled)."""
+        chosen = next((c for c in root.children if c.maneuver is decision.maneuver), None)
+        if now_s is None or decision.fallback or chosen is None:
+            self.drop_tree("no time stamp" if now_s is None else "nothing to keep")
+            return
+        if chosen.outcome.terminal or self._is_leaf_state(chosen):
+            self.drop_tree("the chosen step ends in a leaf")
+            return
+        nodes = detach_subtree(chosen, self._expandable_after_reroot)
+        if self.config.search.pruning:
+            recompute_closed(nodes)
+        self._bounds = ValueBounds()
+        for node in nodes:
+            if node is not chosen:
+                self._bounds.include(node.mean)
+        self._anchor = ReuseAnchor(evaluator, root.state, decision.maneuver, now_s, chosen, decision, len(nodes),
+                                   max(node.depth for node in nodes))
+
+    def _expandable_after_reroot(self, node: TreeNode) -> bool:
+        """Whether a leaf could be expanded at its (new, smaller) depth."""
+        if self.config.search.pruning:
+            return not self._is_leaf_state(node)
+        return not node.outcome.terminal and node.depth < self.config.search.max_depth
+
+    def _feasibility(self, root: TreeNode, evaluator: StepEvaluator) -> dict[Maneuver, bool]:
+        feasible = evaluator.feasible_maneuvers(root.state, self.config.maneuver.samples_per_step)
+        return {m: m in feasible for m in ALL_MANEUVERS}
+
+    def _search(self, root: TreeNode, evaluator: StepEvaluator, deadline: float, nodes: int,
+                node_limit: int) -> SearchStats:
+        """Iterate select / expand / simulate / backpropagate until a budget is used up."""
+        sc = self.config.search
+        samples = self.config.maneuver.samples_per_step
+        iterations, max_depth = 0, 0
         stop_reason = "exhausted"
         while True:
-            if nodes >= sc.node_budget:
+            if nodes >= node_limit:
                 stop_reason = "node_budget"
                 break
             if self.clock() >= deadline:
@@ -262,19 +433,16 @@ class CorMctsPlanner:
             if not leaf.untried:  # without pruning: a terminal leaf was selected; nothing to add
                 self._backup(leaf, dead_end=False)
                 continue
-            child = self._expand(leaf, evaluator, samples, rng)
+            child = self._expand(leaf, evaluator, samples, self._rng)
             nodes += 1
             if sc.pruning and child.outcome.failure:
-                self._prune(leaf, child, root, pruned_at_root)
+                self._prune(leaf, child, root)
                 continue
             self._backup(child, dead_end=False)
             max_depth = max(max_depth, child.depth)
             if child.closed:
                 self._close_upward(leaf)
-        elapsed = self.clock() - start
-        self.last_root = root
-        return self._decide(root, root_feasible, pruned_at_root, nodes, max_depth, iterations, elapsed,
-                            stop_reason)
+        return SearchStats(nodes, iterations, max_depth, stop_reason)
 
     # --- the four steps -----------------------------------------------------------------
 
@@ -338,15 +506,15 @@ class CorMctsPlanner:
             backpropagate_max_return(node, sc.discount, sc.max_depth, dead_end)
         self._bounds.update_path(node)
 
-    def _prune(self, leaf: TreeNode, child: TreeNode, root: TreeNode, pruned_at_root: dict[Maneuver, TreeNode]) -> None:
+    def _prune(self, leaf: TreeNode, child: TreeNode, root: TreeNode) -> None:
         """With pruning, a maneuver whose step fails is cut from the tree (it costs one node).
 
-        Failed children do not dilute their parent's statistics; a node all of whose
-        maneuvers fail is a dead end: it backs up 0 and is closed.
+        Failed children do not dilute their parent's statistics (the parent remembers the
+        maneuver in ``failed``); a node all of whose maneuvers fail is a dead end: it backs
+        up 0 and is closed.
         """
         leaf.children.remove(child)
-        if leaf is root:
-            pruned_at_root[child.maneuver] = child
+        leaf.failed.append(child.maneuver)
         if leaf.untried:
             return
         if not leaf.children and leaf is not root:
@@ -390,11 +558,12 @@ class CorMctsPlanner:
                 best = child
         return best
 
-    def _decide(self, root: TreeNode, root_feasible: dict[Maneuver, bool], pruned_at_root: dict[Maneuver, TreeNode],
-                nodes: int, depth: int, iterations: int, elapsed_s: float, stop_reason: str) -> Decision:
+    def _decide(self, root: TreeNode, root_feasible: dict[Maneuver, bool], stats: SearchStats,
+                elapsed_s: float) -> Decision:
+        nodes, depth, iterations, stop_reason = stats.nodes, stats.max_depth, stats.iterations, stats.stop_reason
         by_maneuver = {child.maneuver: child for child in root.children}
         values = tuple(
-            ManeuverValue(m, False, 0.0, 0.0, 0.0, 0, True) if m in pruned_at_root
+            ManeuverValue(m, False, 0.0, 0.0, 0.0, 0, True) if m in root.failed
             else self._maneuver_value(m, by_maneuver.get(m), root_feasible[m]) for m in ALL_MANEUVERS)
         # Without pruning the search also tries infeasible maneuvers; the decision never
         # picks one, nor a maneuver whose first step fails.
@@ -440,6 +609,13 @@ class CorMctsPlanner:
                 f"(+{chosen_u[name] - other_u[name]:.3f} weighted utility along the best path)")
 
 
+def _with_reuse_info(decision: Decision, mode: str, reason: str, carried_nodes: int) -> Decision:
+    """The decision with what tree reuse did this cycle in ``extra`` (reuse enabled only)."""
+    extra = dict(decision.extra)
+    extra.update({"tree_reuse": mode, "tree_reuse_reason": reason, "reused_nodes": carried_nodes})
+    return dataclasses.replace(decision, extra=extra)
+
+
 def _path_utilities(node: TreeNode, planner: CorMctsPlanner) -> dict[str, float] | None:
     """Mean weighted utility per resource along the best path below ``node`` (None on failure)."""
     path = [node]
@@ -469,11 +645,12 @@ def fallback_maneuver(speed_mps: float) -> Maneuver:
     return Maneuver.STOP if speed_mps >= 0.1 else Maneuver.KEEP_LANE_SAME_SPEED
 
 
-def tree_to_dict(node: TreeNode, max_depth: int = 100) -> dict:
-    """The (sub)tree as plain data for offline inspection (JSON-serialisable)."""
+def tree_to_dict(node: TreeNode, max_depth: int = 100, depth: int = 0) -> dict:
+    """The (sub)tree as plain data for offline inspection (JSON-serialisable); ``depth``
+    counts from ``node`` (a reused tree's nodes keep depths relative to its own root)."""
     out = {
         "maneuver": node.maneuver.name if node.maneuver is not None else "ROOT",
-        "depth": node.depth,
+        "depth": depth,
         "v": round(node.value, 6),
         "m": node.visits,
         "U": round(node.accumulated, 6),
@@ -485,6 +662,6 @@ def tree_to_dict(node: TreeNode, max_depth: int = 100) -> dict:
     }
     if node.levels is not None:
         out["resources"] = {k: round(v, 6) for k, v in node.levels.as_dict().items()}
-    if node.depth < max_depth and node.children:
-        out["children"] = [tree_to_dict(child, max_depth) for child in node.children]
+    if depth < max_depth and node.children:
+        out["children"] = [tree_to_dict(child, max_depth, depth + 1) for child in node.children]
     return out

@@ -23,6 +23,7 @@ import numpy as np
 
 from .config import ConfigError
 from .maneuvers import Maneuver
+from .prediction import MAX_AGENT_SPEED_MPS
 from .scene import Scene
 
 
@@ -51,7 +52,9 @@ class SafetyGateConfig:
 def rss_safe_distance_m(rear_speed_mps: float, front_speed_mps: float, config: SafetyGateConfig) -> float:
     """Required bumper-to-bumper gap between a rear and a front vehicle (RSS + min gap)."""
     rho, a_acc = config.reaction_time_s, config.max_accel_mps2
-    v_r, v_f = max(rear_speed_mps, 0.0), max(front_speed_mps, 0.0)
+    # speeds beyond MAX_AGENT_SPEED_MPS are perception errors; clamping keeps the squares finite
+    v_r = min(max(rear_speed_mps, 0.0), MAX_AGENT_SPEED_MPS)
+    v_f = min(max(front_speed_mps, 0.0), MAX_AGENT_SPEED_MPS)
     d = (v_r * rho + 0.5 * a_acc * rho * rho + (v_r + rho * a_acc) ** 2 / (2.0 * config.min_brake_mps2)
          - v_f * v_f / (2.0 * config.max_brake_mps2))
     return max(d, 0.0) + config.min_gap_m

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..planner.api import Planner
+from ..planner.api import Planner, note_executed
 from ..planner.config import ConfigError
 from ..planner.supervisor import SupervisorConfig, TacticalSupervisor
 from ..scenario import ScenarioInstance
@@ -107,6 +107,7 @@ class PlanRecord:
     lane_change_started: bool
     planner_maneuver: int = -1  # the planner's own choice (= maneuver without a supervisor)
     rule: str = "planner"  # the supervisor rule that decided (SupervisedDecision.rule)
+    tree_reuse: str = ""  # COR-MCTS with tree reuse: "rebuilt", "continued" or "advanced"
 
 
 @dataclass
@@ -155,11 +156,13 @@ def run_episode(instance: ScenarioInstance, planner: Planner, episode: EpisodeCo
 def _plan_once(world: World, planner: Planner, episode: EpisodeConfig,
                supervisor: TacticalSupervisor | None) -> PlanRecord:
     scene = world.scene()
-    decision = planner.plan(scene, episode.time_budget_s)
+    decision = planner.plan(scene, episode.time_budget_s, now_s=world.time_s)
     executed, rule = decision.maneuver, "planner"
     if supervisor is not None:
         supervised = supervisor.step(scene, decision, world.time_s)
         executed, rule = supervised.maneuver, supervised.rule
+        note_executed(planner, executed)
     started = world.command(executed)
     return PlanRecord(world.time_s, int(executed), 1000.0 * decision.elapsed_s, decision.nodes,
-                      decision.depth, decision.fallback, started, int(decision.maneuver), rule)
+                      decision.depth, decision.fallback, started, int(decision.maneuver), rule,
+                      str(decision.extra.get("tree_reuse", "")))

@@ -68,7 +68,7 @@ class IdmMobilPlanner:
         self.config = config or IdmMobilConfig()
         self._last_keep_lane: Maneuver | None = None  # for the hysteresis (one planner per episode)
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
+    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
         """Decide from the scene (``time_budget_s`` is unused: the rules take microseconds)."""
         start = time.perf_counter()
         view = _SceneView(scene, self.config)

@@ -14,6 +14,9 @@ can produce the same keys. Definitions (docs/evaluation.md, "Metrics"):
   the loop, else the planner's) that differ from the previous one, per minute of world
   time; ``reversals``: A -> B -> A where B lasted at most 2 s. The planner's own stream
   is kept as ``planner_decision_changes_per_min`` / ``planner_reversals``.
+- ``plan_nodes_median``: median tree size the decisions rested on (Decision.nodes);
+  ``tree_reuse_share``: share of plans that kept the tree (continued or advanced; None
+  when tree reuse is off).
 - ``supervisor_rules``: planning cycles decided by each supervisor rule (gate, abort,
   hold, hysteresis, recovery, commit); ``lane_change_aborts``: running lane changes the
   controller reversed.
@@ -34,7 +37,7 @@ ROW_KEYS: tuple[str, ...] = (
     "timeouts", "mean_speed_mps", "time_to_complete_s", "lane_changes_per_km", "max_abs_accel_mps2",
     "max_abs_jerk_mps3", "min_ttc_s", "plan_time_median_ms", "plan_time_p95_ms", "plan_time_max_ms",
     "decision_changes_per_min", "reversals", "aeb_interventions", "traffic_collisions", "plans",
-    "supervisor", "lane_change_aborts", "supervisor_rules")
+    "supervisor", "lane_change_aborts", "supervisor_rules", "plan_nodes_median", "tree_reuse_share")
 SUPERVISOR_RULES: tuple[str, ...] = ("gate", "abort", "hold", "hysteresis", "recovery", "commit")
 
 
@@ -103,7 +106,15 @@ def episode_record(run: EpisodeRun, dt_s: float, nominal: bool, episode: int = 0
         "plan_time_p95_ms": float(np.percentile(plan_ms, 95)) if plan_ms.size else None,
         "plan_time_max_ms": float(np.max(plan_ms)) if plan_ms.size else None,
         "plan_times_ms": [round(float(x), 3) for x in plan_ms],
+        "plan_nodes": [p.nodes for p in run.plans],
+        "tree_reuse": [p.tree_reuse for p in run.plans],
     }
+
+
+def tree_reuse_share(modes: Sequence[str]) -> float | None:
+    """Share of plans that kept the tree; None when no plan used tree reuse."""
+    used = [m for m in modes if m]
+    return sum(1 for m in used if m != "rebuilt") / len(used) if used else None
 
 
 def _mean(values: Iterable[float | None]) -> float | None:
@@ -118,6 +129,7 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     first = records[0]
     outcomes = [r["outcome"] for r in records]
     plan_ms = np.concatenate([np.asarray(r["plan_times_ms"], dtype=float) for r in records])
+    nodes = np.concatenate([np.asarray(r.get("plan_nodes", []), dtype=float) for r in records])
     distance_km = sum(r["distance_m"] for r in records) / 1000.0
     ttcs = [r["min_ttc_s"] for r in records if r["min_ttc_s"] is not None]
     return {
@@ -147,4 +159,6 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "aeb_interventions": sum(r["aeb_interventions"] for r in records),
         "traffic_collisions": sum(r["traffic_collisions"] for r in records),
         "plans": int(plan_ms.size),
+        "plan_nodes_median": float(np.median(nodes)) if nodes.size else None,
+        "tree_reuse_share": tree_reuse_share([m for r in records for m in r.get("tree_reuse", [])]),
     }

@@ -33,7 +33,7 @@ class ScriptedPolicy:
         self._calls = 0
         self.period_s = 0.2  # [s] assumed replanning period, for ``time_s`` (set by the caller if different)
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None) -> Decision:
+    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
         start = time.perf_counter()
         maneuver = self.rule(scene, self._calls * self.period_s)
         self._calls += 1

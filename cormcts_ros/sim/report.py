@@ -68,9 +68,15 @@ def stability_table(rows: Sequence[dict[str, Any]]) -> list[str]:
         lines.append([r["scenario"], r["planner"], "nominal" if r["nominal"] else f"family ({r['episodes']})",
                       _fmt(bool(r.get("supervisor", False))), _fmt(r["decision_changes_per_min"], 1),
                       str(r["reversals"]), str(r.get("lane_change_aborts", 0))]
-                     + [str(rules.get(name, 0)) for name in ("gate", "abort", "hold", "hysteresis", "recovery")])
+                     + [str(rules.get(name, 0)) for name in ("gate", "abort", "hold", "hysteresis", "recovery")]
+                     + [_fmt(r.get("plan_nodes_median"), 0), _share(r.get("tree_reuse_share"))])
     return _table(["scenario", "planner", "episodes", "supervisor", "decision changes/min", "reversals",
-                   "aborts", "gate", "abort cycles", "hold", "hysteresis", "recovery"], lines)
+                   "aborts", "gate", "abort cycles", "hold", "hysteresis", "recovery", "tree nodes med",
+                   "tree kept [%]"], lines)
+
+
+def _share(value: float | None) -> str:
+    return "-" if value is None else f"{100.0 * value:.1f}"
 
 
 def pooled_plan_times_ms(records: Sequence[dict[str, Any]], planners: Sequence[str]) -> dict[str, np.ndarray]:

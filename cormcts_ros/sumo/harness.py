@@ -128,6 +128,11 @@ class SumoEpisode:
         per = int(round(self.config.decision_period_s / self.config.step_length_s))
         return self.controlled and self.steps % per == 0
 
+    @property
+    def time_s(self) -> float:
+        """Simulation time since the episode started [s]."""
+        return float(self.sim.simulation.getTime()) - self.start_time_s
+
     def scene(self):
         """The planner's input now (road coordinates)."""
         return self.perception.scene(self.reading)
@@ -233,7 +238,7 @@ def run_episode(spec: EpisodeSpec, policy: Policy | str, config: HarnessConfig |
     with SumoEpisode(spec, config, policy.drives_ego) as episode:
         while episode.outcome is None:
             if episode.decision_due():
-                maneuver, plan_s = policy.decide(episode.scene())
+                maneuver, plan_s = policy.decide(episode.scene(), episode.time_s)
                 episode.command(maneuver, plan_s)
             episode.step()
         return episode.result(policy.name)

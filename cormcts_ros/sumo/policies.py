@@ -48,8 +48,8 @@ class Policy(Protocol):
     name: str
     drives_ego: bool  # False: SUMO's own model drives the ego, decide() is never called
 
-    def decide(self, scene: Scene) -> tuple[Maneuver, float]:
-        """(maneuver, planning time [s]) for this scene."""
+    def decide(self, scene: Scene, now_s: float | None = None) -> tuple[Maneuver, float]:
+        """(maneuver, planning time [s]) for this scene at simulation time ``now_s`` [s]."""
 
 
 @dataclass
@@ -60,8 +60,8 @@ class PlannerPolicy:
     planner: object
     drives_ego: bool = True
 
-    def decide(self, scene: Scene) -> tuple[Maneuver, float]:
-        decision = self.planner.plan(scene)  # type: ignore[attr-defined]
+    def decide(self, scene: Scene, now_s: float | None = None) -> tuple[Maneuver, float]:
+        decision = self.planner.plan(scene, now_s=now_s)  # type: ignore[attr-defined]
         return decision.maneuver, float(decision.elapsed_s)
 
 
@@ -72,7 +72,7 @@ class SumoDriverPolicy:
     name: str = SUMO_DRIVER
     drives_ego: bool = False
 
-    def decide(self, scene: Scene) -> tuple[Maneuver, float]:  # pragma: no cover - never called
+    def decide(self, scene: Scene, now_s: float | None = None) -> tuple[Maneuver, float]:  # pragma: no cover - never called
         raise RuntimeError("sumo_driver does not decide: SUMO drives the ego")
 
 
@@ -84,7 +84,7 @@ class ScriptedPolicy:
     rule: Callable[[Scene], Maneuver]
     drives_ego: bool = True
 
-    def decide(self, scene: Scene) -> tuple[Maneuver, float]:
+    def decide(self, scene: Scene, now_s: float | None = None) -> tuple[Maneuver, float]:
         start = time.perf_counter()
         maneuver = self.rule(scene)
         return maneuver, time.perf_counter() - start

@@ -1,6 +1,7 @@
 """Safety gate (RSS), lane-change commitment / abort, hold, hysteresis, stuck recovery."""
 
 import json
+import math
 
 import pytest
 
@@ -138,3 +139,10 @@ def test_tree_dump_is_plain_data():
     assert 1 < text.count('"maneuver"') <= decision.nodes  # pruned nodes are not in the tree
     shallow = tree_to_dict(planner.last_root, max_depth=1)
     assert all("children" not in c for c in shallow["children"])
+
+
+def test_rss_distance_stays_finite_for_absurd_speeds() -> None:
+    """Regression (hypothesis): a perceived speed of 1e200 m/s overflowed the RSS square."""
+    config = SafetyGateConfig()
+    assert math.isfinite(rss_safe_distance_m(1e200, 0.0, config))
+    assert rss_safe_distance_m(1e200, 0.0, config) == rss_safe_distance_m(100.0, 0.0, config)
