@@ -5,12 +5,15 @@ Jazzy idiom: spin until SIGINT/SIGTERM (``KeyboardInterrupt`` /
 One race is handled on top: when the signal handler shuts the context down while the
 executor is between two waits, rclpy raises ``RCLError`` ("the given context is not
 valid") instead of ExternalShutdownException; that is a shutdown too, not a crash.
-A :class:`ParamsError` while building the node is reported by name and exits with 2.
+A :class:`ParamsError` while building the node is reported by name and exits with 2;
+``startup_errors`` maps further exception types raised while building or spinning to a
+message and an exit code (the SUMO bridge: a missing extra; ``SystemExit`` from a node
+that ends itself keeps its code).
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Mapping
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -22,18 +25,27 @@ from .ros_params import ParamsError
 STARTUP_ERROR_EXIT_CODE = 2
 
 
-def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
+ErrorReport = Callable[[BaseException], str]  # the fatal log message for an exception
+
+
+def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None,
+             startup_errors: Mapping[type[BaseException], ErrorReport] | None = None) -> int:
     """Create the node with ``factory`` and spin it until shutdown; returns the exit code."""
     rclpy.init(args=args)
     node: Node | None = None
     code = 0
+    reports: dict[type[BaseException], ErrorReport] = {ParamsError: lambda exc: f"invalid parameters: {exc}"}
+    reports.update(startup_errors or {})
     try:
         node = factory()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ParamsError as exc:
-        rclpy.logging.get_logger(name).fatal(f"invalid parameters: {exc}")
+    except SystemExit as exc:  # a node that ends itself (e.g. the SUMO bridge's on_finish: exit)
+        code = int(exc.code or 0)
+    except tuple(reports) as exc:
+        report = next(r for kind, r in reports.items() if isinstance(exc, kind))
+        rclpy.logging.get_logger(name).fatal(report(exc))
         code = STARTUP_ERROR_EXIT_CODE
     except _rclpy.RCLError:
         if rclpy.ok():

@@ -31,9 +31,7 @@ import json
 import sys
 from typing import Any
 
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
@@ -42,13 +40,13 @@ from cormcts_ros.planner import ConfigError, Maneuver
 from msg_adapters import AdapterError, ego_to_odometry, encode_objects, maneuver_from_msg
 
 from . import ros_topics as topics
+from .node_main import run_node
 from .ros_params import ParamSpec, ParamsError, check_no_unknown_parameters, declare_specs
 
 NODE_NAME = "sumo_bridge"
 OUTCOME_TOPIC = "sumo_bridge/outcome"
 OUTCOME_PERIOD_S = 0.5  # [s] the outcome/state is republished this often
 WARN_THROTTLE_S = 2.0  # [s]
-STARTUP_ERROR_EXIT_CODE = 2
 ON_FINISH_CHOICES = ("hold", "exit")
 
 
@@ -188,29 +186,9 @@ def _start_episode(values: dict[str, Any]):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Console entry point (``sumo_bridge``); Jazzy shutdown idiom."""
-    rclpy.init(args=args)
-    node: SumoBridgeNode | None = None
-    code = 0
-    try:
-        node = SumoBridgeNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except SystemExit as exc:  # on_finish: exit
-        code = int(exc.code or 0)
-    except ParamsError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameters: {exc}")
-        code = STARTUP_ERROR_EXIT_CODE
-    except ImportError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f"the SUMO extra is not installed ({exc}): "
-                                                  "pip install 'cormcts_ros[sumo]'")
-        code = STARTUP_ERROR_EXIT_CODE
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Console entry point (``sumo_bridge``); the shared node main with one more startup error."""
+    return run_node(SumoBridgeNode, NODE_NAME, args, {
+        ImportError: lambda exc: f"the SUMO extra is not installed ({exc}): pip install 'cormcts_ros[sumo]'"})
 
 
 if __name__ == "__main__":

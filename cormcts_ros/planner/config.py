@@ -260,7 +260,7 @@ class ReuseConfig:
     executed maneuver rebuilds the tree from the current state.
     """
 
-    enabled: bool = False  # off by default: measured trade-offs in docs/planner.md
+    enabled: bool = False  # [-] keep the subtree under the running maneuver across cycles (off by default)
     ego_position_tolerance_m: float = 1.0  # [m] |s| error of the ego against its predicted motion
     ego_lateral_tolerance_m: float = 0.3  # [m] |d| error of the ego
     ego_speed_tolerance_mps: float = 0.5  # [m/s] speed error of the ego

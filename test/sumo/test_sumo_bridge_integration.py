@@ -20,7 +20,7 @@ from sumo_support import require_sumo
 require_sumo()
 pytest.importorskip("rclpy", reason="ROS 2 (rclpy) is not installed")
 
-from ros_support import DISCOVERY_DEADLINE_S, NodeProcess, child_env, executable, spin_until  # noqa: E402
+from ros_support import DISCOVERY_DEADLINE_S, Session, spin_until  # noqa: E402
 
 from cormcts_ros.sumo.networks import NetworkParams, build_network  # noqa: E402
 from cormcts_ros.sumo.planner_params import write_params_file  # noqa: E402
@@ -34,55 +34,25 @@ PLANNER_OVERRIDES = {"planner_name": "cor_mp", "planning_rate_hz": 2.0, "core.se
                      "stale_timeout_s": 1.0, "log_decisions": False}
 
 
-class Session:
-    """The two node processes and an outcome listener in this process, on one private domain."""
+class SumoSession(Session):
+    """The shared node session, plus the bridge's outcome topic on the recorder."""
 
     def __init__(self, domain_id: int, tmp_path: Path) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
         from std_msgs.msg import String
 
         from cormcts_ros import ros_topics as topics
         from cormcts_ros.sumo_bridge import OUTCOME_TOPIC
 
-        self.env = child_env(domain_id)
-        self.tmp_path = tmp_path
-        self.processes: list[NodeProcess] = []
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node("test_sumo_listener", context=self.context)
-        self.outcomes: list[dict[str, Any]] = []
-        self.maneuvers: list[str] = []
-        self.node.create_subscription(String, OUTCOME_TOPIC, lambda m: self.outcomes.append(json.loads(m.data)),
-                                      topics.OUTCOME_QOS)
-        self.node.create_subscription(String, topics.MANEUVER_TOPIC, lambda m: self.maneuvers.append(m.data),
-                                      topics.DECISION_QOS)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def start(self, name: str, module: str, *ros_args: str) -> NodeProcess:
-        argv = executable(name, module) + ["--ros-args", *ros_args]
-        process = NodeProcess(argv, self.env, self.tmp_path / f"{name}.log").start()
-        self.processes.append(process)
-        return process
-
-    def logs(self) -> str:
-        return "\n".join(f"--- {p.argv} ---\n{p.output()[-3000:]}" for p in self.processes)
-
-    def close(self) -> None:
-        import rclpy
-
-        for process in self.processes:
-            process.stop()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        super().__init__(domain_id, tmp_path)
+        self.bridge_outcomes: list[dict[str, Any]] = []
+        self.recorder.create_subscription(String, OUTCOME_TOPIC,
+                                          lambda m: self.bridge_outcomes.append(json.loads(m.data)),
+                                          topics.OUTCOME_QOS)
 
 
 @pytest.fixture
-def session(ros_domain: int, tmp_path: Path, sumo_cache: Path) -> Iterator[Session]:
-    s = Session(ros_domain, tmp_path)
+def session(ros_domain: int, tmp_path: Path, sumo_cache: Path) -> Iterator[SumoSession]:
+    s = SumoSession(ros_domain, tmp_path)
     s.env["CORMCTS_SUMO_CACHE"] = str(sumo_cache)
     try:
         yield s
@@ -90,7 +60,7 @@ def session(ros_domain: int, tmp_path: Path, sumo_cache: Path) -> Iterator[Sessi
         s.close()
 
 
-def test_planner_node_takes_the_exit_in_sumo_over_dds(session: Session, tmp_path: Path) -> None:
+def test_planner_node_takes_the_exit_in_sumo_over_dds(session: SumoSession, tmp_path: Path) -> None:
     network = build_network(NetworkParams("exit", FEATURE_S_M))
     params = write_params_file(tmp_path / "planner_exit.yaml", network, PLANNER_OVERRIDES)
     bridge = session.start("sumo_bridge", "cormcts_ros.sumo_bridge", "-p", "scenario:=exit", "-p", "ego_lane:=1",
@@ -98,13 +68,13 @@ def test_planner_node_takes_the_exit_in_sumo_over_dds(session: Session, tmp_path
     planner = session.start("planner_node", "cormcts_ros.planner_node", "--params-file", str(params))
 
     def finished() -> bool:
-        return bool(session.outcomes) and session.outcomes[-1].get("status") == "finished"
+        return bool(session.bridge_outcomes) and session.bridge_outcomes[-1].get("status") == "finished"
 
     assert spin_until(session.executor, finished, EPISODE_DEADLINE_S), session.logs()
-    result = session.outcomes[-1]
+    result = session.bridge_outcomes[-1]
     assert result["outcome"] == "success" and result["final_edge"] == "ramp", (result, session.logs())
     assert result["lane_changes"] >= 1, "the ego started in lane 1: it must have changed right"
-    assert result["maneuvers_applied"] >= 5 and "CHANGE_LANE_RIGHT" in session.maneuvers
+    assert result["maneuvers_applied"] >= 5 and "CHANGE_LANE_RIGHT" in session.recorder.maneuvers
     assert result["ego_collisions"] == 0
     assert bridge.running() and planner.running(), session.logs()
     assert planner.stop() == 0 and bridge.stop() == 0, session.logs()
