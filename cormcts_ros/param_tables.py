@@ -1,18 +1,24 @@
 """The parameter tables of docs/ros_interface.md, generated from the declared parameters.
 
 ``python -m cormcts_ros.param_tables`` prints one Markdown table per group (node, road,
-core, supervisor, debug); test/test_param_docs.py checks that the document holds every
-row exactly as printed here, so the documentation cannot drift from the code.
+core, supervisor, debug); ``--write docs/ros_interface.md`` replaces the tables under the
+document's group headings in place. test/test_param_docs.py checks that the document
+holds every row exactly as printed here, so the documentation cannot drift from the code.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from .ros_params import ParamSpec, core_specs, debug_specs, node_specs, road_specs, supervisor_specs
 
+GROUP_HEADINGS = {  # the heading in docs/ros_interface.md under which each group's table sits
+    "node": "### Node parameters", "road": "### Road, mission and road frame", "core": "### Core parameters",
+    "supervisor": "### Supervisor parameters", "debug": "### Debug parameters"}
 TABLE_HEADER = ("| name | type | default | range / choices | description |", "|---|---|---|---|---|")
 
 
@@ -54,7 +60,26 @@ def groups() -> Sequence[tuple[str, list[ParamSpec]]]:
             ("supervisor", supervisor_specs()), ("debug", debug_specs()))
 
 
-def main() -> int:
+def rewrite_tables(text: str) -> str:
+    """``text`` with the first table after each group heading replaced by the generated one."""
+    lines = text.split("\n")
+    for name, specs in groups():
+        heading = next(i for i, line in enumerate(lines) if line.startswith(GROUP_HEADINGS[name]))
+        start = next(i for i in range(heading, len(lines)) if lines[i].startswith(TABLE_HEADER[0]))
+        end = start
+        while end < len(lines) and lines[end].startswith("|"):
+            end += 1
+        lines[start:end] = markdown_table(specs)
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--write", type=Path, help="rewrite the tables of this Markdown file in place")
+    args = parser.parse_args(argv)
+    if args.write:
+        args.write.write_text(rewrite_tables(args.write.read_text(encoding="utf-8")), encoding="utf-8")
+        return 0
     for name, specs in groups():
         print(f"<!-- {name} parameters -->")
         print("\n".join(markdown_table(specs)))

@@ -272,13 +272,17 @@ class ReuseConfig:
     boundary_early_s: float = 0.15  # [s] a cycle this close before the step boundary counts as at it
     boundary_late_s: float = 0.3  # [s] later than this past the boundary: the step was missed, rebuild
     max_tree_nodes: int = 20_000  # [-] a reused tree never grows beyond this (memory bound)
+    min_commit_visit_share: float = 0.5  # [-] commit to a step only when its child holds this share of the visits
+    min_commit_speed_mps: float = 1.0  # [m/s] never commit to a step that ends slower (when to leave a stop is the decision)
 
     def __post_init__(self) -> None:
         _require(isinstance(self.enabled, bool), "reuse.enabled", "must be a boolean")
         for name in ("ego_position_tolerance_m", "ego_lateral_tolerance_m", "ego_speed_tolerance_mps",
                      "agent_position_tolerance_m", "agent_lateral_tolerance_m", "agent_speed_tolerance_mps",
-                     "agent_range_ahead_m", "agent_range_behind_m", "boundary_early_s", "boundary_late_s"):
+                     "agent_range_ahead_m", "agent_range_behind_m", "boundary_early_s", "boundary_late_s",
+                     "min_commit_speed_mps"):
             _non_negative(getattr(self, name), f"reuse.{name}")
+        _unit_interval(self.min_commit_visit_share, "reuse.min_commit_visit_share")
         _require(isinstance(self.max_tree_nodes, int) and 2 <= self.max_tree_nodes <= 1_000_000,
                  "reuse.max_tree_nodes", f"must be an integer in [2, 1000000], got {self.max_tree_nodes!r}")
 

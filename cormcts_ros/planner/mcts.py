@@ -389,6 +389,13 @@ class CorMctsPlanner:
         if chosen.outcome.terminal or self._is_leaf_state(chosen):
             self.drop_tree("the chosen step ends in a leaf")
             return
+        if chosen.state.speed_mps < self.config.reuse.min_commit_speed_mps:
+            self.drop_tree("the chosen step ends standing: waiting is re-decided every cycle")
+            return
+        share = chosen.visits / max(sum(c.visits for c in root.children), 1)
+        if share < self.config.reuse.min_commit_visit_share:
+            self.drop_tree(f"choice not clear enough to commit to ({share:.0%} of the visits)")
+            return
         nodes = detach_subtree(chosen, self._expandable_after_reroot)
         if self.config.search.pruning:
             recompute_closed(nodes)

@@ -31,14 +31,15 @@ STEP_S = ManeuverConfig().step_duration_s
 CYCLE_S = 0.2  # [s] replanning period of these tests
 
 
-def reuse_config(**search) -> PlannerConfig:
+def reuse_config(commit_share: float = 0.0) -> PlannerConfig:
+    """Reuse on; by default it commits to any choice, so that the mechanics are exercised."""
     config = PlannerConfig()
-    return dataclasses.replace(config, reuse=dataclasses.replace(config.reuse, enabled=True),
-                               search=dataclasses.replace(config.search, **search))
+    return dataclasses.replace(config, reuse=dataclasses.replace(config.reuse, enabled=True,
+                                                                 min_commit_visit_share=commit_share))
 
 
-def planner(**search) -> CorMctsPlanner:
-    p = make_planner("cor_mcts", reuse_config(**search))
+def planner(commit_share: float = 0.0) -> CorMctsPlanner:
+    p = make_planner("cor_mcts", reuse_config(commit_share))
     assert isinstance(p, CorMctsPlanner)
     return p
 
@@ -118,6 +119,13 @@ def test_a_world_that_differs_from_the_prediction_rebuilds(disturb: dict, reason
     assert d.extra["tree_reuse"] == "rebuilt"
     assert d.extra["tree_reuse_reason"] == reason
     assert d.nodes == 50  # a fresh tree
+
+
+def test_an_unclear_choice_is_not_committed_to() -> None:
+    p = planner(commit_share=1.0)  # no 50-node tree puts every root visit on one child
+    base = nominal_scene("lane_end")
+    assert p.plan(base, now_s=0.0).extra["tree_reuse"] == "rebuilt" and p.kept_tree is None
+    assert p.plan(base, now_s=CYCLE_S).extra["tree_reuse_reason"].startswith("choice not clear enough")
 
 
 def test_time_jumps_and_missing_stamps_rebuild() -> None:
