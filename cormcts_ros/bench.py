@@ -4,15 +4,17 @@ Prints, measured side by side in one run on the same randomised scenes (10 surro
 vehicles by default): planning time (median / p95 / p99 / max) of COR-MP, COR-MCTS with
 and without pruning at the paper's budget (50 nodes, 1 s); the time of one node
 evaluation (predict the ego for one maneuver, check it against the predicted agents,
-score it with COR-MP); nodes reached at a 100 ms deadline; the tree's own overhead,
-(50-node plan time) / (evaluations x one evaluation); and how the cost grows with nodes
-and vehicles. Figures are wall-clock on whatever machine runs it: compare ratios.
+score it with COR-MP), from the root and (second figure) at the states a 50-node tree
+visits; nodes reached at a 100 ms deadline; the tree's own overhead, (50-node plan time)
+/ (evaluations x one evaluation), with either evaluation figure; and how the cost grows
+with nodes and vehicles. Figures are wall-clock on whatever machine runs it: compare ratios.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import json
 import statistics
 import sys
@@ -23,6 +25,7 @@ import numpy as np
 
 from .planner import (
     Agent,
+    EgoNodeState,
     EgoState,
     Maneuver,
     PlannerConfig,
@@ -30,6 +33,8 @@ from .planner import (
     StepEvaluator,
     make_planner,
 )
+from .planner import kernels
+from .planner.mcts import TreeNode
 from .scenario import SCENARIO_NAMES, load_scenario
 
 DEFAULT_VEHICLES = 10
@@ -96,6 +101,44 @@ def evaluation_time_us(config: PlannerConfig, scenes: Sequence[Scene], per_scene
     return total_s / count * 1e6
 
 
+def tree_steps(root: TreeNode) -> list[tuple[EgoNodeState, Maneuver]]:
+    """(parent state, maneuver) of every node of a tree below ``root``, depth first."""
+    steps: list[tuple[EgoNodeState, Maneuver]] = []
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        for child in node.children:
+            assert child.maneuver is not None
+            steps.append((node.state, child.maneuver))
+        stack.extend(reversed(node.children))
+    return steps
+
+
+def evaluation_in_tree_us(config: PlannerConfig, scenes: Sequence[Scene], repeats: int = 3) -> float:
+    """Mean time of one node evaluation at the states a 50-node COR-MCTS tree visits.
+
+    ``evaluation_time_us`` steps from the root only, with the forecast already extended;
+    inside a tree the steps start deeper (later samples, other lanes) and extend the
+    forecast as they go. This replays the steps that built each tree (pruned failures
+    are not kept in the tree and are left out) on a fresh evaluator, forecast included.
+    """
+    samples = config.maneuver.samples_per_step
+    planner = make_planner("cor_mcts", config)
+    total_s, count = 0.0, 0
+    for scene in scenes:
+        planner.plan(scene)
+        assert planner.last_root is not None
+        steps = tree_steps(planner.last_root)
+        for _ in range(repeats):
+            evaluator = StepEvaluator(scene, config)
+            start = time.perf_counter()
+            for state, maneuver in steps:
+                evaluator.step(state, maneuver, samples)
+            total_s += time.perf_counter() - start
+            count += len(steps)
+    return total_s / max(count, 1) * 1e6
+
+
 def with_search(config: PlannerConfig, **changes) -> PlannerConfig:
     return dataclasses.replace(config, search=dataclasses.replace(config.search, **changes))
 
@@ -104,7 +147,8 @@ def run(vehicles: int, scenes_count: int, repeats: int, seed: int) -> dict[str, 
     config = PlannerConfig()
     scenes = random_scenes(scenes_count, vehicles, seed)
     plan_times_ms("cor_mcts", config, scenes[:4], 1)  # warm-up (imports, caches)
-    results: dict[str, float] = {"vehicles": float(vehicles), "scenes": float(len(scenes))}
+    results: dict[str, float] = {"vehicles": float(vehicles), "scenes": float(len(scenes)),
+                                 "numba_kernels": 1.0 if kernels.BACKEND == "numba" else 0.0}
     for name, key in (("cor_mp", "cor_mp"), ("cor_mcts", "cor_mcts_pruning"),
                       ("cor_mcts_no_pruning", "cor_mcts_no_pruning")):
         times = plan_times_ms(name, config, scenes, repeats)
@@ -116,6 +160,9 @@ def run(vehicles: int, scenes_count: int, repeats: int, seed: int) -> dict[str, 
     results["evaluation_us"] = evaluation_us
     evaluations = config.search.node_budget - 1
     results["tree_overhead_ratio"] = results["cor_mcts_pruning_median_ms"] * 1e3 / (evaluations * evaluation_us)
+    in_tree_us = evaluation_in_tree_us(config, scenes)
+    results["evaluation_in_tree_us"] = in_tree_us
+    results["tree_overhead_ratio_in_tree"] = results["cor_mcts_pruning_median_ms"] * 1e3 / (evaluations * in_tree_us)
     deep = with_search(config, node_budget=1_000_000, time_budget_s=0.1)
     planner = make_planner("cor_mcts", deep)
     deep_plans = [planner.plan(scene) for scene in scenes[: max(4, len(scenes) // 2)]]
@@ -144,6 +191,7 @@ def scaling(config: PlannerConfig, seed: int) -> dict[str, float]:
 def format_report(r: dict[str, float]) -> str:
     lines = [f"COR-MCTS planner core benchmark: {int(r['scenes'])} scenes x repeats, {int(r['vehicles'])} vehicles, "
              "paper budget (50 nodes, 1 s)",
+             f"kernels: {'numba' if r['numba_kernels'] else 'numpy (no numba, or CORMCTS_NO_NUMBA set)'}",
              f"{'planner':24s} {'median':>9s} {'p95':>9s} {'p99':>9s} {'max':>9s}  [ms]"]
     for key, label in (("cor_mp", "COR-MP (5 s horizon)"), ("cor_mcts_pruning", "COR-MCTS, pruning"),
                        ("cor_mcts_no_pruning", "COR-MCTS, no pruning")):
@@ -155,6 +203,8 @@ def format_report(r: dict[str, float]) -> str:
         f"{r['cor_mcts_no_pruning_median_ms'] / r['cor_mcts_pruning_median_ms']:.2f}",
         f"one node evaluation:                           {r['evaluation_us']:.1f} us",
         f"tree overhead (plan / (49 x evaluation)):      {r['tree_overhead_ratio']:.2f}",
+        f"one evaluation at the tree's own states:       {r['evaluation_in_tree_us']:.1f} us "
+        f"(overhead ratio with it: {r['tree_overhead_ratio_in_tree']:.2f})",
         f"nodes within a 100 ms deadline (median, min):  {r['nodes_at_100ms']:.0f}, {r['nodes_at_100ms_min']:.0f} "
         f"({r['exhausted_before_100ms']:.0f} of {r['deep_plans']:.0f} trees had nothing left to expand earlier)",
         "cost vs nodes (10 vehicles):  " + ", ".join(
@@ -173,7 +223,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scenes", type=int, default=DEFAULT_SCENES, help="randomised scenes")
     parser.add_argument("--repeats", type=int, default=3, help="plans per scene and planner")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene generator")
+    parser.add_argument("--freeze-gc", action="store_true",
+                        help="gc.freeze() after the imports: the ~1e5 objects of numpy/numba are then left out of "
+                             "the garbage collector's full passes (each ~40 ms otherwise)")
     args = parser.parse_args(argv)
+    if args.freeze_gc:
+        gc.collect()
+        gc.freeze()
     results = run(args.vehicles, args.scenes, args.repeats, args.seed)
     print(json.dumps(results, indent=2, sort_keys=True) if args.json else format_report(results))
     return 0

@@ -11,12 +11,14 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import Callable, NamedTuple
 
 import numpy as np
 
 from . import kernels
 from .config import PlannerConfig
-from .maneuvers import ALL_MANEUVERS, Maneuver, bounded_motion, bounded_position_m, lateral_profile
+from .maneuvers import (ALL_MANEUVERS, Maneuver, bounded_motion, bounded_position_m, lateral_peak_mps2,
+                        lateral_profile)
 from .prediction import AgentForecast, select_agents
 from .profit import (
     ResourceLevels,
@@ -83,6 +85,31 @@ class StepResult:
 _ZERO_LEVELS = ResourceLevels(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
+class StepCommand(NamedTuple):
+    """What a step needs about one maneuver from one lane, computed once per plan.
+
+    A lane that does not exist has start = end = inf (the kernel treats it as off road).
+    """
+
+    target: int  # lane the maneuver ends in
+    accel_mps2: float  # longitudinal acceleration (see StepEvaluator.longitudinal_command)
+    bound_mps: float  # speed bound of that acceleration
+    target_d_m: float  # lateral position the maneuver ends at
+    lane_change: bool
+    origin_start_s_m: float  # drivable stretch of the lane the maneuver starts from
+    origin_end_s_m: float
+    target_start_s_m: float  # drivable stretch of the target lane
+    target_end_s_m: float
+    origin_is_mission: bool  # the starting lane is the mission's lane
+    target_is_mission: bool  # the target lane is the mission's lane
+    limit_mps: float  # speed limit of the target lane (clamped to the road)
+
+
+_NOT_FROM_STANDSTILL = frozenset({Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP})
+_KERNEL_OUTCOMES = {kernels.STEP_RUNNING: Outcome.RUNNING, kernels.STEP_MISSION_DONE: Outcome.MISSION_DONE,
+                    kernels.STEP_OFF_ROAD: Outcome.OFF_ROAD, kernels.STEP_MISSION_FAILED: Outcome.MISSION_FAILED}
+
+
 class StepEvaluator:
     """Per-plan context: predicted agents and constants for fast step evaluation."""
 
@@ -108,6 +135,34 @@ class StepEvaluator:
         self._lane_starts = np.array([lane.start_s_m for lane in self.road.lanes])
         self._centers = self.road.lane_centers_d_m()
         self._enter_index, self._leave_index = self._lane_change_indices()
+        self._init_fused_step()
+
+    def _init_fused_step(self) -> None:
+        """Constants of the fused step kernel, packed once per plan (see kernels._step_loops)."""
+        self._step_kernel = kernels.STEP_KERNEL
+        self._lane_count = self.road.lane_count
+        self._commands: dict[tuple[int, Maneuver], StepCommand] = {}
+        self._lane_command_lists: dict[int, list[tuple[Maneuver, StepCommand]]] = {}
+        self._continuing_candidates: dict[int, list[int]] = {}
+        self._members_by_lane: dict[int, list[tuple[int, float]]] = {}
+        mission = self.scene.mission
+        self._mission_active = mission.kind is not MissionKind.DRIVE_ON and mission.target_lane is not None
+        self._agent_rows = np.ascontiguousarray(np.stack(
+            (self.agent_d_m, self.half_length_sum_m, self.half_width_sum_m, self.corridor_m)), dtype=float)
+        pc = self.config.profit
+        params = np.zeros(kernels.PARAM_COUNT)
+        params[kernels.P_DT] = self.dt_s
+        params[kernels.P_LANE_CHANGE_S] = self.config.maneuver.lane_change_duration_s
+        params[kernels.P_EGO_HALF_LENGTH] = self.ego_half_length_m
+        params[kernels.P_MIN_GAP] = pc.safety_min_gap_m
+        params[kernels.P_TIME_HEADWAY] = pc.safety_time_headway_s
+        params[kernels.P_TTC_REF] = pc.safety_ttc_ref_s
+        params[kernels.P_REAR_HEADWAY] = pc.rear_time_headway_s
+        params[kernels.P_CUT_IN_DECEL] = pc.cut_in_safe_decel_mps2
+        params[kernels.P_LOOKAHEAD] = pc.speed_lookahead_m
+        params[kernels.P_MISSION_OPEN] = mission.open_s_m
+        params[kernels.P_MISSION_CLOSE] = mission.close_s_m
+        self._params = params
 
     # --- helpers ------------------------------------------------------------------------
 
@@ -181,9 +236,18 @@ class StepEvaluator:
     # --- the step -----------------------------------------------------------------------
 
     def step(self, state: EgoNodeState, maneuver: Maneuver, samples: int) -> StepResult:
-        """Simulate ``maneuver`` from ``state`` for ``samples`` samples and score the result."""
+        """Simulate ``maneuver`` from ``state`` for ``samples`` samples and score the result.
+
+        Uses the fused compiled kernel when numba is available, else the numpy path; both
+        give the same result (``test/core/test_step_kernel.py``).
+        """
+        if self._step_kernel is not None:
+            return self.step_fused(state, maneuver, samples, self._step_kernel)
+        return self.step_numpy(state, maneuver, samples)
+
+    def step_numpy(self, state: EgoNodeState, maneuver: Maneuver, samples: int) -> StepResult:
+        """:meth:`step` with numpy operations on the sampled trajectory (the reference)."""
         cfg = self.config
-        profit_cfg = cfg.profit
         times = self.times(samples)
         target = self.target_lane(state.lane, maneuver)
         accel, bound = self.longitudinal_command(maneuver, max(0, min(target, self.road.lane_count - 1)))
@@ -208,21 +272,81 @@ class StepEvaluator:
             outcome = Outcome.COLLISION
         if outcome.failure:
             return StepResult(end, 0.0, _ZERO_LEVELS, outcome)
-
         limit = self.road.speed_limit_mps(min(max(target, 0), self.road.lane_count - 1))
+        return self._scored(state, end, target, accel, peak_lat, gap_ratio, leader_speed, outcome, samples, limit)
+
+    def step_fused(self, state: EgoNodeState, maneuver: Maneuver, samples: int,
+                   kernel: Callable[..., tuple]) -> StepResult:
+        """:meth:`step` with one call of ``kernel`` (:func:`kernels._step_loops`, compiled or not)."""
+        command = self._commands.get((state.lane, maneuver))
+        if command is None:
+            command = self._command(state.lane, maneuver)
+        (target, accel, bound, d_target, lane_change, origin_start, origin_end, target_start, target_end,
+         origin_is_mission, target_is_mission, limit) = command
+        forecast = self.forecast
+        forecast.ensure(state.sample + samples)
+        code, used, s_end, v_end, a_end, d_end, gap_ratio, leader_speed, collided = kernel(
+            forecast.s_rows, forecast.v_rows, self._agent_rows, self._params, state.sample, samples,
+            state.s_m, state.d_m, state.speed_mps, accel, bound, d_target, lane_change,
+            self._enter_index, self._leave_index, origin_start, origin_end, target_start, target_end,
+            origin_is_mission, target_is_mission, self._mission_active)
+        peak_lat = lateral_peak_mps2(state.d_m, d_target, self.config.maneuver.lane_change_duration_s)
+        if code == kernels.STEP_MISSION_DONE:
+            if abs(d_end - state.d_m) < MISSION_LATERAL_TOLERANCE_M:
+                peak_lat, target = 0.0, state.lane
+            end = EgoNodeState(s_end, d_end, self.scene.mission.target_lane or target, v_end, a_end,
+                               state.sample + used)
+        else:
+            end = EgoNodeState(s_end, d_target, target, v_end, a_end, state.sample + samples)
+        outcome = Outcome.COLLISION if collided else _KERNEL_OUTCOMES[code]
+        if outcome.failure:
+            return StepResult(end, 0.0, _ZERO_LEVELS, outcome)
+        if target != command.target:  # the mission was done before the lane change began
+            limit = self.road.speed_limit_mps(min(max(target, 0), self.road.lane_count - 1))
+        return self._scored(state, end, target, accel, peak_lat, gap_ratio, leader_speed, outcome, used, limit)
+
+    def _command(self, lane: int, maneuver: Maneuver) -> StepCommand:
+        """Everything :meth:`step_fused` needs about a maneuver from ``lane`` (cached)."""
+        lanes = self.road.lane_count
+        target = self.target_lane(lane, maneuver)
+        accel, bound = self.longitudinal_command(maneuver, max(0, min(target, lanes - 1)))
+        mission = self.scene.mission
+
+        def stretch(index: int) -> tuple[float, float]:  # a missing lane is off road at once
+            if 0 <= index < lanes:
+                return float(self._lane_starts[index]), float(self._lane_ends[index])
+            return math.inf, math.inf
+
+        command = StepCommand(target, float(accel), float(bound), self.lane_center_or_outside(target), target != lane,
+                              *stretch(lane), *stretch(target), lane == mission.target_lane,
+                              target == mission.target_lane, self.road.speed_limit_mps(min(max(target, 0), lanes - 1)))
+        self._commands[(lane, maneuver)] = command
+        return command
+
+    def _lane_commands(self, lane: int) -> list[tuple[Maneuver, StepCommand]]:
+        """(maneuver, :meth:`_command`) for every maneuver from ``lane``, in Maneuver order (cached)."""
+        commands = self._lane_command_lists.get(lane)
+        if commands is None:
+            commands = [(m, self._commands.get((lane, m)) or self._command(lane, m)) for m in ALL_MANEUVERS]
+            self._lane_command_lists[lane] = commands
+        return commands
+
+    def _scored(self, state: EgoNodeState, end: EgoNodeState, target: int, accel: float, peak_lat: float,
+                gap_ratio: float, leader_speed: float, outcome: Outcome, samples: int, limit: float) -> StepResult:
+        """The COR-MP value of a step that did not fail (``limit``: the speed limit of ``target``)."""
+        profit_cfg = self.config.profit
         duration_s = samples * self.dt_s
         peak_long = abs(accel) if end.speed_mps != state.speed_mps else 0.0
         mean_speed = (end.s_m - state.s_m) / duration_s  # exact mean of the closed-form motion
         mean_accel = (end.speed_mps - state.speed_mps) / duration_s
         power = specific_traction_power_w_per_kg(mean_speed, mean_accel, profit_cfg)
-        levels = ResourceLevels(
-            safety=safety_level(gap_ratio),
-            speed=speed_level(mean_speed, sustainable_speed_mps(limit, leader_speed), limit,
-                              profit_cfg.overspeed_tolerance),
-            objective=1.0 if outcome is Outcome.MISSION_DONE else self._objective(end),
-            comfort=comfort_level(peak_long, peak_lat, profit_cfg),
-            apriori_lane=apriori_lane_level(target, self.preferred_lane(end.s_m), self.road.lane_count),
-            energy=energy_level(power, profit_cfg),
+        levels = ResourceLevels(  # positional, in field order: safety, speed, objective, comfort, a-priori, energy
+            safety_level(gap_ratio),
+            speed_level(mean_speed, sustainable_speed_mps(limit, leader_speed), limit, profit_cfg.overspeed_tolerance),
+            1.0 if outcome is Outcome.MISSION_DONE else self._objective(end),
+            comfort_level(peak_long, peak_lat, profit_cfg),
+            apriori_lane_level(target, self.preferred_lane(end.s_m), self._lane_count),
+            energy_level(power, profit_cfg),
         )
         return StepResult(end, profit_value(levels, profit_cfg), levels, outcome)
 
@@ -323,10 +447,23 @@ class StepEvaluator:
         mission = self.scene.mission
         if not math.isfinite(lane_end) or (mission.kind is MissionKind.TURN_LEFT and mission.target_lane == lane):
             return None
-        other = road.continuing_lane_toward(lane, end.s_m)
+        other = self._continuing_lane_toward(lane, end.s_m)
         if other is None:
             return None
         return other, lane_end - end.s_m - self.ego_half_length_m
+
+    def _continuing_lane_toward(self, lane: int, s_m: float) -> int | None:
+        """:meth:`Road.continuing_lane_toward` with its candidates ordered once per lane."""
+        ordered = self._continuing_candidates.get(lane)
+        if ordered is None:
+            end = self._lane_ends[lane]
+            ordered = sorted((i for i in range(self.road.lane_count) if i != lane and self._lane_ends[i] > end),
+                             key=lambda i: (abs(i - lane), i))
+            self._continuing_candidates[lane] = ordered
+        for index in ordered:
+            if self._lane_starts[index] <= s_m <= self._lane_ends[index]:
+                return index
+        return None
 
     def _objective(self, end: EgoNodeState) -> float:
         """q_objective: spare distance for the lane changes still owed (lane end, mission)."""
@@ -359,20 +496,32 @@ class StepEvaluator:
         needed = lane_change_distance_m(changes, end.speed_mps, self.config.maneuver.lane_change_duration_s, pc)
         if len(self.agents) == 0 or not pc.objective_counts_blockers:
             return needed
-        next_lane = end.lane + (1 if changes > 0 else -1)
-        in_lane = self.agent_lane == next_lane
-        if not in_lane.any():
+        members = self._lane_members(end.lane + (1 if changes > 0 else -1))
+        if not members:
             return needed
-        s_a, v_a = self.forecast.window(end.sample, end.sample)
-        ds = s_a[0] - end.s_m
-        ahead_m = ds + self.half_length_sum_m + pc.safety_min_gap_m + v_a[0] * pc.rear_time_headway_s
-        behind_m = self.half_length_sum_m + pc.safety_min_gap_m + end.speed_mps * pc.safety_time_headway_s - ds
-        blocking = in_lane & (ahead_m > 0.0) & (behind_m > 0.0)
+        # scalar loop over the few agents of that lane (same arithmetic as a vectorised form)
+        self.forecast.ensure(end.sample)
+        row_s = self.forecast.s_rows[end.sample]
+        row_v = self.forecast.v_rows[end.sample]
+        ego_headway_m = end.speed_mps * pc.safety_time_headway_s
         extra = 0.0
-        for j in np.flatnonzero(blocking):
-            extra = max(extra, pass_or_yield_distance_m(float(ahead_m[j]), float(behind_m[j]), end.speed_mps,
-                                                        float(v_a[0][j]), self.config.maneuver.decel_mps2))
+        for j, half_lengths_m in members:
+            ds = float(row_s[j]) - end.s_m
+            other_speed_mps = float(row_v[j])
+            ahead_m = ds + half_lengths_m + pc.safety_min_gap_m + other_speed_mps * pc.rear_time_headway_s
+            behind_m = half_lengths_m + pc.safety_min_gap_m + ego_headway_m - ds
+            if ahead_m > 0.0 and behind_m > 0.0:
+                extra = max(extra, pass_or_yield_distance_m(ahead_m, behind_m, end.speed_mps, other_speed_mps,
+                                                            self.config.maneuver.decel_mps2))
         return needed + extra
+
+    def _lane_members(self, lane: int) -> list[tuple[int, float]]:
+        """(agent column, half length sum with the ego) of the agents in ``lane`` (cached)."""
+        members = self._members_by_lane.get(lane)
+        if members is None:
+            members = [(int(j), float(self.half_length_sum_m[j])) for j in np.flatnonzero(self.agent_lane == lane)]
+            self._members_by_lane[lane] = members
+        return members
 
     # --- feasibility (pruning) -----------------------------------------------------------
 
@@ -405,18 +554,19 @@ class StepEvaluator:
         intersection = road.intersection
         no_change_zone = intersection is not None and (
             -half <= intersection.stop_line_s_m - s0 <= rules.no_lane_change_before_intersection_m)
+        min_change_speed_mps = rules.min_lane_change_speed_mps
         out: list[Maneuver] = []
-        for maneuver in ALL_MANEUVERS:
-            if standing and (maneuver is Maneuver.KEEP_LANE_DECELERATE or maneuver is Maneuver.STOP):
+        for maneuver, command in self._lane_commands(lane):
+            if standing and maneuver in _NOT_FROM_STANDSTILL:
                 continue
-            target = lane + maneuver.lane_offset
-            accel, bound = self.longitudinal_command(maneuver, max(0, min(target, lanes - 1)))
+            bound = command.bound_mps
             if maneuver is Maneuver.KEEP_LANE_ACCELERATE and v0 >= bound - 1e-3:
                 continue
-            front_end = bounded_position_m(s0, v0, accel, bound, duration) + half
-            if maneuver.is_lane_change:
-                if (not no_change_zone and v0 >= rules.min_lane_change_speed_mps and road.lane_exists(target, s0)
-                        and road.lane_exists(target, front_end + buffer_m)):
+            front_end = bounded_position_m(s0, v0, command.accel_mps2, bound, duration) + half
+            if command.lane_change:  # the target lane exists (is drivable) now and at the front end + buffer
+                start, end = command.target_start_s_m, command.target_end_s_m
+                if (not no_change_zone and v0 >= min_change_speed_mps and start <= s0 <= end
+                        and start <= front_end + buffer_m <= end):
                     out.append(maneuver)
             elif turn_lane or front_end <= lane_end - buffer_m:
                 out.append(maneuver)

@@ -87,8 +87,14 @@ def lateral_profile(d0_m: float, d1_m: float, duration_s: float, times_s: np.nda
         return np.full_like(times_s, d0_m), 0.0
     phase = np.minimum(times_s / duration_s, 1.0)
     d = d0_m + (d1_m - d0_m) * 0.5 * (1.0 - np.cos(math.pi * phase))
-    peak = 0.5 * math.pi * math.pi * abs(d1_m - d0_m) / (duration_s * duration_s)
-    return d, peak
+    return d, lateral_peak_mps2(d0_m, d1_m, duration_s)
+
+
+def lateral_peak_mps2(d0_m: float, d1_m: float, duration_s: float) -> float:
+    """Peak |lateral acceleration| of :func:`lateral_profile`: pi^2/2 |d1 - d0| / T^2."""
+    if d0_m == d1_m:
+        return 0.0
+    return 0.5 * math.pi * math.pi * abs(d1_m - d0_m) / (duration_s * duration_s)
 
 
 def bounded_position_m(s0_m: float, v0_mps: float, accel_mps2: float, bound_mps: float, time_s: float) -> float:

@@ -116,7 +116,7 @@ class ValueBounds:
     def update_path(self, leaf: "TreeNode") -> None:
         node: TreeNode | None = leaf
         while node is not None and node.parent is not None:
-            mean = node.mean
+            mean = node.accumulated / node.visits if node.visits else 0.0  # node.mean, inlined
             if mean < self.low:
                 self.low = mean
             if mean > self.high:
@@ -140,13 +140,22 @@ def select_child(node: TreeNode, exploration_c: float, bounds: ValueBounds | Non
     does), so that c = sqrt(2) balances exploration against the spread of values the
     tree actually sees rather than against the nominal [0, 1] range of v.
     """
+    # The same arithmetic as ucb() and ValueBounds.normalize(), inlined: this loop runs at
+    # every level of every descent, and ln M is the same for all children.
+    log_visits = math.log(max(node.visits, 1))
+    low = bounds.low if bounds is not None else 0.0
+    span = bounds.high - bounds.low if bounds is not None else 0.0
     best, best_score = None, -math.inf
     for child in node.children:
         if child.closed:
             continue
-        if child.visits == 0:
+        visits = child.visits
+        if visits == 0:
             return child
-        score = ucb(child, node.visits, exploration_c, bounds.normalize(child.mean) if bounds is not None else None)
+        exploit = child.accumulated / visits
+        if bounds is not None:
+            exploit = (exploit - low) / span if span > 1e-12 else 0.5
+        score = exploit + exploration_c * math.sqrt(log_visits / visits)
         if score > best_score:
             best, best_score = child, score
     return best

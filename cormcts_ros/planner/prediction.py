@@ -12,13 +12,15 @@ Models (``PredictionConfig.model``):
   Intelligent Driver Model (Treiber et al.), desired speed = its current speed x factor.
   Vectorised over agents; the only Python loop is over time (every
   IDM_SAMPLES_PER_STEP samples, with the sample in between on the same
-  constant-acceleration segment).
+  constant-acceleration segment). With numba that loop is compiled
+  (``kernels.IDM_KERNEL``, same arithmetic; test/core/test_step_kernel.py).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 from .config import PredictionConfig
 from .road import Road
 from .scene import AgentArrays, EgoState
@@ -125,6 +127,18 @@ class AgentForecast:
                 grown = np.empty((capacity, getattr(self, name).shape[1]))
                 grown[: self._filled + 1] = getattr(self, name)[: self._filled + 1]
                 setattr(self, name, grown)
+        if kernels.IDM_KERNEL is not None:
+            c = self._config
+            kernels.IDM_KERNEL(self._s, self._v, self._filled, samples, self._followers, self._follower_leaders,
+                               self._follower_half_gap_m, self._follower_desired_mps, c.idm_max_accel_mps2,
+                               c.idm_min_gap_m, c.idm_time_headway_s, c.idm_delta, self._sqrt_ab,
+                               IDM_MIN_GAP_FLOOR_M, self.dt_s, IDM_SAMPLES_PER_STEP)
+        else:
+            self._extend_numpy(samples)
+        self._filled = samples
+
+    def _extend_numpy(self, samples: int) -> None:
+        """Integrate samples ``filled + 1 .. samples`` with numpy (one step per loop pass)."""
         dt = self.dt_s
         step_s = IDM_SAMPLES_PER_STEP * dt
         followers = self._followers
@@ -140,7 +154,6 @@ class AgentForecast:
             np.multiply(v + v_next, 0.5, out=v_mid)
             self._s[k + 1] = s + 0.5 * (v + v_mid) * dt
             self._s[k + 2] = s + 0.5 * (v + v_next) * step_s
-        self._filled = samples
 
     def _idm_accel(self, s: np.ndarray, v: np.ndarray) -> np.ndarray:
         """IDM acceleration of the followers, given all agents' s and v at one sample."""
@@ -151,6 +164,16 @@ class AgentForecast:
         s_star = c.idm_min_gap_m + np.maximum(0.0, v_f * c.idm_time_headway_s + v_f * (v_f - v[lead]) / self._sqrt_ab)
         free = 1.0 - (v_f / self._follower_desired_mps) ** c.idm_delta
         return c.idm_max_accel_mps2 * (free - (s_star / gap) ** 2)
+
+    @property
+    def s_rows(self) -> np.ndarray:
+        """The internal s array, (capacity, columns); rows 0..samples are valid. Read only."""
+        return self._s
+
+    @property
+    def v_rows(self) -> np.ndarray:
+        """The internal v array, like :attr:`s_rows`. Read only."""
+        return self._v
 
     def window(self, first: int, last: int) -> tuple[np.ndarray, np.ndarray]:
         """(s, v) for samples ``first..last`` inclusive, shape (last - first + 1, agents)."""
