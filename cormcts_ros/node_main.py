@@ -13,6 +13,7 @@ that ends itself keeps its code).
 
 from __future__ import annotations
 
+import gc
 from typing import Callable, Mapping
 
 import rclpy
@@ -23,6 +24,17 @@ from rclpy.node import Node
 from .ros_params import ParamsError
 
 STARTUP_ERROR_EXIT_CODE = 2
+
+
+def freeze_startup_objects() -> None:
+    """Move everything allocated so far (imports, the node) out of the garbage collector's reach.
+
+    The ~1e5 objects of numpy, numba and rclpy are long-lived; left in the collector's
+    oldest generation, each full collection walks them all (~40 ms measured), which lands
+    inside a planning cycle now and then. Frozen, they are never scanned (gc.freeze).
+    """
+    gc.collect()
+    gc.freeze()
 
 
 ErrorReport = Callable[[BaseException], str]  # the fatal log message for an exception
@@ -38,6 +50,7 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
     reports.update(startup_errors or {})
     try:
         node = factory()
+        freeze_startup_objects()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -376,3 +376,18 @@ def test_gate_blocks_a_lane_change_into_an_occupied_gap(harness: Harness) -> Non
         assert gate["follower_gap_m"] < gate["follower_required_m"]
     assert "CHANGE_LANE_LEFT" not in harness.recorder.maneuvers
     assert status_values(harness.last_status())["supervisor_rule"] == "gate"
+
+
+def test_startup_objects_are_frozen_out_of_the_garbage_collector() -> None:
+    """run_node freezes the import-time objects, so full collections do not walk them mid-cycle."""
+    import gc
+
+    from cormcts_ros.node_main import freeze_startup_objects
+
+    try:
+        gc.unfreeze()
+        assert gc.get_freeze_count() == 0
+        freeze_startup_objects()
+        assert gc.get_freeze_count() > 10_000  # numpy, rclpy and the package itself
+    finally:
+        gc.unfreeze()

@@ -272,7 +272,7 @@ class ReuseConfig:
     boundary_early_s: float = 0.15  # [s] a cycle this close before the step boundary counts as at it
     boundary_late_s: float = 0.3  # [s] later than this past the boundary: the step was missed, rebuild
     max_tree_nodes: int = 20_000  # [-] a reused tree never grows beyond this (memory bound)
-    min_commit_visit_share: float = 0.5  # [-] commit to a step only when its child holds this share of the visits
+    min_commit_visit_share: float = 0.0  # [-] commit only when the chosen child holds this share of the root visits
     min_commit_speed_mps: float = 1.0  # [m/s] never commit to a step that ends slower (when to leave a stop is the decision)
 
     def __post_init__(self) -> None:
