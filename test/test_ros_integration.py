@@ -87,3 +87,26 @@ def test_startup_error_names_the_key(session: Session, tmp_path: Path) -> None:
     assert planner.process is not None
     assert planner.process.wait(timeout=60) == 2
     assert "core.search.node_budgt: unknown parameter" in planner.output()
+
+
+def test_tree_reuse_over_dds_keeps_the_tree_while_the_world_follows_it(session: Session) -> None:
+    """core.reuse.enabled: the node anchors steps on the odometry's arrival time and keeps
+    the tree across cycles while fake perception's world follows the prediction."""
+    session.start("fake_perception", "cormcts_ros.fake_perception", "-p", "publish_rate_hz:=20.0",
+                  "-p", "scenario:=open_road")
+    session.start("planner_node", "cormcts_ros.planner_node",
+                  "--params-file", str(ROOT / "config" / "planner_vehicle.yaml"),
+                  "-p", "scenario:=open_road", "-p", "log_decisions:=false", "-p", "core.reuse.enabled:=true")
+    rec = session.recorder
+
+    def kept(v: dict[str, Any]) -> bool:
+        return v.get("tree_reuse") in ("continued", "advanced")
+
+    def enough_kept() -> bool:
+        return sum(1 for _, v in rec.values if kept(v)) >= 20
+
+    assert session.wait_for(enough_kept, DISCOVERY_DEADLINE_S + 40.0), (
+        [v.get("tree_reuse_reason") for _, v in rec.values[-20:]], session.logs())
+    continued = [v for _, v in rec.values if v.get("tree_reuse") == "continued"]
+    assert continued and max(v["reused_nodes"] for v in continued) > 50  # the tree grew across cycles
+    assert all(v["chosen"] in MANEUVER_NAMES for _, v in rec.values)
