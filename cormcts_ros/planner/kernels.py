@@ -1,11 +1,12 @@
 """Hot-path kernels: the ego's trajectory against the predicted agents, for one step.
 
-Three kernels, each written as plain loops that numba compiles when it is installed (the
+Two kernels, each written as plain loops that numba compiles when it is installed (the
 optional ``fast`` extra) and ``CORMCTS_NO_NUMBA`` is not set; without numba the planner
 uses numpy code with the same contract instead:
 
-- :func:`interaction` (numpy twin :func:`interaction_numpy`): the agent interaction of
-  one step, contract below; ``test/core/test_kernels.py`` checks both agree.
+- :func:`interaction_numpy`: the agent interaction of one step with numpy, contract
+  below (the numpy path's reference; ``test/core/test_kernels.py`` checks it on
+  hand-made cases).
 - ``STEP_KERNEL`` (:func:`_step_loops`; numpy twin ``StepEvaluator.step_numpy``): a whole
   step, ego motion + road events + interaction, in one call.
 - ``IDM_KERNEL`` (:func:`idm_extend_loops`; numpy twin ``AgentForecast._extend_numpy``):
@@ -80,50 +81,6 @@ def interaction_numpy(s_e, d_e, v_e, s_a, v_a, agent_d, half_length_sum, half_wi
             min_ratio = min(min_ratio, float(np.minimum(np.where(g > 0.0, g / need_gap, 0.0), braking).min()))
     leaders = ahead[-1] & (gap[-1] < lookahead_m)
     leader_speed = float(v_a[-1][leaders].min()) if leaders.any() else INF
-    return min_ratio, leader_speed, False
-
-
-def _interaction_loops(s_e, d_e, v_e, s_a, v_a, agent_d, half_length_sum, half_width_sum, corridor, follower,
-                       start_s, start_v, ego_s0, ego_d0, ego_v0, lane_change, min_gap_m, time_headway_s,
-                       ttc_ref_s, rear_headway_s, cut_in_decel_mps2, lookahead_m):
-    """Scalar-loop implementation of the same contract, compiled with numba."""
-    n = s_e.shape[0]
-    m = agent_d.shape[0]
-    min_ratio = INF
-    leader_speed = INF
-    for k in range(n):
-        need_front = min_gap_m + v_e[k] * time_headway_s
-        for j in range(m):
-            if follower[j]:
-                continue
-            ds = s_a[k, j] - s_e[k]
-            dd = abs(agent_d[j] - d_e[k])
-            gap = abs(ds) - half_length_sum[j]
-            if gap < 0.0 and dd < half_width_sum[j]:
-                return 0.0, INF, True
-            if dd < corridor[j] and ds > 0.0:
-                closing = max(v_e[k] - v_a[k, j], 1e-6)
-                r = min(gap / need_front, gap / (closing * ttc_ref_s))
-                if r < min_ratio:
-                    min_ratio = r
-                if k == n - 1 and gap < lookahead_m and v_a[k, j] < leader_speed:
-                    leader_speed = v_a[k, j]
-    if lane_change:
-        for j in range(m):
-            if not follower[j] or abs(agent_d[j] - ego_d0) < corridor[j]:
-                continue
-            if abs(agent_d[j] - d_e[n - 1]) >= corridor[j]:
-                continue
-            g = ego_s0 - start_s[j] - half_length_sum[j]
-            v_f = start_v[j]
-            r = g / (min_gap_m + v_f * rear_headway_s) if g > 0.0 else 0.0
-            closing_rear = max(v_f - ego_v0, 0.0)
-            if closing_rear > 0.0:
-                room = max(g - min_gap_m, 1e-6)
-                needed = closing_rear * closing_rear / (2.0 * room)
-                r = min(r, cut_in_decel_mps2 / max(needed, 1e-9))
-            if r < min_ratio:
-                min_ratio = r
     return min_ratio, leader_speed, False
 
 
@@ -251,7 +208,7 @@ def _step_loops(fs, fv, agent, params, sample, n, s0, d0, v0, accel, bound, d1, 
 
 @_jitable
 def _step_interaction_loops(fs, fv, agent, params, sample, n, s_e, v_e, d_e, s0, d0, v0, lane_change):
-    """:func:`_interaction_loops` over the agents whose corridor the ego can touch, read in place."""
+    """The interaction contract above, over the agents whose corridor the ego can touch, read in place."""
     m = agent.shape[1]
     low, high = min(d0, d_e[n - 1]), max(d0, d_e[n - 1])
     min_gap, headway, ttc_ref = params[P_MIN_GAP], params[P_TIME_HEADWAY], params[P_TTC_REF]
@@ -323,16 +280,14 @@ def idm_extend_loops(s, v, first, last, followers, leaders, half_gap_m, desired_
 
 
 def compile_kernels(numba) -> tuple:
-    """(interaction, step, idm_extend) compiled with ``numba``."""
+    """(step, idm_extend) compiled with ``numba``."""
     jit = numba.njit(cache=True, nogil=True)
-    return jit(_interaction_loops), jit(_step_loops), jit(idm_extend_loops)
+    return jit(_step_loops), jit(idm_extend_loops)
 
 
-def _warm_up(kernel, step_kernel, idm_kernel) -> None:
+def _warm_up(step_kernel, idm_kernel) -> None:
     """Compile (or load from numba's cache) now, so that no planning cycle pays for it."""
-    one, two = np.zeros(1), np.zeros((1, 1))
-    kernel(one, one, one, two, two, one, one, one, one, np.zeros(1, dtype=np.bool_), one, one,
-           0.0, 0.0, 0.0, True, 2.0, 1.0, 4.0, 0.5, 2.0, 150.0)
+    one = np.zeros(1)
     rows = np.zeros((3, 1))
     step_kernel(rows, rows, np.zeros((4, 1)), np.zeros(PARAM_COUNT) + 1.0, 0, 2, 0.0, 0.0, 1.0, 1.0, 2.0, 1.0,
                 True, 1, 1, 0.0, 10.0, 0.0, 10.0, False, True, True)
@@ -342,9 +297,9 @@ def _warm_up(kernel, step_kernel, idm_kernel) -> None:
 
 
 if _NUMBA is not None:
-    _COMPILED, STEP_KERNEL, IDM_KERNEL = compile_kernels(_NUMBA)
-    _warm_up(_COMPILED, STEP_KERNEL, IDM_KERNEL)
+    STEP_KERNEL, IDM_KERNEL = compile_kernels(_NUMBA)
+    _warm_up(STEP_KERNEL, IDM_KERNEL)
 else:
-    _COMPILED = STEP_KERNEL = IDM_KERNEL = None
-BACKEND = "numba" if _COMPILED is not None else "numpy"
-interaction = _COMPILED if _COMPILED is not None else interaction_numpy
+    STEP_KERNEL = IDM_KERNEL = None
+BACKEND = "numba" if STEP_KERNEL is not None else "numpy"
+interaction = interaction_numpy  # the numpy path's interaction (the fused step kernel has its own loops)
