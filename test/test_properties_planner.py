@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 
 from cormcts_ros.planner import (Agent, Decision, EgoState, Lane, Maneuver, Mission, PlannerConfig, Road, Scene,
                                  make_planner)
+from cormcts_ros.planner.evaluation import reference_lane
 from cormcts_ros.planner.supervisor import TacticalSupervisor
 from cormcts_ros.scenario import SCENARIO_NAMES, load_scenario
 
@@ -96,11 +97,14 @@ def planner_config(seed: int) -> PlannerConfig:
 
 
 def lane_change_target_exists(scene: Scene, maneuver: Maneuver) -> bool:
-    """True unless ``maneuver`` changes into a lane that does not exist at the ego's station."""
+    """True unless ``maneuver`` changes into a lane that does not exist at the ego's station.
+
+    Lane changes are relative to the ego's reference lane (the lane being entered while it
+    moves laterally, see evaluation.reference_lane)."""
     if not maneuver.is_lane_change:
         return True
     road = scene.road
-    target = road.lane_at_d(scene.ego.d_m) + maneuver.lane_offset
+    target = reference_lane(road, scene.ego.d_m, scene.ego.heading_rad) + maneuver.lane_offset
     return road.lane_exists(target, scene.ego.s_m)
 
 

@@ -40,6 +40,8 @@ from .scene import MissionKind, Scene
 STANDSTILL_MPS = 0.1  # [m/s] below this the ego counts as standing
 MAX_EGO_SPEED_MPS = 100.0  # [m/s] a faster ego speed is a measurement error: clamped
 MISSION_LATERAL_TOLERANCE_M = 0.05  # [m] a lane change barely begun when the mission is done did not happen
+LANE_CHANGE_HEADING_RAD = 0.01  # [rad] a heading this far off the road direction is a lateral move in progress
+LANE_CENTRE_TOLERANCE_M = 0.01  # [m] this close to a lane centre, the ego has not left it yet
 
 
 class Outcome(enum.Enum):
@@ -110,6 +112,29 @@ _KERNEL_OUTCOMES = {kernels.STEP_RUNNING: Outcome.RUNNING, kernels.STEP_MISSION_
                     kernels.STEP_OFF_ROAD: Outcome.OFF_ROAD, kernels.STEP_MISSION_FAILED: Outcome.MISSION_FAILED}
 
 
+def reference_lane(road: Road, d_m: float, heading_rad: float) -> int:
+    """The ego's lane: the one it drives in or, while it moves laterally, the one it moves into.
+
+    A lane change in progress continues under every keep-lane decision and is reversed
+    only by the opposite lane change (how a lane change is executed: the controller keeps
+    a started change going). So the lane the keep-lane maneuvers keep is the lane being
+    entered, from the moment the ego leaves its lane's centre, not the lane whose centre
+    is nearest; with the nearest lane, "keep lane" halfway into a change meant "go back"
+    to the planner and "carry on" to the vehicle. The direction of the lateral move is
+    read from the heading (positive: to the left); a heading below
+    ``LANE_CHANGE_HEADING_RAD`` is no move.
+    """
+    lane = road.lane_at_d(d_m)
+    if abs(heading_rad) < LANE_CHANGE_HEADING_RAD:
+        return lane
+    direction = 1 if heading_rad > 0.0 else -1
+    beyond_centre_m = direction * (d_m - road.lane_center_d_m(lane))
+    entered = lane + direction
+    if beyond_centre_m > LANE_CENTRE_TOLERANCE_M and 0 <= entered < road.lane_count:
+        return entered
+    return lane
+
+
 class StepEvaluator:
     """Per-plan context: predicted agents and constants for fast step evaluation."""
 
@@ -135,6 +160,8 @@ class StepEvaluator:
         self._lane_starts = np.array([lane.start_s_m for lane in self.road.lanes])
         self._centers = self.road.lane_centers_d_m()
         self._enter_index, self._leave_index = self._lane_change_indices()
+        self.abort_maneuver = self._abort_maneuver()
+        self._abort_allowed: bool | None = None  # decided on first use
         self._init_fused_step()
 
     def _init_fused_step(self) -> None:
@@ -184,9 +211,40 @@ class StepEvaluator:
 
         return index_at(margin), index_at(1.0 - margin)
 
+    def _abort_maneuver(self) -> Maneuver | None:
+        """The lane change that would reverse the lateral move in progress at the root (None: none)."""
+        ego = self.scene.ego
+        if abs(ego.heading_rad) < LANE_CHANGE_HEADING_RAD:
+            return None
+        lane = reference_lane(self.road, ego.d_m, ego.heading_rad)
+        toward_m = self.road.lane_center_d_m(lane) - ego.d_m
+        if abs(toward_m) <= LANE_CENTRE_TOLERANCE_M:
+            return None
+        return Maneuver.CHANGE_LANE_RIGHT if toward_m > 0.0 else Maneuver.CHANGE_LANE_LEFT
+
+    def abort_allowed(self, state: EgoNodeState, samples: int) -> bool:
+        """Whether the lane change in progress may be reversed: only when continuing it is unsafe.
+
+        Every maneuver but the opposite lane change continues a started change (that is how
+        it is executed), so a change in progress is a commitment: it is reversed only when
+        each way of continuing fails or is less safe than ``abort_below_safety_level``.
+        Without this, near-equal values of "overtake" and "stay behind" flipped from one
+        planning cycle to the next and every flip aborted a lane change just begun.
+        """
+        if self._abort_allowed is None:
+            level = self.config.rules.abort_below_safety_level
+            self._abort_allowed = True
+            for maneuver in (Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED,
+                             Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP):
+                result = self.step(state, maneuver, samples)
+                if not result.outcome.failure and result.levels.safety >= level:
+                    self._abort_allowed = False
+                    break
+        return self._abort_allowed
+
     def root_state(self) -> EgoNodeState:
         ego = self.scene.ego
-        return EgoNodeState(ego.s_m, ego.d_m, self.road.lane_at_d(ego.d_m),
+        return EgoNodeState(ego.s_m, ego.d_m, reference_lane(self.road, ego.d_m, ego.heading_rad),
                             min(max(ego.speed_mps, 0.0), MAX_EGO_SPEED_MPS), ego.accel_mps2, 0)
 
     def times(self, samples: int) -> np.ndarray:
@@ -219,8 +277,16 @@ class StepEvaluator:
                 return lane
         return 0
 
-    def longitudinal_command(self, maneuver: Maneuver, lane: int) -> tuple[float, float]:
-        """(acceleration, speed bound) of a maneuver in ``lane``."""
+    def longitudinal_command(self, maneuver: Maneuver, lane: int,
+                             state: EgoNodeState | None = None) -> tuple[float, float]:
+        """(acceleration, speed bound) of a maneuver in ``lane``.
+
+        A lane change adapts the ego's speed to the lane it enters (with ``state``; see
+        :meth:`merge_speed_mps`): it accelerates toward that speed, or brakes at
+        ``decel_mps2`` down to it when the lane it enters is slower. Without ``state``
+        (the per-plan command table, the feasibility check) it accelerates toward the
+        limit: the farthest it can get.
+        """
         m = self.config.maneuver
         limit = self.road.speed_limit_mps(lane)
         if maneuver is Maneuver.KEEP_LANE_ACCELERATE:
@@ -230,8 +296,36 @@ class StepEvaluator:
         if maneuver is Maneuver.STOP:
             return -m.stop_decel_mps2, 0.0
         if maneuver.is_lane_change:
-            return m.lane_change_accel_mps2, limit
+            if state is None:
+                return m.lane_change_accel_mps2, limit
+            merge_mps = self.merge_speed_mps(state, lane)
+            if state.speed_mps > merge_mps:
+                return -m.decel_mps2, merge_mps
+            return m.lane_change_accel_mps2, merge_mps
         return 0.0, limit
+
+    def merge_speed_mps(self, state: EgoNodeState, lane: int) -> float:
+        """Speed a lane change into ``lane`` adapts to: what that lane sustains at the step start.
+
+        The lane's limit, capped by the slowest agent ahead of the ego in that lane within
+        ``speed_lookahead_m`` (the sustainable speed the speed resource credits, so no
+        credited progress is given up). A lane change that always accelerated toward the
+        limit could not merge behind a slower vehicle: into a slow lane every change ran
+        into the vehicle ahead in the prediction, so going back right at a lane end, or
+        aborting an overtake, looked like a collision and was cut from the tree.
+        """
+        limit = self.road.speed_limit_mps(lane)
+        if len(self.agents) == 0:
+            return limit
+        in_lane = self.agent_lane == lane
+        if not in_lane.any():
+            return limit
+        s_a, v_a = self.forecast.window(state.sample, state.sample)
+        gap_m = s_a[0] - state.s_m - self.half_length_sum_m
+        ahead = in_lane & (s_a[0] > state.s_m) & (gap_m < self.config.profit.speed_lookahead_m)
+        if not ahead.any():
+            return limit
+        return sustainable_speed_mps(limit, float(v_a[0][ahead].min()))
 
     # --- the step -----------------------------------------------------------------------
 
@@ -250,7 +344,7 @@ class StepEvaluator:
         cfg = self.config
         times = self.times(samples)
         target = self.target_lane(state.lane, maneuver)
-        accel, bound = self.longitudinal_command(maneuver, max(0, min(target, self.road.lane_count - 1)))
+        accel, bound = self.longitudinal_command(maneuver, max(0, min(target, self.road.lane_count - 1)), state)
         s_e, v_e, a_e = bounded_motion(state.s_m, state.speed_mps, accel, bound, times)
         d_target = self.lane_center_or_outside(target)
         d_e, peak_lat = lateral_profile(state.d_m, d_target, cfg.maneuver.lane_change_duration_s, times)
@@ -283,6 +377,8 @@ class StepEvaluator:
             command = self._command(state.lane, maneuver)
         (target, accel, bound, d_target, lane_change, origin_start, origin_end, target_start, target_end,
          origin_is_mission, target_is_mission, limit) = command
+        if lane_change:  # the speed it adapts to depends on the state (see merge_speed_mps)
+            accel, bound = self.longitudinal_command(maneuver, max(0, min(target, self._lane_count - 1)), state)
         forecast = self.forecast
         forecast.ensure(state.sample + samples)
         code, used, s_end, v_end, a_end, d_end, gap_ratio, leader_speed, collided = kernel(
@@ -564,6 +660,8 @@ class StepEvaluator:
                 continue
             front_end = bounded_position_m(s0, v0, command.accel_mps2, bound, duration) + half
             if command.lane_change:  # the target lane exists (is drivable) now and at the front end + buffer
+                if state.sample == 0 and maneuver is self.abort_maneuver and not self.abort_allowed(state, samples):
+                    continue  # a lane change in progress is reversed only when continuing it is unsafe
                 start, end = command.target_start_s_m, command.target_end_s_m
                 if (not no_change_zone and v0 >= min_change_speed_mps and start <= s0 <= end
                         and start <= front_end + buffer_m <= end):

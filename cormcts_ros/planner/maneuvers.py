@@ -8,7 +8,9 @@ Kinematics (all values from :class:`ManeuverConfig`):
 - STOP: a = -stop_decel_mps2 until standstill, then stand.
 - CHANGE_LANE_LEFT / RIGHT: lateral move to the neighbouring lane's centre with a
   cosine profile over lane_change_duration_s (peak lateral acceleration
-  pi^2/2 * W / T^2); longitudinally +lane_change_accel_mps2 up to the target lane's limit.
+  pi^2/2 * W / T^2); longitudinally toward the target lane's speed (its limit, capped by
+  the slowest vehicle ahead in it: ``StepEvaluator.merge_speed_mps``), at
+  +lane_change_accel_mps2 up to it or -decel_mps2 down to it.
 
 Longitudinal motion is closed form (constant acceleration with a speed bound), sampled
 at sample_dt_s, so one call builds the whole step with a handful of numpy operations.

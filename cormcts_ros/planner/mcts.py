@@ -341,7 +341,7 @@ class CorMctsPlanner:
         """Mid-step: keep executing the running maneuver, grow the plan beyond its end."""
         anchor = self._anchor
         assert anchor is not None
-        command = continuation_maneuver(anchor.maneuver, elapsed_s, self.config.maneuver)
+        command = continuation_maneuver(anchor.evaluator, anchor.start_state, anchor.maneuver, elapsed_s)
         carried = anchor.tree_nodes
         stats = self._grow_pending(anchor, deadline)
         root = anchor.pending_root

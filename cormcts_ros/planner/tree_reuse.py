@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from .config import ManeuverConfig, ReuseConfig
+from .config import ReuseConfig
 from .decision import Decision
 from .evaluation import EgoNodeState, StepEvaluator
 from .maneuvers import Maneuver, bounded_motion, lateral_profile
@@ -30,6 +30,9 @@ from .scene import Scene
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from .mcts import TreeNode
+
+
+SPEED_REACHED_MPS = 0.05  # [m/s] a predicted speed this close to its bound has reached it
 
 
 class ReuseVerdict(Enum):
@@ -70,7 +73,7 @@ def predicted_ego(evaluator: StepEvaluator, start: EgoNodeState, maneuver: Maneu
     times = np.array([max(elapsed_s, 0.0)])
     target = evaluator.target_lane(start.lane, maneuver)
     lane_count = evaluator.road.lane_count
-    accel, bound = evaluator.longitudinal_command(maneuver, max(0, min(target, lane_count - 1)))
+    accel, bound = evaluator.longitudinal_command(maneuver, max(0, min(target, lane_count - 1)), start)
     s, v, _ = bounded_motion(start.s_m, start.speed_mps, accel, bound, times)
     d, _ = lateral_profile(start.d_m, evaluator.lane_center_or_outside(target),
                            evaluator.config.maneuver.lane_change_duration_s, times)
@@ -143,18 +146,26 @@ def check_reuse(anchor: ReuseAnchor, scene: Scene, now_s: float, config: ReuseCo
     return ReuseVerdict.CONTINUE, f"step running ({elapsed_s:.1f} of {step_s:g} s)"
 
 
-def continuation_maneuver(maneuver: Maneuver, elapsed_s: float, config: ManeuverConfig) -> Maneuver:
-    """What to command ``elapsed_s`` into a running step of ``maneuver``.
+def continuation_maneuver(evaluator: StepEvaluator, start: EgoNodeState, maneuver: Maneuver,
+                          elapsed_s: float) -> Maneuver:
+    """What to command ``elapsed_s`` into a running step of ``maneuver`` begun at ``start``.
 
     A lane change moves laterally for ``lane_change_duration_s`` and then holds the new
-    lane for the rest of the step with the lane change's speed adaptation; commanding
-    the lane change again after that would start a second one. The keep-lane maneuver
-    with the same sign of acceleration continues the step instead.
+    lane for the rest of the step while its speed adaptation goes on; commanding the lane
+    change again after that would start a second one. The keep-lane maneuver that goes on
+    the same way continues the step instead: accelerate or decelerate while the predicted
+    speed has not reached the lane change's speed bound, else keep the speed.
     """
-    if not maneuver.is_lane_change or elapsed_s < config.lane_change_duration_s:
+    if not maneuver.is_lane_change or elapsed_s < evaluator.config.maneuver.lane_change_duration_s:
         return maneuver
-    if config.lane_change_accel_mps2 > 0.0:
+    target = evaluator.target_lane(start.lane, maneuver)
+    accel, bound = evaluator.longitudinal_command(
+        maneuver, max(0, min(target, evaluator.road.lane_count - 1)), start)
+    _, _, speed_mps = predicted_ego(evaluator, start, maneuver, elapsed_s)
+    if accel > 0.0 and speed_mps < bound - SPEED_REACHED_MPS:
         return Maneuver.KEEP_LANE_ACCELERATE
+    if accel < 0.0 and speed_mps > bound + SPEED_REACHED_MPS:
+        return Maneuver.KEEP_LANE_DECELERATE
     return Maneuver.KEEP_LANE_SAME_SPEED
 
 

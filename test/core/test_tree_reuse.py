@@ -15,7 +15,7 @@ from cormcts_ros.planner import (
     Scene,
     make_planner,
 )
-from cormcts_ros.planner.evaluation import Outcome
+from cormcts_ros.planner.evaluation import Outcome, StepEvaluator
 from cormcts_ros.planner.mcts import CorMctsPlanner, TreeNode
 from cormcts_ros.planner.tree_reuse import (
     continuation_maneuver,
@@ -32,10 +32,11 @@ CYCLE_S = 0.2  # [s] replanning period of these tests
 
 
 def reuse_config(commit_share: float = 0.0) -> PlannerConfig:
-    """Reuse on; by default it commits to any choice, so that the mechanics are exercised."""
+    """Reuse on; it commits to any choice (also steps ending slowly), so that the mechanics are exercised."""
     config = PlannerConfig()
     return dataclasses.replace(config, reuse=dataclasses.replace(config.reuse, enabled=True,
-                                                                 min_commit_visit_share=commit_share))
+                                                                 min_commit_visit_share=commit_share,
+                                                                 min_commit_speed_mps=0.0))
 
 
 def planner(commit_share: float = 0.0) -> CorMctsPlanner:
@@ -166,19 +167,30 @@ def test_same_inputs_give_the_same_decisions() -> None:
 
 
 def test_a_finished_lane_change_continues_in_its_new_lane() -> None:
-    config = ManeuverConfig()
-    late = config.lane_change_duration_s + 0.1
-    assert continuation_maneuver(Maneuver.CHANGE_LANE_LEFT, 0.5, config) is Maneuver.CHANGE_LANE_LEFT
-    assert continuation_maneuver(Maneuver.CHANGE_LANE_LEFT, late, config) is Maneuver.KEEP_LANE_ACCELERATE
-    coasting = dataclasses.replace(config, lane_change_accel_mps2=0.0)
-    assert continuation_maneuver(Maneuver.CHANGE_LANE_RIGHT, late, coasting) is Maneuver.KEEP_LANE_SAME_SPEED
-    assert continuation_maneuver(Maneuver.STOP, late, config) is Maneuver.STOP
+    base = nominal_scene("open_road")  # free left lane: the change accelerates toward the limit
+    evaluator = StepEvaluator(base, PlannerConfig())
+    start = evaluator.root_state()
+    late = ManeuverConfig().lane_change_duration_s + 0.1
+    assert continuation_maneuver(evaluator, start, Maneuver.CHANGE_LANE_LEFT, 0.5) is Maneuver.CHANGE_LANE_LEFT
+    assert continuation_maneuver(evaluator, start, Maneuver.CHANGE_LANE_LEFT, late) is Maneuver.KEEP_LANE_ACCELERATE
+    at_limit = dataclasses.replace(start, speed_mps=base.road.speed_limit_mps(1))
+    assert continuation_maneuver(evaluator, at_limit, Maneuver.CHANGE_LANE_LEFT, late) is \
+        Maneuver.KEEP_LANE_SAME_SPEED
+    assert continuation_maneuver(evaluator, start, Maneuver.STOP, late) is Maneuver.STOP
+
+
+def test_a_step_that_ends_standing_is_not_committed_to() -> None:
+    config = reuse_config()
+    config = dataclasses.replace(config, reuse=dataclasses.replace(config.reuse, min_commit_speed_mps=100.0))
+    p = make_planner("cor_mcts", config)
+    p.plan(nominal_scene("open_road"), now_s=0.0)
+    assert p.kept_tree is None
+    assert p.plan(nominal_scene("open_road"), now_s=CYCLE_S).extra["tree_reuse_reason"].startswith(
+        "the chosen step ends standing")
 
 
 def _node(parent: TreeNode | None, maneuver: Maneuver | None, outcome: Outcome = Outcome.RUNNING) -> TreeNode:
     root = nominal_scene("open_road")
-    from cormcts_ros.planner.evaluation import StepEvaluator
-
     state = StepEvaluator(root, PlannerConfig()).root_state()
     node = TreeNode(maneuver, parent, state, 0.5, None, outcome)
     if parent is not None:
