@@ -33,7 +33,7 @@ from .planner import (
     StepEvaluator,
     make_planner,
 )
-from .planner import kernels
+from .planner import compiled_search, kernels
 from .planner.mcts import TreeNode
 from .scenario import SCENARIO_NAMES, load_scenario
 
@@ -148,7 +148,8 @@ def run(vehicles: int, scenes_count: int, repeats: int, seed: int) -> dict[str, 
     scenes = random_scenes(scenes_count, vehicles, seed)
     plan_times_ms("cor_mcts", config, scenes[:4], 1)  # warm-up (imports, caches)
     results: dict[str, float] = {"vehicles": float(vehicles), "scenes": float(len(scenes)),
-                                 "numba_kernels": 1.0 if kernels.BACKEND == "numba" else 0.0}
+                                 "numba_kernels": 1.0 if kernels.BACKEND == "numba" else 0.0,
+                                 "compiled_search": 1.0 if compiled_search.BACKEND == "numba" else 0.0}
     for name, key in (("cor_mp", "cor_mp"), ("cor_mcts", "cor_mcts_pruning"),
                       ("cor_mcts_no_pruning", "cor_mcts_no_pruning")):
         times = plan_times_ms(name, config, scenes, repeats)
@@ -191,7 +192,8 @@ def scaling(config: PlannerConfig, seed: int) -> dict[str, float]:
 def format_report(r: dict[str, float]) -> str:
     lines = [f"COR-MCTS planner core benchmark: {int(r['scenes'])} scenes x repeats, {int(r['vehicles'])} vehicles, "
              "paper budget (50 nodes, 1 s)",
-             f"kernels: {'numba' if r['numba_kernels'] else 'numpy (no numba, or CORMCTS_NO_NUMBA set)'}",
+             f"kernels: {'numba' if r['numba_kernels'] else 'numpy (no numba, or CORMCTS_NO_NUMBA set)'}; "
+             f"search loop: {'compiled' if r.get('compiled_search') else 'Python'}",
              f"{'planner':24s} {'median':>9s} {'p95':>9s} {'p99':>9s} {'max':>9s}  [ms]"]
     for key, label in (("cor_mp", "COR-MP (5 s horizon)"), ("cor_mcts_pruning", "COR-MCTS, pruning"),
                        ("cor_mcts_no_pruning", "COR-MCTS, no pruning")):

@@ -43,6 +43,7 @@ from typing import Callable
 
 import numpy as np
 
+from . import compiled_search
 from .config import PlannerConfig
 from .decision import Decision, ManeuverValue
 from .evaluation import EgoNodeState, Outcome, StepEvaluator, StepResult
@@ -326,7 +327,7 @@ class CorMctsPlanner:
         root = TreeNode(None, None, evaluator.root_state(), 0.0, None, Outcome.RUNNING)
         root_feasible = self._feasibility(root, evaluator)
         root.untried = [m for m in ALL_MANEUVERS if root_feasible[m] or not sc.pruning]
-        stats = self._search(root, evaluator, deadline, 1, sc.node_budget)
+        stats = self._search_fresh(root, evaluator, deadline)
         self.last_root = root
         decision = self._decide(root, root_feasible, stats, self.clock() - start)
         reuse = self.config.reuse
@@ -424,6 +425,17 @@ class CorMctsPlanner:
     def _feasibility(self, root: TreeNode, evaluator: StepEvaluator) -> dict[Maneuver, bool]:
         feasible = evaluator.feasible_maneuvers(root.state, self.config.maneuver.samples_per_step)
         return {m: m in feasible for m in ALL_MANEUVERS}
+
+    def _search_fresh(self, root: TreeNode, evaluator: StepEvaluator, deadline: float) -> SearchStats:
+        """:meth:`_search` from a new root: compiled (:mod:`.compiled_search`, the same search
+        to the last bit) when it supports the configuration and the clock, else in Python."""
+        sc = self.config.search
+        if not compiled_search.supports(self.config, self.clock):
+            return self._search(root, evaluator, deadline, 1, sc.node_budget)
+        nodes, iterations, max_depth, stop_reason, self._bounds.low, self._bounds.high = compiled_search.run_search(
+            root, evaluator, deadline, sc.node_budget, self._rng, UNSAFE_SAFETY_LEVEL,
+            MAX_ITERATIONS_PER_NODE * sc.node_budget)
+        return SearchStats(nodes, iterations, max_depth, stop_reason)
 
     def _search(self, root: TreeNode, evaluator: StepEvaluator, deadline: float, nodes: int,
                 node_limit: int) -> SearchStats:

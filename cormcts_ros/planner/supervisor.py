@@ -173,8 +173,9 @@ class TacticalSupervisor:
         gate = check_lane_change(scene, change.maneuver, self.config.gate, self.ego_length_m,
                                  target_lane=change.target_lane)
         road = scene.road
+        both_exist = all(0 <= lane < road.lane_count for lane in (change.origin_lane, change.target_lane))
         boundary_d = 0.5 * (road.lane_center_d_m(change.origin_lane) + road.lane_center_d_m(change.target_lane)) \
-            if 0 <= change.target_lane < road.lane_count else math.inf
+            if both_exist else math.inf
         crossed = (scene.ego.d_m - boundary_d) * change.maneuver.lane_offset > 0.0
         if not gate.safe and not crossed:
             change.aborted = True

@@ -146,3 +146,14 @@ def test_rss_distance_stays_finite_for_absurd_speeds() -> None:
     config = SafetyGateConfig()
     assert math.isfinite(rss_safe_distance_m(1e200, 0.0, config))
     assert rss_safe_distance_m(1e200, 0.0, config) == rss_safe_distance_m(100.0, 0.0, config)
+
+
+def test_a_lane_change_continued_onto_a_road_without_its_origin_lane_does_not_raise() -> None:
+    """Regression (hypothesis): the origin lane's centre was looked up on a road without it."""
+    sup = TacticalSupervisor()
+    left = ego_scene(3.5)
+    started = sup.step(left, fake_decision(Maneuver.CHANGE_LANE_RIGHT, feasible=set(ALL_MANEUVERS)), 0.0)
+    assert started.maneuver is Maneuver.CHANGE_LANE_RIGHT and sup.lane_change_active
+    one_lane = Scene.build(EgoState(5.0, 1.0, 8.0), [], Road((Lane(3.5, 50 / 3.6),)))
+    out = sup.step(one_lane, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.2)  # must not raise
+    assert isinstance(out.maneuver, Maneuver)
