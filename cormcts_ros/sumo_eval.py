@@ -20,7 +20,7 @@ import os
 import shlex
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .planner.config import ConfigError
@@ -40,6 +40,7 @@ class Task:
     nominal: bool
     decision_period_s: float
     stuck_time_s: float
+    tree_reuse: bool = False  # COR-MCTS keeps its tree across decisions (core reuse.enabled)
 
 
 def sumo_available() -> str:
@@ -62,6 +63,9 @@ def run_task(task: Task):
     start = time.perf_counter()
     spec = episode_spec(task.scenario, task.seed, task.nominal)
     config = HarnessConfig(decision_period_s=task.decision_period_s, stuck_time_s=task.stuck_time_s)
+    if task.tree_reuse:
+        planner = config.planner
+        config = replace(config, planner=replace(planner, reuse=replace(planner.reuse, enabled=True)))
     try:
         return run_episode(spec, task.planner, config)
     except Exception as exc:  # noqa: BLE001 - reported as an 'error' row, never hidden
@@ -98,6 +102,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="worker processes (default: %(default)s)")
     parser.add_argument("--decision-period", type=float, default=0.5, help="[s] policy period (default: 0.5)")
     parser.add_argument("--stuck-time", type=float, default=10.0, help="[s] stuck window (default: 10)")
+    parser.add_argument("--tree-reuse", action="store_true",
+                        help="COR-MCTS keeps its tree across decisions (core reuse.enabled; docs/planner.md)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if args.episodes < 1:
@@ -126,7 +132,8 @@ def _validate(scenarios: list[str], planners: list[str]) -> list[str]:
 
 def make_tasks(args: argparse.Namespace, scenarios: list[str], planners: list[str]) -> list[Task]:
     episodes = 1 if args.nominal else args.episodes
-    return [Task(scenario, planner, args.seed + k, args.nominal, args.decision_period, args.stuck_time)
+    return [Task(scenario, planner, args.seed + k, args.nominal, args.decision_period, args.stuck_time,
+                 args.tree_reuse)
             for k in range(episodes) for scenario in scenarios for planner in planners]
 
 
