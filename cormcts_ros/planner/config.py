@@ -243,10 +243,12 @@ class RulesConfig:
     min_lane_change_speed_mps: float = 2.0  # [m/s] no lane changes slower than this (no sideways crawl)
     # (0.25: the level below which the search does not expand a state; 0: abort only when every way on fails)
     abort_below_safety_level: float = 0.25  # [-] a lane change in progress is reversed only when continuing it is less safe
+    lane_change_rss_gate: bool = False  # [-] at the root, a lane change the RSS gap check refuses is infeasible
 
     def __post_init__(self) -> None:
         _non_negative(self.min_lane_change_speed_mps, "rules.min_lane_change_speed_mps")
         _unit_interval(self.abort_below_safety_level, "rules.abort_below_safety_level")
+        _require(isinstance(self.lane_change_rss_gate, bool), "rules.lane_change_rss_gate", "must be a boolean")
         _non_negative(self.lane_end_buffer_m, "rules.lane_end_buffer_m")
         _non_negative(self.no_lane_change_before_intersection_m, "rules.no_lane_change_before_intersection_m")
 

@@ -20,6 +20,7 @@ from .config import PlannerConfig
 from .maneuvers import (ALL_MANEUVERS, Maneuver, bounded_motion, bounded_position_m, lateral_peak_mps2,
                         lateral_profile)
 from .prediction import AgentForecast, select_agents
+from .safety_gate import SafetyGateConfig, check_lane_change
 from .profit import (
     ResourceLevels,
     apriori_lane_level,
@@ -625,6 +626,13 @@ class StepEvaluator:
         """Whether one maneuver is possible from ``state`` (see :meth:`feasible_maneuvers`)."""
         return maneuver in self.feasible_maneuvers(state, samples)
 
+    def _rss_gaps_safe(self, maneuver: Maneuver) -> bool:
+        """Whether a lane change begun now passes the RSS gap check of the safety gate
+        (``rules.lane_change_rss_gate``; a change already in progress is not re-checked)."""
+        if self.abort_maneuver is not None:
+            return True
+        return check_lane_change(self.scene, maneuver, SafetyGateConfig(), self.config.vehicle.length_m).safe
+
     def feasible_maneuvers(self, state: EgoNodeState, samples: int) -> list[Maneuver]:
         """The maneuvers physically and legally possible from ``state`` (the pruning rule).
 
@@ -662,6 +670,8 @@ class StepEvaluator:
             if command.lane_change:  # the target lane exists (is drivable) now and at the front end + buffer
                 if state.sample == 0 and maneuver is self.abort_maneuver and not self.abort_allowed(state, samples):
                     continue  # a lane change in progress is reversed only when continuing it is unsafe
+                if state.sample == 0 and rules.lane_change_rss_gate and not self._rss_gaps_safe(maneuver):
+                    continue  # the executor's gate would refuse it: plan around it instead of asking
                 start, end = command.target_start_s_m, command.target_end_s_m
                 if (not no_change_zone and v0 >= min_change_speed_mps and start <= s0 <= end
                         and start <= front_end + buffer_m <= end):
