@@ -11,7 +11,9 @@ applies, in order:
    (:mod:`safety_gate`); otherwise the best safe maneuver replaces it.
 3. **Hold time** — no new lane change within ``lane_change_hold_s`` after one ended.
 4. **Hysteresis** — the previous maneuver is kept unless the new one is better by more
-   than ``hysteresis`` in U/m (both must be feasible).
+   than ``hysteresis`` in U/m (both must be feasible); never when the new one brakes
+   harder (``BRAKING_ORDER``): held-back braking let the ego run into the vehicle ahead in the
+   closed loop (lane_end seed 3570508861).
 5. **Stuck recovery** (checked before 2-4) — standing (slower than ``stuck_speed_mps``) for
    more than ``stuck_time_s`` with the ego's lane ending within ``stuck_lane_end_m``
    triggers a lane change toward the continuing lane as soon as the gap passes the gate
@@ -34,6 +36,11 @@ from .safety_gate import GateResult, SafetyGateConfig, check_lane_change
 from .scene import Scene
 
 LANE_CENTRE_TOLERANCE_M = 0.3  # [m] within this of the target centre a lane change is complete
+
+
+BRAKING_ORDER = {  # keep-lane maneuvers from the least to the most braking (hysteresis never delays braking)
+    Maneuver.KEEP_LANE_ACCELERATE: 0, Maneuver.KEEP_LANE_SAME_SPEED: 1, Maneuver.KEEP_LANE_DECELERATE: 2,
+    Maneuver.STOP: 3}
 
 
 @dataclass(frozen=True)
@@ -190,6 +197,8 @@ class TacticalSupervisor:
         last = self._last
         if last is None or last is decision.maneuver or last.is_lane_change or decision.maneuver.is_lane_change:
             return None
+        if BRAKING_ORDER.get(decision.maneuver, 0) > BRAKING_ORDER.get(last, 0):
+            return None  # never hold back harder braking: hysteresis is for comfort, not against caution
         held, new = decision.value_of(last), decision.value_of(decision.maneuver)
         if not held.feasible or held.terminal or held.visits == 0:
             return None

@@ -108,6 +108,20 @@ def test_hysteresis_keeps_the_previous_maneuver_on_small_differences():
     assert out.maneuver is Maneuver.KEEP_LANE_ACCELERATE and out.rule == "planner"
 
 
+def test_hysteresis_never_holds_back_harder_braking():
+    """Regression (closed loop, lane_end seed 3570508861): SAME_SPEED held over a slightly
+    better DECELERATE delayed the braking and the ego ran into the vehicle ahead."""
+    sup = TacticalSupervisor(SupervisorConfig(hysteresis=0.02))
+    sup.step(ego_scene(0.0), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.0)
+    slight = {Maneuver.KEEP_LANE_DECELERATE: 0.51, Maneuver.KEEP_LANE_SAME_SPEED: 0.5}
+    out = sup.step(ego_scene(0.0), fake_decision(Maneuver.KEEP_LANE_DECELERATE, slight), 0.1)
+    assert out.maneuver is Maneuver.KEEP_LANE_DECELERATE and out.rule == "planner"
+    # the other way round (easing off the brake) is still held on small differences
+    easing = {Maneuver.KEEP_LANE_DECELERATE: 0.5, Maneuver.KEEP_LANE_SAME_SPEED: 0.51}
+    out = sup.step(ego_scene(0.0), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, easing), 0.2)
+    assert out.maneuver is Maneuver.KEEP_LANE_DECELERATE and out.rule == "hysteresis"
+
+
 def test_stuck_at_a_lane_end_recovers_into_a_safe_gap():
     road = Road((Lane(), Lane(end_s_m=15.0)))
     sup = TacticalSupervisor(SupervisorConfig(stuck_time_s=5.0))
