@@ -108,6 +108,20 @@ class StepCommand(NamedTuple):
     limit_mps: float  # speed limit of the target lane (clamped to the road)
 
 
+class EgoMotion(NamedTuple):
+    """The ego under one maneuver (:meth:`StepEvaluator.ego_motion`)."""
+
+    target: int  # lane the maneuver ends in
+    accel_mps2: float  # commanded longitudinal acceleration
+    bound_mps: float  # speed bound of that acceleration
+    target_d_m: float  # lateral position the maneuver ends at
+    s_m: np.ndarray  # at the sample times
+    speed_mps: np.ndarray
+    accel_profile_mps2: np.ndarray
+    d_m: np.ndarray
+    peak_lat_mps2: float  # peak lateral acceleration of the lateral profile
+
+
 _NOT_FROM_STANDSTILL = frozenset({Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP})
 _KERNEL_OUTCOMES = {kernels.STEP_RUNNING: Outcome.RUNNING, kernels.STEP_MISSION_DONE: Outcome.MISSION_DONE,
                     kernels.STEP_OFF_ROAD: Outcome.OFF_ROAD, kernels.STEP_MISSION_FAILED: Outcome.MISSION_FAILED}
@@ -342,13 +356,9 @@ class StepEvaluator:
 
     def step_numpy(self, state: EgoNodeState, maneuver: Maneuver, samples: int) -> StepResult:
         """:meth:`step` with numpy operations on the sampled trajectory (the reference)."""
-        cfg = self.config
-        times = self.times(samples)
-        target = self.target_lane(state.lane, maneuver)
-        accel, bound = self.longitudinal_command(maneuver, max(0, min(target, self.road.lane_count - 1)), state)
-        s_e, v_e, a_e = bounded_motion(state.s_m, state.speed_mps, accel, bound, times)
-        d_target = self.lane_center_or_outside(target)
-        d_e, peak_lat = lateral_profile(state.d_m, d_target, cfg.maneuver.lane_change_duration_s, times)
+        motion = self.ego_motion(state, maneuver, self.times(samples))
+        target, accel, d_target, peak_lat = motion.target, motion.accel_mps2, motion.target_d_m, motion.peak_lat_mps2
+        s_e, v_e, a_e, d_e = motion.s_m, motion.speed_mps, motion.accel_profile_mps2, motion.d_m
         end = EgoNodeState(float(s_e[-1]), d_target, target, float(v_e[-1]), float(a_e[-1]),
                            state.sample + samples)
 
@@ -369,6 +379,16 @@ class StepEvaluator:
             return StepResult(end, 0.0, _ZERO_LEVELS, outcome)
         limit = self.road.speed_limit_mps(min(max(target, 0), self.road.lane_count - 1))
         return self._scored(state, end, target, accel, peak_lat, gap_ratio, leader_speed, outcome, samples, limit)
+
+    def ego_motion(self, state: EgoNodeState, maneuver: Maneuver, times_s: np.ndarray) -> EgoMotion:
+        """The ego's closed-form motion under ``maneuver`` from ``state``, sampled at ``times_s``
+        (relative to the step start); one definition for the step and the tree-reuse check."""
+        target = self.target_lane(state.lane, maneuver)
+        accel, bound = self.longitudinal_command(maneuver, max(0, min(target, self.road.lane_count - 1)), state)
+        s_e, v_e, a_e = bounded_motion(state.s_m, state.speed_mps, accel, bound, times_s)
+        d_target = self.lane_center_or_outside(target)
+        d_e, peak_lat = lateral_profile(state.d_m, d_target, self.config.maneuver.lane_change_duration_s, times_s)
+        return EgoMotion(target, accel, bound, d_target, s_e, v_e, a_e, d_e, peak_lat)
 
     def step_fused(self, state: EgoNodeState, maneuver: Maneuver, samples: int,
                    kernel: Callable[..., tuple]) -> StepResult:
@@ -507,7 +527,7 @@ class StepEvaluator:
         start_s, start_v = self.forecast.window(state.sample, state.sample)
         start_s, start_v = start_s[0, columns], start_v[0, columns]
         follower = start_s < state.s_m
-        return kernels.interaction(
+        return kernels.interaction_numpy(
             s_e, d_e, v_e, s_a, v_a, agent_d, half_length_sum, half_width_sum, corridor, follower, start_s, start_v,
             float(state.s_m), float(state.d_m), float(state.speed_mps), bool(maneuver.is_lane_change),
             pc.safety_min_gap_m,

@@ -12,7 +12,7 @@ uses numpy code with the same contract instead:
 - ``IDM_KERNEL`` (:func:`idm_extend_loops`; numpy twin ``AgentForecast._extend_numpy``):
   the IDM forecast. ``test/core/test_step_kernel.py`` checks both pairs agree.
 
-Contract of :func:`interaction` (arrays: samples k = 0..n-1, agents j = 0..m-1):
+Contract of :func:`interaction_numpy` (arrays: samples k = 0..n-1, agents j = 0..m-1):
 - a non-follower agent whose box overlaps the ego's at any sample is a collision
   -> (0, inf, True);
 - min_ratio is the smallest, over samples and non-follower agents ahead of the ego in its
@@ -302,4 +302,3 @@ if _NUMBA is not None:
 else:
     STEP_KERNEL = IDM_KERNEL = None
 BACKEND = "numba" if STEP_KERNEL is not None else "numpy"
-interaction = interaction_numpy  # the numpy path's interaction (the fused step kernel has its own loops)

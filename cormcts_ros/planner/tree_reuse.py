@@ -25,7 +25,7 @@ import numpy as np
 from .config import ReuseConfig
 from .decision import Decision
 from .evaluation import EgoNodeState, StepEvaluator
-from .maneuvers import Maneuver, bounded_motion, lateral_profile
+from .maneuvers import Maneuver
 from .scene import Scene
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -70,14 +70,8 @@ def predicted_ego(evaluator: StepEvaluator, start: EgoNodeState, maneuver: Maneu
     The same closed-form motion as :meth:`StepEvaluator.step`; past the step's end it
     simply continues (used a little past a step boundary).
     """
-    times = np.array([max(elapsed_s, 0.0)])
-    target = evaluator.target_lane(start.lane, maneuver)
-    lane_count = evaluator.road.lane_count
-    accel, bound = evaluator.longitudinal_command(maneuver, max(0, min(target, lane_count - 1)), start)
-    s, v, _ = bounded_motion(start.s_m, start.speed_mps, accel, bound, times)
-    d, _ = lateral_profile(start.d_m, evaluator.lane_center_or_outside(target),
-                           evaluator.config.maneuver.lane_change_duration_s, times)
-    return float(s[0]), float(d[0]), float(v[0])
+    motion = evaluator.ego_motion(start, maneuver, np.array([max(elapsed_s, 0.0)]))
+    return float(motion.s_m[0]), float(motion.d_m[0]), float(motion.speed_mps[0])
 
 
 def forecast_at(evaluator: StepEvaluator, sample_position: float) -> tuple[np.ndarray, np.ndarray]:
@@ -158,10 +152,8 @@ def continuation_maneuver(evaluator: StepEvaluator, start: EgoNodeState, maneuve
     """
     if not maneuver.is_lane_change or elapsed_s < evaluator.config.maneuver.lane_change_duration_s:
         return maneuver
-    target = evaluator.target_lane(start.lane, maneuver)
-    accel, bound = evaluator.longitudinal_command(
-        maneuver, max(0, min(target, evaluator.road.lane_count - 1)), start)
-    _, _, speed_mps = predicted_ego(evaluator, start, maneuver, elapsed_s)
+    motion = evaluator.ego_motion(start, maneuver, np.array([elapsed_s]))
+    accel, bound, speed_mps = motion.accel_mps2, motion.bound_mps, float(motion.speed_mps[0])
     if accel > 0.0 and speed_mps < bound - SPEED_REACHED_MPS:
         return Maneuver.KEEP_LANE_ACCELERATE
     if accel < 0.0 and speed_mps > bound + SPEED_REACHED_MPS:

@@ -122,7 +122,6 @@ def test_compiled_forecast_matches_the_numpy_forecast(kernel, model, monkeypatch
 def use_numpy_path(monkeypatch) -> None:
     monkeypatch.setattr(kernels, "STEP_KERNEL", None)
     monkeypatch.setattr(kernels, "IDM_KERNEL", None)
-    monkeypatch.setattr(kernels, "interaction", kernels.interaction_numpy)
 
 
 def use_python_kernels(monkeypatch) -> None:
