@@ -12,15 +12,17 @@ it reads the recorded decisions (``planner/maneuver_values``); each names the he
 stamps of the odometry and object list it planned on (``input_stamps_ns``). For each
 recorded decision in turn, the replay publishes exactly that input pair (the recorded
 bytes, refreshed at :data:`REFRESH_HZ` so that it never goes stale) until the planner
-publishes a decision made on it, then compares the two chosen maneuvers and moves on.
+publishes a decision made on it, then compares the planner's two choices (the planner's
+own maneuver; the supervised one is reported beside it, see :class:`ReplayReport`) and
+moves on.
 This *lockstep* replay makes the comparison independent of the timer phase: a replay
 at recorded timing would let the new node's timer sample other odometry messages than
 the recorded one did, so its decisions would differ for that reason alone. It prints
 the agreement (matching decisions / compared decisions) and, with ``--json``, a JSON
 object.
 
-What can still differ: the supervisor's timers (lane-change hold, stuck time) run on the
-replaying node's clock; a decision that the recorded planner cut at its deadline
+What can still differ: the supervised output (the supervisor's timers run on the
+replaying node's clock, and its history before the bag begins is unknown); a decision that the recorded planner cut at its deadline
 (``stop_reason: deadline``) depends on the machine's speed; recorded cycles that fell
 back because of stale or missing inputs are not compared (they depend on timing).
 Needs the ``bag`` extra (``pip install .[bag]``: rosbags).
@@ -160,12 +162,27 @@ def replayable(run: RecordedRun) -> list[dict[str, Any]]:
 
 # --- replay -----------------------------------------------------------------------------------
 
+def planner_choice(payload: dict[str, Any]) -> str:
+    """The planner's own maneuver of a values payload (before the supervisor; ``chosen``
+    when the payload predates the supervisor fields)."""
+    return str(payload.get("planner_maneuver") or payload["chosen"])
+
+
 @dataclass
 class ReplayReport:
-    """Recorded vs replayed decisions, pairwise."""
+    """Recorded vs replayed decisions, pairwise: the planner's own choices (compared), and
+    the supervised (published) ones, reported as ``supervised_agreement``.
+
+    The planner's choice is a function of the inputs and the seed. The supervised one also
+    depends on the supervisor's history (a lane change that ended just before the bag
+    begins still blocks a new one for ``lane_change_hold_s``), which a replay cannot
+    rebuild when the recording starts mid-maneuver.
+    """
 
     recorded: list[str] = field(default_factory=list)
     replayed: list[str | None] = field(default_factory=list)  # None: no decision on that input in time
+    recorded_supervised: list[str] = field(default_factory=list)
+    replayed_supervised: list[str | None] = field(default_factory=list)
 
     @property
     def compared(self) -> int:
@@ -182,8 +199,10 @@ class ReplayReport:
     def as_dict(self) -> dict[str, Any]:
         mismatches = [{"index": i, "recorded": a, "replayed": b}
                       for i, (a, b) in enumerate(zip(self.recorded, self.replayed)) if a != b]
+        supervised = sum(1 for a, b in zip(self.recorded_supervised, self.replayed_supervised) if a == b)
         return {"recorded": len(self.recorded), "compared": self.compared, "matches": self.matches,
-                "agreement": round(self.agreement, 4), "mismatches": mismatches}
+                "agreement": round(self.agreement, 4), "mismatches": mismatches,
+                "supervised_agreement": round(supervised / self.compared, 4) if self.compared else 0.0}
 
 
 def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> ReplayReport:
@@ -194,7 +213,8 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
 
     run = read_bag(path)
     wanted = replayable(run)
-    report = ReplayReport(recorded=[d["chosen"] for d in wanted])
+    report = ReplayReport(recorded=[planner_choice(d) for d in wanted],
+                          recorded_supervised=[str(d["chosen"]) for d in wanted])
     classes = _ros_classes()
     rclpy.init()
     node = rclpy.create_node("cormcts_bag_replay")
@@ -211,7 +231,9 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
             stamps = decision["input_stamps_ns"]
             pair = (run.odometry[stamps["ego"]], run.objects[stamps["objects"]])
             timeout_s = decision_timeout_s + (DISCOVERY_TIMEOUT_S if index == 0 else 0.0)
-            report.replayed.append(_decide_on(executor, ego_pub, objects_pub, pair, stamps, seen, timeout_s))
+            payload = _decide_on(executor, ego_pub, objects_pub, pair, stamps, seen, timeout_s)
+            report.replayed.append(None if payload is None else planner_choice(payload))
+            report.replayed_supervised.append(None if payload is None else str(payload["chosen"]))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -219,15 +241,15 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
 
 
 def _decide_on(executor: Any, ego_pub: Any, objects_pub: Any, pair: tuple[bytes, bytes],
-               stamps: dict[str, int], seen: list[dict[str, Any]], timeout_s: float) -> str | None:
-    """Publish one recorded input pair until the planner decides on it; its chosen maneuver (None: timeout)."""
+               stamps: dict[str, int], seen: list[dict[str, Any]], timeout_s: float) -> dict[str, Any] | None:
+    """Publish one recorded input pair until the planner decides on it; its values payload (None: timeout)."""
     start = len(seen)
     deadline = time.monotonic() + timeout_s
     next_publish = 0.0
     while time.monotonic() < deadline:
         for payload in seen[start:]:
             if payload.get("input_stamps_ns") == stamps:
-                return str(payload["chosen"])
+                return payload
         now = time.monotonic()
         if now >= next_publish:
             ego_pub.publish(pair[0])

@@ -59,4 +59,5 @@ def test_record_demo_then_replay_reproduces_decisions(session: Session, tmp_path
     edges = {0, report["recorded"] - 1}
     assert all(m["index"] in edges for m in report["mismatches"]), report
     assert report["agreement"] >= 1.0 - 2.0 / report["compared"], report
+    assert 0.0 <= report["supervised_agreement"] <= 1.0, report  # reported beside (docs/ros_interface.md)
     assert fresh.running(), fresh.output()
