@@ -1,7 +1,14 @@
 # Parameters of the cormcts_ros planner node: the VEHICLE profile.
-# Same planner and node budget as the paper (COR-MCTS, 50 nodes), but planning at 10 Hz with
-# a 50 ms deadline, so decisions follow the traffic closely; the 50-node search usually
-# finishes well inside the deadline (README, benchmark). Stale inputs are detected sooner.
+# COR-MCTS planning at 10 Hz with a 50 ms deadline, so decisions follow the traffic closely,
+# and a deeper search than the paper's: 3000 nodes (the paper: 50) with the max-return
+# backup (the value of a node is its best path's; predictions are deterministic). With the
+# compiled search a 3000-node plan takes about 5 ms, well inside the deadline (README,
+# benchmark); in the closed-loop sweeps it fails far less often than the 50-node search
+# (README, "Closed-loop results"). Stale inputs are detected sooner.
+#
+#   evaluate exactly this profile's core settings:
+#   python -m cormcts_ros.eval --planner-config config/planner_vehicle.yaml
+#   python -m cormcts_ros.sumo_eval --planner-config config/planner_vehicle.yaml
 #
 #   planner_node --ros-args --params-file config/planner_vehicle.yaml
 /**:
@@ -65,9 +72,11 @@
     # --- planner core: core.<section>.<field>, every field of the core's PlannerConfig; the
     # rest keep the core's defaults (list: docs/ros_interface.md) ---
     # [-] nodes in the tree, root included (paper: 50) (core search.node_budget; validated by the planner core)
-    core.search.node_budget: 50
+    core.search.node_budget: 3000
     # [s] wall-clock deadline per plan (paper: 1 s) (core search.time_budget_s; validated by the planner core)
     core.search.time_budget_s: 0.05
+    # "max_return": U/m = the best path's value (docs/planner.md); the paper profile keeps "horizon_return"
+    core.search.backup: "max_return"
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)

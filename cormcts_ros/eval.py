@@ -30,6 +30,7 @@ import numpy as np
 import yaml
 
 from .planner.config import ConfigError, PlannerConfig, config_from_dict, config_to_dict
+from .planner_options import add_planner_arguments, planner_config_from_args, yaml_mapping
 from .scenario import Scenario, load_scenario, sample_instance
 from .sim.config import WorldConfig
 from .sim.episode import EpisodeConfig, EpisodeRun, run_episode
@@ -134,42 +135,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes (1: in-process)")
     parser.add_argument("--rate-hz", type=float, default=EpisodeConfig().replan_rate_hz,
                         help="replanning rate [Hz] (a whole number of 0.1 s world steps)")
-    parser.add_argument("--time-budget-s", type=float, default=None, help="planner time budget per call [s]")
-    parser.add_argument("--node-budget", type=int, default=None, help="COR-MCTS node budget (paper: 50)")
-    parser.add_argument("--planner-config", default=None, help="YAML file with PlannerConfig overrides")
+    add_planner_arguments(parser)
     parser.add_argument("--world-config", default=None, help="YAML file with WorldConfig overrides")
     parser.add_argument("--supervisor", action="store_true",
                         help="run every planner through the TacticalSupervisor (commitment, gate, hold, "
                              "hysteresis, recovery)")
-    parser.add_argument("--tree-reuse", action="store_true",
-                        help="COR-MCTS keeps its tree across cycles (core reuse.enabled; docs/planner.md)")
     parser.add_argument("--no-plots", action="store_true", help="do not render the PNG plots")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
-
-
-def _yaml_mapping(path: str | None, what: str) -> dict[str, Any]:
-    if not path:
-        return {}
-    with open(path, encoding="utf-8") as stream:
-        data = yaml.safe_load(stream) or {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{what} {path}: top level must be a mapping")
-    return data
-
-
-def planner_config_from_args(args: argparse.Namespace) -> PlannerConfig:
-    config = config_from_dict(PlannerConfig, _yaml_mapping(args.planner_config, "--planner-config"))
-    search = config_to_dict(config)["search"]
-    if args.time_budget_s is not None:
-        search["time_budget_s"] = args.time_budget_s
-    if args.node_budget is not None:
-        search["node_budget"] = args.node_budget
-    data = config_to_dict(config)
-    data["search"] = search
-    if args.tree_reuse:
-        data["reuse"]["enabled"] = True
-    return config_from_dict(PlannerConfig, data)
 
 
 def build_tasks(args: argparse.Namespace, scenarios: Sequence[Scenario], planners: Sequence[str],
@@ -213,7 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         scenarios, planners = _validate(args)
         planner_config = planner_config_from_args(args)
-        world_config = config_from_dict(WorldConfig, _yaml_mapping(args.world_config, "--world-config"))
+        world_config = config_from_dict(WorldConfig, yaml_mapping(args.world_config, "--world-config"))
     except (ConfigError, OSError, yaml.YAMLError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -1,7 +1,8 @@
 """``python -m cormcts_ros.sumo_eval``: scenarios x planners x seeded episodes in SUMO.
 
 Same options as the closed-loop evaluation command (``--scenarios``, ``--planners``,
-``--episodes``, ``--nominal``, ``--seed``, ``--out``, ``--jobs``); episodes run in
+``--episodes``, ``--nominal``, ``--seed``, ``--out``, ``--jobs`` and the planner options
+``--planner-config``, ``--node-budget``, ``--time-budget-s``, ``--tree-reuse``); episodes run in
 parallel worker processes (libsumo holds one simulation per process), with a progress
 bar. Writes ``OUT/results.md``, ``OUT/results.json`` (one row per scenario x planner)
 and ``OUT/episodes.jsonl`` (one line per episode). Needs the ``sumo`` extra
@@ -20,10 +21,13 @@ import os
 import shlex
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from .planner.config import ConfigError
+import yaml
+
+from .planner.config import ConfigError, PlannerConfig, config_from_dict, config_to_dict
+from .planner_options import add_planner_arguments, planner_config_from_args
 
 DEFAULT_EPISODES = 20
 DEFAULT_OUT = "out/sumo"
@@ -40,7 +44,7 @@ class Task:
     nominal: bool
     decision_period_s: float
     stuck_time_s: float
-    tree_reuse: bool = False  # COR-MCTS keeps its tree across decisions (core reuse.enabled)
+    planner_config: dict = field(default_factory=dict)  # PlannerConfig overrides (config_to_dict form)
 
 
 def sumo_available() -> str:
@@ -62,10 +66,8 @@ def run_task(task: Task):
 
     start = time.perf_counter()
     spec = episode_spec(task.scenario, task.seed, task.nominal)
-    config = HarnessConfig(decision_period_s=task.decision_period_s, stuck_time_s=task.stuck_time_s)
-    if task.tree_reuse:
-        planner = config.planner
-        config = replace(config, planner=replace(planner, reuse=replace(planner.reuse, enabled=True)))
+    config = HarnessConfig(decision_period_s=task.decision_period_s, stuck_time_s=task.stuck_time_s,
+                           planner=config_from_dict(PlannerConfig, task.planner_config))
     try:
         return run_episode(spec, task.planner, config)
     except Exception as exc:  # noqa: BLE001 - reported as an 'error' row, never hidden
@@ -102,8 +104,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="worker processes (default: %(default)s)")
     parser.add_argument("--decision-period", type=float, default=0.5, help="[s] policy period (default: 0.5)")
     parser.add_argument("--stuck-time", type=float, default=10.0, help="[s] stuck window (default: 10)")
-    parser.add_argument("--tree-reuse", action="store_true",
-                        help="COR-MCTS keeps its tree across decisions (core reuse.enabled; docs/planner.md)")
+    add_planner_arguments(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if args.episodes < 1:
@@ -131,9 +132,11 @@ def _validate(scenarios: list[str], planners: list[str]) -> list[str]:
 
 
 def make_tasks(args: argparse.Namespace, scenarios: list[str], planners: list[str]) -> list[Task]:
+    """One task per episode; ConfigError if the planner options are invalid."""
     episodes = 1 if args.nominal else args.episodes
+    planner_config = config_to_dict(planner_config_from_args(args))
     return [Task(scenario, planner, args.seed + k, args.nominal, args.decision_period, args.stuck_time,
-                 args.tree_reuse)
+                 planner_config)
             for k in range(episodes) for scenario in scenarios for planner in planners]
 
 
@@ -186,13 +189,13 @@ def main(argv: list[str] | None = None) -> int:
     from .sumo.networks import sumo_version
     from .sumo.results import write_results
 
+    scenarios = _split(args.scenarios)
     try:
-        planners = _validate(_split(args.scenarios), _split(args.planners))
-    except ConfigError as exc:
+        planners = _validate(scenarios, _split(args.planners))
+        tasks = make_tasks(args, scenarios, planners)
+    except (ConfigError, OSError, yaml.YAMLError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    scenarios = _split(args.scenarios)
-    tasks = make_tasks(args, scenarios, planners)
     start = time.perf_counter()
     results = run_tasks(tasks, args.jobs, args.quiet)
     results.sort(key=lambda r: (scenarios.index(r.scenario), planners.index(r.planner), r.seed))

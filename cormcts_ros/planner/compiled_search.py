@@ -62,8 +62,8 @@ STOP_REASONS = {STOP_NODE_BUDGET: "node_budget", STOP_DEADLINE: "deadline", STOP
 
 # Columns of the node arrays: floats ...
 (F_S, F_D, F_SPEED, F_ACCEL, F_VALUE, F_ACCUMULATED, F_SAFETY, F_SPEED_LEVEL, F_OBJECTIVE, F_COMFORT, F_APRIORI,
- F_ENERGY) = range(12)
-NODE_FLOATS = 12
+ F_ENERGY, F_BEST_RETURN) = range(13)
+NODE_FLOATS = 13
 LEVEL_COLUMNS = slice(F_SAFETY, F_ENERGY + 1)  # in ResourceLevels field order
 # ... and integers.
 (I_PARENT, I_MANEUVER, I_DEPTH, I_LANE, I_SAMPLE, I_VISITS, I_OUTCOME, I_CLOSED, I_UNTRIED, I_CHILDREN, I_FAILED,
@@ -91,8 +91,10 @@ L_START, L_END, L_LIMIT = range(3)
 SEARCH_FLOATS = 40
 # The integer parameters (``ip``).
 (P_LANES, P_SAMPLES, P_MAX_DEPTH, P_ENTER, P_LEAVE, P_MISSION_ACTIVE, P_MISSION_LANE, P_TURN_LEFT,
- P_INTERSECTION, P_AGENTS, P_COUNTS_BLOCKERS, P_NODE_LIMIT, P_ITERATION_CAP) = range(13)
-SEARCH_INTS = 13
+ P_INTERSECTION, P_AGENTS, P_COUNTS_BLOCKERS, P_NODE_LIMIT, P_ITERATION_CAP, P_BACKUP) = range(14)
+SEARCH_INTS = 14
+# Values of ``ip[P_BACKUP]``: the backups the compiled loop implements (SearchConfig.backup).
+BACKUP_CODES = {"horizon_return": 0, "max_return": 1}
 
 # The loop's running counters (``counters``), kept across calls when the arrays grow.
 K_NODES, K_ITERATIONS, K_MAX_DEPTH = range(3)
@@ -134,13 +136,13 @@ def _warm_up(kernel: Callable[..., int]) -> None:
 def supports(config: PlannerConfig, clock: Callable[[], float]) -> bool:
     """Whether a fresh plan may run the compiled loop (else the Python loop runs).
 
-    Implemented: pruning on, the "horizon_return" backup, the normalised UCB, on the
-    real ``time.perf_counter`` (an injected clock is read from Python). The decision rule
-    is applied afterwards in Python, so either rule works.
+    Implemented: pruning on, the "horizon_return" and "max_return" backups, the
+    normalised UCB, on the real ``time.perf_counter`` (an injected clock is read from
+    Python). The decision rule is applied afterwards in Python, so either rule works.
     """
     sc = config.search
     return (SEARCH_KERNEL is not None and clock is time.perf_counter and sc.pruning
-            and sc.backup == "horizon_return" and sc.normalize_ucb)
+            and sc.backup in BACKUP_CODES and sc.normalize_ucb)
 
 
 # --- per-plan tables ------------------------------------------------------------------------
@@ -283,6 +285,7 @@ def _int_params(evaluator: StepEvaluator, node_limit: int, iteration_cap: int) -
     ip[P_COUNTS_BLOCKERS] = cfg.profit.objective_counts_blockers
     ip[P_NODE_LIMIT] = node_limit
     ip[P_ITERATION_CAP] = iteration_cap
+    ip[P_BACKUP] = BACKUP_CODES.get(cfg.search.backup, BACKUP_CODES["horizon_return"])
     return ip
 
 
@@ -416,7 +419,7 @@ def _build_children(parent, arrays: tuple[np.ndarray, ...], slot: int, base: typ
         node.value = f[F_VALUE]
         node.outcome = OUTCOMES[i[I_OUTCOME]]
         node.levels = ResourceLevels(*f[LEVEL_COLUMNS]) if i[I_HAS_LEVELS] else None
-        node.best_return = 0.0
+        node.best_return = f[F_BEST_RETURN]
         _fill(node, f, i, failed[child_slot].tolist())
         pending_slot.__set__(node, _PendingChildren(arrays, child_slot))
         out.append(node)

@@ -31,11 +31,12 @@ from . import compiled_search, evaluation, kernels, maneuvers
 from .compiled_search import (
     CODE_COLLISION, CODE_MISSION_DONE, CODE_RUNNING, C_ACCEL, C_BOUND, C_LANE_CHANGE, C_LIMIT, C_ORIGIN_END,
     C_ORIGIN_IS_MISSION, C_ORIGIN_START, C_TARGET, C_TARGET_D, C_TARGET_END, C_TARGET_IS_MISSION, C_TARGET_START,
-    F_ACCEL, F_ACCUMULATED, F_D, F_ENERGY, F_S, F_SAFETY, F_SPEED, F_VALUE, I_CHILDREN, I_CLOSED, I_DEPTH, I_FAILED,
+    BACKUP_CODES, F_ACCEL, F_ACCUMULATED, F_BEST_RETURN, F_D, F_ENERGY, F_S, F_SAFETY, F_SPEED, F_VALUE, I_CHILDREN,
+    I_CLOSED, I_DEPTH, I_FAILED,
     I_HAS_LEVELS, I_LANE, I_MANEUVER, I_OUTCOME, I_PARENT, I_SAMPLE, I_UNTRIED, I_VISITS, K_ITERATIONS, K_MAX_DEPTH,
     K_NODES, LONG_COMMAND, LONG_MERGE_BRAKE, LONG_NONE, L_END, L_LIMIT, L_START, MANEUVER_COUNT, P_AGENTS,
-    P_COUNTS_BLOCKERS, P_ENTER, P_INTERSECTION, P_ITERATION_CAP, P_LANES, P_LEAVE, P_MAX_DEPTH, P_MISSION_ACTIVE,
-    P_MISSION_LANE, P_NODE_LIMIT, P_SAMPLES, P_TURN_LEFT, STOP_CAPACITY, STOP_DEADLINE, STOP_EXHAUSTED,
+    P_BACKUP, P_COUNTS_BLOCKERS, P_ENTER, P_INTERSECTION, P_ITERATION_CAP, P_LANES, P_LEAVE, P_MAX_DEPTH,
+    P_MISSION_ACTIVE, P_MISSION_LANE, P_NODE_LIMIT, P_SAMPLES, P_TURN_LEFT, STOP_CAPACITY, STOP_DEADLINE, STOP_EXHAUSTED,
     STOP_ITERATION_CAP, STOP_NODE_BUDGET, S_AERO, S_APRIORI_LOOKAHEAD, S_DEADLINE, S_DECEL, S_DISCOUNT, S_DT,
     S_EGO_HALF_LENGTH, S_ENERGY_REF, S_EXPLORATION_C, S_KEEP_LANE_BIAS, S_LANE_CHANGE_ACCEL, S_LANE_CHANGE_S,
     S_LANE_END_BUFFER, S_LOSS_AVERSION, S_MIN_CHANGE_SPEED, S_MIN_GAP, S_MISSION_CLOSE, S_NO_CHANGE_BEFORE_STOP,
@@ -54,6 +55,7 @@ ACCELERATE, DECELERATE, STOP = (int(Maneuver.KEEP_LANE_ACCELERATE), int(Maneuver
                                 int(Maneuver.STOP))
 KEEP_LANE_MASK = sum(1 << int(m) for m in KEEP_LANE_MANEUVERS)  # favoured after a lane change
 STEP = kernels.STEP_KERNEL
+BACKUP_MAX_RETURN = BACKUP_CODES["max_return"]  # ip[P_BACKUP] of mcts.backpropagate_max_return
 
 jit = numba.njit(cache=True, nogil=True)
 
@@ -425,8 +427,53 @@ def _close_upward(node_i, children, node):
 
 
 @jit
-def _backup(node_f, node_i, leaf, dead_end, weights, bounds, sp, ip):
-    """mcts.backpropagate_horizon_return, then ValueBounds.update_path."""
+def _backup(node_f, node_i, children, leaf, dead_end, weights, bounds, sp, ip):
+    """The configured backup (``ip[P_BACKUP]``), then ValueBounds.update_path."""
+    if ip[P_BACKUP] == BACKUP_MAX_RETURN:
+        _backup_max_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip)
+    else:
+        _backup_horizon_return(node_f, node_i, leaf, dead_end, weights, sp, ip)
+    node = leaf
+    while node >= 0 and node_i[node, I_PARENT] >= 0:
+        visits = node_i[node, I_VISITS]
+        mean = node_f[node, F_ACCUMULATED] / visits if visits else 0.0
+        if mean < bounds[0]:
+            bounds[0] = mean
+        if mean > bounds[1]:
+            bounds[1] = mean
+        node = node_i[node, I_PARENT]
+
+
+@jit
+def _backup_max_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip):
+    """mcts.backpropagate_max_return."""
+    discount = sp[S_DISCOUNT]
+    horizon = ip[P_MAX_DEPTH]
+    outcome = node_i[leaf, I_OUTCOME]
+    failure = outcome != CODE_RUNNING and outcome != CODE_MISSION_DONE
+    leaf_value = node_f[leaf, F_VALUE]
+    tail_value = 0.0 if (failure or dead_end) else leaf_value
+    if dead_end or node_i[leaf, I_CHILDREN] == 0:
+        node_f[leaf, F_BEST_RETURN] = leaf_value + discount * tail_value * _weight(
+            weights, horizon - node_i[leaf, I_DEPTH])
+    node = leaf
+    while node >= 0:
+        node_i[node, I_VISITS] += 1
+        if node_i[node, I_PARENT] >= 0:
+            count = node_i[node, I_CHILDREN]
+            if node != leaf and count > 0:
+                best = node_f[children[node, 0], F_BEST_RETURN]
+                for k in range(1, count):
+                    best = max(best, node_f[children[node, k], F_BEST_RETURN])
+                node_f[node, F_BEST_RETURN] = node_f[node, F_VALUE] + discount * best
+            node_f[node, F_ACCUMULATED] = node_i[node, I_VISITS] * node_f[node, F_BEST_RETURN] / _weight(
+                weights, horizon - node_i[node, I_DEPTH] + 1)
+        node = node_i[node, I_PARENT]
+
+
+@jit
+def _backup_horizon_return(node_f, node_i, leaf, dead_end, weights, sp, ip):
+    """mcts.backpropagate_horizon_return."""
     discount = sp[S_DISCOUNT]
     horizon = ip[P_MAX_DEPTH]
     outcome = node_i[leaf, I_OUTCOME]
@@ -443,15 +490,6 @@ def _backup(node_f, node_i, leaf, dead_end, weights, bounds, sp, ip):
         if parent >= 0 and node_i[parent, I_PARENT] >= 0:
             raw = node_f[parent, F_VALUE] + discount * raw
         node = parent
-    node = leaf
-    while node >= 0 and node_i[node, I_PARENT] >= 0:
-        visits = node_i[node, I_VISITS]
-        mean = node_f[node, F_ACCUMULATED] / visits if visits else 0.0
-        if mean < bounds[0]:
-            bounds[0] = mean
-        if mean > bounds[1]:
-            bounds[1] = mean
-        node = node_i[node, I_PARENT]
 
 
 @jit
@@ -524,7 +562,7 @@ def _prune(node_f, node_i, children, failed, leaf, child, weights, bounds, sp, i
     if node_i[leaf, I_UNTRIED] != 0:
         return
     if node_i[leaf, I_CHILDREN] == 0 and leaf != 0:
-        _backup(node_f, node_i, leaf, True, weights, bounds, sp, ip)
+        _backup(node_f, node_i, children, leaf, True, weights, bounds, sp, ip)
         node_i[leaf, I_CLOSED] = 1
         _close_upward(node_i, children, node_i[leaf, I_PARENT])
     else:
@@ -535,7 +573,7 @@ def _prune(node_f, node_i, children, failed, leaf, child, weights, bounds, sp, i
 def search_loops(node_f, node_i, children, failed, counters, bounds, fs, fv, agent_rows, step_params, command_f,
                  command_i, comfort, lane_data, continuing, member_columns, member_half_lengths, member_counts,
                  draw_sums, weights, sp, ip, rng):
-    """CorMctsPlanner._search (pruning, horizon-return backup, normalised UCB).
+    """CorMctsPlanner._search (pruning, horizon-return or max-return backup, normalised UCB).
 
     Returns a STOP_* code; STOP_CAPACITY when the node arrays are full (the caller grows
     them and calls again: all loop state is in the arrays, ``counters`` and ``bounds``).
@@ -586,7 +624,7 @@ def search_loops(node_f, node_i, children, failed, counters, bounds, fs, fv, age
         if outcome != CODE_RUNNING and outcome != CODE_MISSION_DONE:
             _prune(node_f, node_i, children, failed, leaf, child, weights, bounds, sp, ip)
             continue
-        _backup(node_f, node_i, child, False, weights, bounds, sp, ip)
+        _backup(node_f, node_i, children, child, False, weights, bounds, sp, ip)
         if node_i[child, I_DEPTH] > max_depth:
             max_depth = node_i[child, I_DEPTH]
         if node_i[child, I_CLOSED] != 0:

@@ -208,7 +208,7 @@ class SearchConfig:
     keep_lane_bias: float = 2.0  # [-] sampling weight of keep-lane actions after a lane change
     decision_rule: str = "max_accumulated"  # paper eq. 3: argmax U; or "max_mean": argmax U/m
     pruning: bool = True  # drop infeasible actions; do not expand unsafe / terminal states
-    backup: str = "horizon_return"  # "paper": U <- U + gamma^t v (eq. 2); "horizon_return": docs/planner.md
+    backup: str = "horizon_return"  # "paper": U <- U + gamma^t v (eq. 2); "horizon_return" / "max_return": docs/planner.md
     normalize_ucb: bool = True  # min-max normalise U/m over siblings before adding the UCB bonus
     max_depth: int = 12  # [-] tree levels below the root (bounds the prediction horizon)
     seed: int = 0  # seed of the expansion RNG; same seed and input give the same decision

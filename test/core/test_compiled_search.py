@@ -1,7 +1,7 @@
 """The compiled search loop (compiled_search) grows exactly the tree the Python loop grows.
 
 Fresh COR-MCTS plans run the whole search as one numba call when numba is available and
-the configuration is the default one (pruning, horizon-return backup, normalised UCB);
+the configuration is supported (pruning, horizon-return or max-return backup, normalised UCB);
 the Python loop (``CorMctsPlanner._search``, chosen here by handing the planner another
 callable for the same clock) is the reference. Both are run on the same inputs with a
 node budget that stops first, and everything a plan produces is compared: the decision
@@ -33,6 +33,7 @@ from test_properties_planner import scenes  # noqa: E402  (the strategies of the
 VALUE_TOLERANCE = 1e-9  # the loops share their arithmetic; this only makes a failure readable
 TIME_BUDGET_S = 1.0  # [s] generous: the node budget stops both loops
 NODE_BUDGETS = (50, 400, 2000)
+COMPILED_BACKUPS = ("horizon_return", "max_return")
 
 needs_compiled = pytest.mark.skipif(compiled_search.SEARCH_KERNEL is None, reason="numba not available")
 
@@ -99,11 +100,20 @@ def test_bench_scenes_give_the_same_plan(node_budget: int, vehicles: int) -> Non
 
 
 @needs_compiled
+@pytest.mark.parametrize("backup", COMPILED_BACKUPS)
 @pytest.mark.parametrize("name", SCENARIO_NAMES)
 @pytest.mark.parametrize("node_budget", NODE_BUDGETS)
-def test_nominal_scenarios_give_the_same_plan(name: str, node_budget: int) -> None:
+def test_nominal_scenarios_give_the_same_plan(name: str, node_budget: int, backup: str) -> None:
     for seed in range(4):
-        assert_same_plan(config_for(node_budget, seed), nominal_scene(name))
+        assert_same_plan(config_for(node_budget, seed, backup=backup), nominal_scene(name))
+
+
+@needs_compiled
+@pytest.mark.parametrize("node_budget", NODE_BUDGETS)
+def test_bench_scenes_give_the_same_plan_with_the_max_return_backup(node_budget: int) -> None:
+    for k, scene in enumerate(random_scenes(20 if node_budget < 2000 else 4, 30, 1)):
+        decision = assert_same_plan(config_for(node_budget, seed=k % 3, backup="max_return"), scene)
+        assert decision.planner == "cor_mcts"
 
 
 @needs_compiled
@@ -122,9 +132,10 @@ def test_other_supported_settings_give_the_same_plan() -> None:
 @needs_compiled
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
           database=None)
-@given(data=st.data(), seed=st.integers(0, 2**31 - 1), node_budget=st.sampled_from((50, 400)))
-def test_any_scene_gives_the_same_plan(data, seed: int, node_budget: int) -> None:
-    assert_same_plan(config_for(node_budget, seed), data.draw(scenes()))
+@given(data=st.data(), seed=st.integers(0, 2**31 - 1), node_budget=st.sampled_from((50, 400)),
+       backup=st.sampled_from(COMPILED_BACKUPS))
+def test_any_scene_gives_the_same_plan(data, seed: int, node_budget: int, backup: str) -> None:
+    assert_same_plan(config_for(node_budget, seed, backup=backup), data.draw(scenes()))
 
 
 @needs_compiled
@@ -132,7 +143,7 @@ def test_other_configurations_and_injected_clocks_use_the_python_loop() -> None:
     config = PlannerConfig()
     assert compiled_search.supports(config, time.perf_counter)
     assert not compiled_search.supports(config, python_clock)
-    for search in ({"pruning": False}, {"backup": "paper"}, {"backup": "max_return"}, {"normalize_ucb": False}):
+    for search in ({"pruning": False}, {"backup": "paper"}, {"normalize_ucb": False}):
         changed = dataclasses.replace(config, search=dataclasses.replace(config.search, **search))
         assert not compiled_search.supports(changed, time.perf_counter), search
 

@@ -1,6 +1,7 @@
 """The paper's qualitative result, closed loop on the nominal scenarios (Fig. 5c/d).
 
-Scenario 1 (lane_end): the paper's fixed-horizon COR-MP overtakes and gets stuck in the
+COR-MCTS is checked with the core settings of both shipped node profiles (paper: 50
+nodes; vehicle: 3000 nodes, max-return backup). Scenario 1 (lane_end): the paper's fixed-horizon COR-MP overtakes and gets stuck in the
 ending left lane; COR-MCTS keeps its lane and drives on. Scenario 2 (exit): COR-MP
 overtakes and misses the exit; COR-MCTS keeps its lane and takes the exit. Open road:
 COR-MCTS overtakes the slow lead and is about as fast as the rule-based driver.
@@ -13,9 +14,14 @@ the planners' fixed seeds, node budget (not the wall-clock deadline) binding.
 
 from __future__ import annotations
 
-import pytest
+import dataclasses
+from pathlib import Path
 
-from cormcts_ros.planner import Maneuver
+import pytest
+import yaml
+
+from cormcts_ros.planner import Maneuver, PlannerConfig
+from cormcts_ros.ros_params import core_config_from_values
 from cormcts_ros.scenario import load_scenario
 from cormcts_ros.sim import EpisodeOutcome, EpisodeRun, episode_record, make_eval_planner, run_episode
 
@@ -29,8 +35,21 @@ COR_MP_NOT_REPRODUCED = (
     "turns red if COR-MP starts failing as in the paper.")
 
 
-def closed_loop(scenario: str, planner: str) -> EpisodeRun:
-    return run_episode(load_scenario(scenario).nominal(), make_eval_planner(planner))
+ROOT = Path(__file__).resolve().parents[2]
+PROFILES = ("paper", "vehicle")  # the core settings of config/planner.yaml (the defaults) and planner_vehicle.yaml
+
+
+def profile_config(profile: str) -> PlannerConfig:
+    """The core configuration a shipped node profile runs, with a 1 s deadline so that the
+    node budget binds (deterministic on a loaded machine)."""
+    name = "planner.yaml" if profile == "paper" else f"planner_{profile}.yaml"
+    values = yaml.safe_load((ROOT / "config" / name).read_text(encoding="utf-8"))["/**"]["ros__parameters"]
+    config = core_config_from_values(values)
+    return dataclasses.replace(config, search=dataclasses.replace(config.search, time_budget_s=1.0))
+
+
+def closed_loop(scenario: str, planner: str, profile: str = "paper") -> EpisodeRun:
+    return run_episode(load_scenario(scenario).nominal(), make_eval_planner(planner, profile_config(profile)))
 
 
 def describe(run: EpisodeRun) -> str:
@@ -57,16 +76,18 @@ def test_cor_mp_overtakes_and_fails(scenario: str, failure: EpisodeOutcome) -> N
     assert run.instance.road.lane_at_d(run.trace.d_m[-1]) == 1, describe(run)  # it ended in the left lane
 
 
+@pytest.mark.parametrize("profile", PROFILES)
 @pytest.mark.parametrize("scenario,success", [("lane_end", EpisodeOutcome.GOAL_REACHED),
                                               ("exit", EpisodeOutcome.EXIT_TAKEN)])
-def test_cor_mcts_keeps_its_lane_and_succeeds(scenario: str, success: EpisodeOutcome) -> None:
-    run = closed_loop(scenario, "cor_mcts")
+def test_cor_mcts_keeps_its_lane_and_succeeds(scenario: str, success: EpisodeOutcome, profile: str) -> None:
+    run = closed_loop(scenario, "cor_mcts", profile)
     assert run.outcome is success, describe(run)
     assert run.lane_changes == 0 and max(run.trace.d_m) <= KEPT_LANE_MAX_D_M, describe(run)
 
 
-def test_cor_mcts_overtakes_on_open_road_about_as_fast_as_idm_mobil() -> None:
-    mcts, idm = closed_loop("open_road", "cor_mcts"), closed_loop("open_road", "idm_mobil")
+@pytest.mark.parametrize("profile", PROFILES)
+def test_cor_mcts_overtakes_on_open_road_about_as_fast_as_idm_mobil(profile: str) -> None:
+    mcts, idm = closed_loop("open_road", "cor_mcts", profile), closed_loop("open_road", "idm_mobil")
     assert mcts.outcome is EpisodeOutcome.GOAL_REACHED, describe(mcts)
     assert mcts.lane_changes >= 1 and max(mcts.trace.d_m) >= LEFT_LANE_D_M - 1e-6, describe(mcts)
     assert idm.outcome is EpisodeOutcome.GOAL_REACHED, describe(idm)

@@ -53,3 +53,21 @@ def test_unknown_names_are_rejected(tmp_path, capsys) -> None:
     assert "unknown 'banana'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         sumo_eval.main(["--episodes", "0"])
+
+
+def test_planner_options_reach_every_episode(tmp_path) -> None:
+    config = tmp_path / "planner.yaml"
+    config.write_text("search: {exploration_c: 0.5}\n")
+    args = sumo_eval.parse_args(["--scenarios", "exit", "--planners", "cor_mcts", "--episodes", "2",
+                                 "--planner-config", str(config), "--node-budget", "123", "--tree-reuse"])
+    tasks = sumo_eval.make_tasks(args, ["exit"], ["cor_mcts"])
+    assert len(tasks) == 2
+    for task in tasks:
+        assert task.planner_config["search"]["node_budget"] == 123
+        assert task.planner_config["search"]["exploration_c"] == 0.5
+        assert task.planner_config["reuse"]["enabled"] is True
+
+
+def test_invalid_planner_options_are_rejected(tmp_path, capsys) -> None:
+    assert sumo_eval.main(["--planners", "cor_mcts", "--node-budget", "1", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "search.node_budget" in capsys.readouterr().err

@@ -1,0 +1,1 @@
+search: {exploration_c: 0.5, node_budget: 3000}

@@ -1,0 +1,1 @@
+search: {backup: max_return, node_budget: 10000}
