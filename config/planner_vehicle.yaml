@@ -1,10 +1,11 @@
 # Parameters of the cormcts_ros planner node: the VEHICLE profile.
 # COR-MCTS planning at 10 Hz with a 50 ms deadline, so decisions follow the traffic closely,
-# and a deeper search than the paper's: 3000 nodes (the paper: 50) with the max-return
-# backup (the value of a node is its best path's; predictions are deterministic). With the
-# compiled search a 3000-node plan takes about 5 ms, well inside the deadline (README,
-# benchmark); in the closed-loop sweeps it fails far less often than the 50-node search
-# (README, "Closed-loop results"). Stale inputs are detected sooner.
+# and a deeper search than the paper's: 3000 nodes (the paper: 50) with the mixed-return
+# backup (a node's value is half the mean of the paths tried below it, half its best
+# path's; docs/planner.md). With the compiled search a 3000-node plan takes about 5 ms,
+# well inside the deadline (README, benchmark); in the closed-loop sweeps it fails far
+# less often than the 50-node search (README, "Evaluation results"). Stale inputs are
+# detected sooner.
 #
 #   evaluate exactly this profile's core settings:
 #   python -m cormcts_ros.eval --planner-config config/planner_vehicle.yaml
@@ -75,8 +76,11 @@
     core.search.node_budget: 3000
     # [s] wall-clock deadline per plan (paper: 1 s) (core search.time_budget_s; validated by the planner core)
     core.search.time_budget_s: 0.05
-    # "max_return": U/m = the best path's value (docs/planner.md); the paper profile keeps "horizon_return"
-    core.search.backup: "max_return"
+    # "mixed_return": U/m = (1 - w) mean path return + w best path return (docs/planner.md);
+    # the paper profile keeps "horizon_return"
+    core.search.backup: "mixed_return"
+    # [-] w of the mixed-return backup
+    core.search.mixed_max_weight: 0.5
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)

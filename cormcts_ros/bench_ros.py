@@ -1,8 +1,8 @@
 """End-to-end benchmark of the planner node over DDS: ``python -m cormcts_ros.bench_ros``.
 
 Starts fake_perception (20 tracked objects at 20 Hz by default) and planner_node (the
-vehicle profile: 10 Hz, 50 ms deadline, 3000 nodes, max-return backup) as two separate processes on a private
-ROS domain with LOCALHOST discovery, listens to ``planner/maneuver_values`` from this
+vehicle profile: 10 Hz, 50 ms deadline, 3000 nodes, mixed-return backup) as two separate
+processes on a private ROS domain with LOCALHOST discovery, listens to ``planner/maneuver_values`` from this
 third process, and reports per planning cycle:
 
 - latency: timer tick -> decision published (the node measures it around publish());
@@ -42,8 +42,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--budget-s", type=float, default=0.05, help="planning deadline (default 0.05 s)")
     parser.add_argument("--nodes", type=int, default=3000,
                         help="node budget (default 3000, the vehicle profile's; the paper's: 50)")
-    parser.add_argument("--backup", default="max_return",
-                        help="search backup (default max_return, the vehicle profile's; the paper profile's: "
+    parser.add_argument("--backup", default="mixed_return",
+                        help="search backup (default mixed_return, the vehicle profile's; the paper profile's: "
                              "horizon_return)")
     parser.add_argument("--planner", default="cor_mcts", help="planner name (default cor_mcts)")
     parser.add_argument("--objects", type=int, default=20, help="tracked objects (default 20)")
@@ -153,14 +153,16 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         ros_env.release_domain_id(domain_id)
     summary = summarize(samples, 1.0 / args.rate_hz)
     summary.update({"planner": args.planner, "rate_hz": args.rate_hz, "budget_s": args.budget_s,
-                    "node_budget": args.nodes, "backup": args.backup, "objects": args.objects, "perception_hz": args.perception_hz,
+                    "node_budget": args.nodes, "backup": args.backup, "objects": args.objects,
+                    "perception_hz": args.perception_hz,
                     "logs": str(logs), "complete": len(samples) >= args.cycles})
     return summary
 
 
 def _table(s: dict[str, Any]) -> str:
     rows = [
-        ("setup", f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}), {s['rate_hz']:g} Hz, {1000 * s['budget_s']:g} ms "
+        ("setup", f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}), {s['rate_hz']:g} Hz, "
+                  f"{1000 * s['budget_s']:g} ms "
                   f"budget; {s['objects']} objects at {s['perception_hz']:g} Hz (min seen {s['objects_min']})"),
         ("cycles measured", f"{s['cycles']}" + ("" if s["complete"] else " (INCOMPLETE: see logs)")),
         ("latency tick->publish", f"median {s['latency_median_ms']:.2f} ms, p99 {s['latency_p99_ms']:.2f} ms, "

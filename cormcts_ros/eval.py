@@ -260,6 +260,10 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append(f"--time-budget-s {args.time_budget_s:g}")
     if args.node_budget is not None:
         parts.append(f"--node-budget {args.node_budget}")
+    if args.planner_config:
+        parts.append(f"--planner-config {args.planner_config}")
+    if args.world_config:
+        parts.append(f"--world-config {args.world_config}")
     if args.supervisor:
         parts.append("--supervisor")
     if args.tree_reuse:

@@ -62,8 +62,8 @@ STOP_REASONS = {STOP_NODE_BUDGET: "node_budget", STOP_DEADLINE: "deadline", STOP
 
 # Columns of the node arrays: floats ...
 (F_S, F_D, F_SPEED, F_ACCEL, F_VALUE, F_ACCUMULATED, F_SAFETY, F_SPEED_LEVEL, F_OBJECTIVE, F_COMFORT, F_APRIORI,
- F_ENERGY, F_BEST_RETURN) = range(13)
-NODE_FLOATS = 13
+ F_ENERGY, F_BEST_RETURN, F_RETURN_SUM) = range(14)
+NODE_FLOATS = 14
 LEVEL_COLUMNS = slice(F_SAFETY, F_ENERGY + 1)  # in ResourceLevels field order
 # ... and integers.
 (I_PARENT, I_MANEUVER, I_DEPTH, I_LANE, I_SAMPLE, I_VISITS, I_OUTCOME, I_CLOSED, I_UNTRIED, I_CHILDREN, I_FAILED,
@@ -87,14 +87,14 @@ L_START, L_END, L_LIMIT = range(3)
  S_REAR_HEADWAY, S_DECEL, S_OVERSPEED_TOL, S_ROLL_G, S_AERO, S_ENERGY_REF, S_LOSS_AVERSION,
  S_W_SAFETY, S_W_SPEED, S_W_OBJECTIVE, S_W_COMFORT, S_W_APRIORI, S_W_ENERGY,
  S_R_SAFETY, S_R_SPEED, S_R_OBJECTIVE, S_R_COMFORT, S_R_APRIORI, S_R_ENERGY, S_DEADLINE, S_LANE_CHANGE_ACCEL,
- S_SPEED_LOOKAHEAD) = range(40)
-SEARCH_FLOATS = 40
+ S_SPEED_LOOKAHEAD, S_MIXED_WEIGHT) = range(41)
+SEARCH_FLOATS = 41
 # The integer parameters (``ip``).
 (P_LANES, P_SAMPLES, P_MAX_DEPTH, P_ENTER, P_LEAVE, P_MISSION_ACTIVE, P_MISSION_LANE, P_TURN_LEFT,
  P_INTERSECTION, P_AGENTS, P_COUNTS_BLOCKERS, P_NODE_LIMIT, P_ITERATION_CAP, P_BACKUP) = range(14)
 SEARCH_INTS = 14
 # Values of ``ip[P_BACKUP]``: the backups the compiled loop implements (SearchConfig.backup).
-BACKUP_CODES = {"horizon_return": 0, "max_return": 1}
+BACKUP_CODES = {"horizon_return": 0, "max_return": 1, "mixed_return": 2}
 
 # The loop's running counters (``counters``), kept across calls when the arrays grow.
 K_NODES, K_ITERATIONS, K_MAX_DEPTH = range(3)
@@ -136,7 +136,7 @@ def _warm_up(kernel: Callable[..., int]) -> None:
 def supports(config: PlannerConfig, clock: Callable[[], float]) -> bool:
     """Whether a fresh plan may run the compiled loop (else the Python loop runs).
 
-    Implemented: pruning on, the "horizon_return" and "max_return" backups, the
+    Implemented: pruning on, the "horizon_return", "max_return" and "mixed_return" backups, the
     normalised UCB, on the real ``time.perf_counter`` (an injected clock is read from
     Python). The decision rule is applied afterwards in Python, so either rule works.
     """
@@ -266,6 +266,7 @@ def _float_params(evaluator: StepEvaluator, deadline: float, unsafe_safety_level
     sp[S_R_SAFETY: S_R_ENERGY + 1] = (ref.safety, ref.speed, ref.objective, ref.comfort, ref.apriori_lane,
                                       ref.energy)
     sp[S_DEADLINE] = deadline
+    sp[S_MIXED_WEIGHT] = cfg.search.mixed_max_weight
     return sp
 
 
@@ -430,6 +431,7 @@ def _fill(node, f: list, i: list, failed_row: list) -> None:
     """The search statistics of one node from its array rows."""
     node.visits = i[I_VISITS]
     node.accumulated = f[F_ACCUMULATED]
+    node.return_sum = f[F_RETURN_SUM]
     node.closed = bool(i[I_CLOSED])
     mask = i[I_UNTRIED]
     node.untried = None if mask == UNTRIED_NOT_COMPUTED else [m for m in ALL_MANEUVERS if mask >> m & 1]

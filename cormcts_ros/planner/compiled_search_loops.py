@@ -29,19 +29,19 @@ from numba.extending import intrinsic
 
 from . import compiled_search, evaluation, kernels, maneuvers
 from .compiled_search import (
-    CODE_COLLISION, CODE_MISSION_DONE, CODE_RUNNING, C_ACCEL, C_BOUND, C_LANE_CHANGE, C_LIMIT, C_ORIGIN_END,
-    C_ORIGIN_IS_MISSION, C_ORIGIN_START, C_TARGET, C_TARGET_D, C_TARGET_END, C_TARGET_IS_MISSION, C_TARGET_START,
-    BACKUP_CODES, F_ACCEL, F_ACCUMULATED, F_BEST_RETURN, F_D, F_ENERGY, F_S, F_SAFETY, F_SPEED, F_VALUE, I_CHILDREN,
-    I_CLOSED, I_DEPTH, I_FAILED,
-    I_HAS_LEVELS, I_LANE, I_MANEUVER, I_OUTCOME, I_PARENT, I_SAMPLE, I_UNTRIED, I_VISITS, K_ITERATIONS, K_MAX_DEPTH,
-    K_NODES, LONG_COMMAND, LONG_MERGE_BRAKE, LONG_NONE, L_END, L_LIMIT, L_START, MANEUVER_COUNT, P_AGENTS,
-    P_BACKUP, P_COUNTS_BLOCKERS, P_ENTER, P_INTERSECTION, P_ITERATION_CAP, P_LANES, P_LEAVE, P_MAX_DEPTH,
-    P_MISSION_ACTIVE, P_MISSION_LANE, P_NODE_LIMIT, P_SAMPLES, P_TURN_LEFT, STOP_CAPACITY, STOP_DEADLINE, STOP_EXHAUSTED,
-    STOP_ITERATION_CAP, STOP_NODE_BUDGET, S_AERO, S_APRIORI_LOOKAHEAD, S_DEADLINE, S_DECEL, S_DISCOUNT, S_DT,
-    S_EGO_HALF_LENGTH, S_ENERGY_REF, S_EXPLORATION_C, S_KEEP_LANE_BIAS, S_LANE_CHANGE_ACCEL, S_LANE_CHANGE_S,
-    S_LANE_END_BUFFER, S_LOSS_AVERSION, S_MIN_CHANGE_SPEED, S_MIN_GAP, S_MISSION_CLOSE, S_NO_CHANGE_BEFORE_STOP,
-    S_OBJ_BUFFER, S_OBJ_MARGIN, S_OBJ_MIN_SPEED, S_OVERSPEED_TOL, S_REAR_HEADWAY, S_ROLL_G, S_R_SAFETY,
-    S_SPEED_LOOKAHEAD, S_STOP_LINE, S_TIME_HEADWAY, S_UNSAFE_SAFETY, S_W_SAFETY, UNTRIED_NOT_COMPUTED)
+    BACKUP_CODES, CODE_COLLISION, CODE_MISSION_DONE, CODE_RUNNING, C_ACCEL, C_BOUND, C_LANE_CHANGE, C_LIMIT,
+    C_ORIGIN_END, C_ORIGIN_IS_MISSION, C_ORIGIN_START, C_TARGET, C_TARGET_D, C_TARGET_END, C_TARGET_IS_MISSION,
+    C_TARGET_START, F_ACCEL, F_ACCUMULATED, F_BEST_RETURN, F_D, F_ENERGY, F_RETURN_SUM, F_S, F_SAFETY, F_SPEED,
+    F_VALUE, I_CHILDREN, I_CLOSED, I_DEPTH, I_FAILED, I_HAS_LEVELS, I_LANE, I_MANEUVER, I_OUTCOME, I_PARENT,
+    I_SAMPLE, I_UNTRIED, I_VISITS, K_ITERATIONS, K_MAX_DEPTH, K_NODES, LONG_COMMAND, LONG_MERGE_BRAKE, LONG_NONE,
+    L_END, L_LIMIT, L_START, MANEUVER_COUNT, P_AGENTS, P_BACKUP, P_COUNTS_BLOCKERS, P_ENTER, P_INTERSECTION,
+    P_ITERATION_CAP, P_LANES, P_LEAVE, P_MAX_DEPTH, P_MISSION_ACTIVE, P_MISSION_LANE, P_NODE_LIMIT, P_SAMPLES,
+    P_TURN_LEFT, STOP_CAPACITY, STOP_DEADLINE, STOP_EXHAUSTED, STOP_ITERATION_CAP, STOP_NODE_BUDGET, S_AERO,
+    S_APRIORI_LOOKAHEAD, S_DEADLINE, S_DECEL, S_DISCOUNT, S_DT, S_EGO_HALF_LENGTH, S_ENERGY_REF, S_EXPLORATION_C,
+    S_KEEP_LANE_BIAS, S_LANE_CHANGE_ACCEL, S_LANE_CHANGE_S, S_LANE_END_BUFFER, S_LOSS_AVERSION, S_MIN_CHANGE_SPEED,
+    S_MIN_GAP, S_MISSION_CLOSE, S_MIXED_WEIGHT, S_NO_CHANGE_BEFORE_STOP, S_OBJ_BUFFER, S_OBJ_MARGIN,
+    S_OBJ_MIN_SPEED, S_OVERSPEED_TOL, S_REAR_HEADWAY, S_ROLL_G, S_R_SAFETY, S_SPEED_LOOKAHEAD, S_STOP_LINE,
+    S_TIME_HEADWAY, S_UNSAFE_SAFETY, S_W_SAFETY, UNTRIED_NOT_COMPUTED)
 from .evaluation import MISSION_LATERAL_TOLERANCE_M, STANDSTILL_MPS
 from .maneuvers import KEEP_LANE_MANEUVERS, Maneuver
 
@@ -56,6 +56,7 @@ ACCELERATE, DECELERATE, STOP = (int(Maneuver.KEEP_LANE_ACCELERATE), int(Maneuver
 KEEP_LANE_MASK = sum(1 << int(m) for m in KEEP_LANE_MANEUVERS)  # favoured after a lane change
 STEP = kernels.STEP_KERNEL
 BACKUP_MAX_RETURN = BACKUP_CODES["max_return"]  # ip[P_BACKUP] of mcts.backpropagate_max_return
+BACKUP_MIXED_RETURN = BACKUP_CODES["mixed_return"]  # ip[P_BACKUP] of mcts.backpropagate_mixed_return
 
 jit = numba.njit(cache=True, nogil=True)
 
@@ -431,6 +432,8 @@ def _backup(node_f, node_i, children, leaf, dead_end, weights, bounds, sp, ip):
     """The configured backup (``ip[P_BACKUP]``), then ValueBounds.update_path."""
     if ip[P_BACKUP] == BACKUP_MAX_RETURN:
         _backup_max_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip)
+    elif ip[P_BACKUP] == BACKUP_MIXED_RETURN:
+        _backup_mixed_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip)
     else:
         _backup_horizon_return(node_f, node_i, leaf, dead_end, weights, sp, ip)
     node = leaf
@@ -445,30 +448,67 @@ def _backup(node_f, node_i, children, leaf, dead_end, weights, bounds, sp, ip):
 
 
 @jit
-def _backup_max_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip):
-    """mcts.backpropagate_max_return."""
-    discount = sp[S_DISCOUNT]
-    horizon = ip[P_MAX_DEPTH]
+def _leaf_return(node_f, node_i, leaf, dead_end, weights, discount, horizon):
+    """The raw return of the path ending at ``leaf``: its value, held to the horizon unless it failed."""
     outcome = node_i[leaf, I_OUTCOME]
     failure = outcome != CODE_RUNNING and outcome != CODE_MISSION_DONE
     leaf_value = node_f[leaf, F_VALUE]
     tail_value = 0.0 if (failure or dead_end) else leaf_value
+    return leaf_value + discount * tail_value * _weight(weights, horizon - node_i[leaf, I_DEPTH])
+
+
+@jit
+def _best_child_return(node_f, node_i, children, node):
+    """max over the children of ``node`` (at least one) of their best path return."""
+    best = node_f[children[node, 0], F_BEST_RETURN]
+    for k in range(1, node_i[node, I_CHILDREN]):
+        best = max(best, node_f[children[node, k], F_BEST_RETURN])
+    return best
+
+
+@jit
+def _backup_max_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip):
+    """mcts.backpropagate_max_return."""
+    discount = sp[S_DISCOUNT]
+    horizon = ip[P_MAX_DEPTH]
     if dead_end or node_i[leaf, I_CHILDREN] == 0:
-        node_f[leaf, F_BEST_RETURN] = leaf_value + discount * tail_value * _weight(
-            weights, horizon - node_i[leaf, I_DEPTH])
+        node_f[leaf, F_BEST_RETURN] = _leaf_return(node_f, node_i, leaf, dead_end, weights, discount, horizon)
     node = leaf
     while node >= 0:
         node_i[node, I_VISITS] += 1
         if node_i[node, I_PARENT] >= 0:
-            count = node_i[node, I_CHILDREN]
-            if node != leaf and count > 0:
-                best = node_f[children[node, 0], F_BEST_RETURN]
-                for k in range(1, count):
-                    best = max(best, node_f[children[node, k], F_BEST_RETURN])
-                node_f[node, F_BEST_RETURN] = node_f[node, F_VALUE] + discount * best
+            if node != leaf and node_i[node, I_CHILDREN] > 0:
+                node_f[node, F_BEST_RETURN] = node_f[node, F_VALUE] + discount * _best_child_return(
+                    node_f, node_i, children, node)
             node_f[node, F_ACCUMULATED] = node_i[node, I_VISITS] * node_f[node, F_BEST_RETURN] / _weight(
                 weights, horizon - node_i[node, I_DEPTH] + 1)
         node = node_i[node, I_PARENT]
+
+
+@jit
+def _backup_mixed_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip):
+    """mcts.backpropagate_mixed_return."""
+    discount = sp[S_DISCOUNT]
+    max_weight = sp[S_MIXED_WEIGHT]
+    horizon = ip[P_MAX_DEPTH]
+    raw = _leaf_return(node_f, node_i, leaf, dead_end, weights, discount, horizon)
+    if dead_end or node_i[leaf, I_CHILDREN] == 0:
+        node_f[leaf, F_BEST_RETURN] = raw
+    node = leaf
+    while node >= 0:
+        node_i[node, I_VISITS] += 1
+        parent = node_i[node, I_PARENT]
+        if parent >= 0:
+            weight = _weight(weights, horizon - node_i[node, I_DEPTH] + 1)
+            node_f[node, F_RETURN_SUM] += raw / weight
+            if node != leaf and node_i[node, I_CHILDREN] > 0:
+                node_f[node, F_BEST_RETURN] = node_f[node, F_VALUE] + discount * _best_child_return(
+                    node_f, node_i, children, node)
+            node_f[node, F_ACCUMULATED] = ((1.0 - max_weight) * node_f[node, F_RETURN_SUM]
+                                           + max_weight * node_i[node, I_VISITS] * node_f[node, F_BEST_RETURN] / weight)
+            if node_i[parent, I_PARENT] >= 0:
+                raw = node_f[parent, F_VALUE] + discount * raw
+        node = parent
 
 
 @jit
@@ -476,11 +516,7 @@ def _backup_horizon_return(node_f, node_i, leaf, dead_end, weights, sp, ip):
     """mcts.backpropagate_horizon_return."""
     discount = sp[S_DISCOUNT]
     horizon = ip[P_MAX_DEPTH]
-    outcome = node_i[leaf, I_OUTCOME]
-    failure = outcome != CODE_RUNNING and outcome != CODE_MISSION_DONE
-    leaf_value = node_f[leaf, F_VALUE]
-    tail_value = 0.0 if (failure or dead_end) else leaf_value
-    raw = leaf_value + discount * tail_value * _weight(weights, horizon - node_i[leaf, I_DEPTH])
+    raw = _leaf_return(node_f, node_i, leaf, dead_end, weights, discount, horizon)
     node = leaf
     while node >= 0:
         parent = node_i[node, I_PARENT]
@@ -573,7 +609,7 @@ def _prune(node_f, node_i, children, failed, leaf, child, weights, bounds, sp, i
 def search_loops(node_f, node_i, children, failed, counters, bounds, fs, fv, agent_rows, step_params, command_f,
                  command_i, comfort, lane_data, continuing, member_columns, member_half_lengths, member_counts,
                  draw_sums, weights, sp, ip, rng):
-    """CorMctsPlanner._search (pruning, horizon-return or max-return backup, normalised UCB).
+    """CorMctsPlanner._search (pruning, horizon-, max- or mixed-return backup, normalised UCB).
 
     Returns a STOP_* code; STOP_CAPACITY when the node arrays are full (the caller grows
     them and calls again: all loop state is in the arrays, ``counters`` and ``bounds``).

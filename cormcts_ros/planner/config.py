@@ -194,7 +194,7 @@ class ProfitConfig:
 
 
 DECISION_RULES = ("max_accumulated", "max_mean")
-BACKUP_RULES = ("paper", "horizon_return", "max_return")
+BACKUP_RULES = ("paper", "horizon_return", "max_return", "mixed_return")
 
 
 @dataclass(frozen=True)
@@ -208,8 +208,9 @@ class SearchConfig:
     keep_lane_bias: float = 2.0  # [-] sampling weight of keep-lane actions after a lane change
     decision_rule: str = "max_accumulated"  # paper eq. 3: argmax U; or "max_mean": argmax U/m
     pruning: bool = True  # drop infeasible actions; do not expand unsafe / terminal states
-    backup: str = "horizon_return"  # "paper": U <- U + gamma^t v (eq. 2); "horizon_return" / "max_return": docs/planner.md
+    backup: str = "horizon_return"  # "paper" (eq. 2), "horizon_return", "max_return", "mixed_return": docs/planner.md
     normalize_ucb: bool = True  # min-max normalise U/m over siblings before adding the UCB bonus
+    mixed_max_weight: float = 0.5  # [-] "mixed_return": U/m = (1 - w) mean path return + w best path return
     max_depth: int = 12  # [-] tree levels below the root (bounds the prediction horizon)
     seed: int = 0  # seed of the expansion RNG; same seed and input give the same decision
 
@@ -228,6 +229,8 @@ class SearchConfig:
         _require(isinstance(self.normalize_ucb, bool), "search.normalize_ucb", "must be a boolean")
         _require(self.backup in BACKUP_RULES, "search.backup",
                  f"must be one of {BACKUP_RULES}, got {self.backup!r}")
+        _require(math.isfinite(self.mixed_max_weight) and 0.0 <= self.mixed_max_weight <= 1.0,
+                 "search.mixed_max_weight", f"must be in [0, 1], got {self.mixed_max_weight!r}")
         _require(isinstance(self.max_depth, int) and 1 <= self.max_depth <= 100, "search.max_depth",
                  f"must be an integer in [1, 100], got {self.max_depth!r}")
         _require(isinstance(self.seed, int) and self.seed >= 0, "search.seed",

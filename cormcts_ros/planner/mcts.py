@@ -69,7 +69,7 @@ class TreeNode:
     """One node of the search tree (a state reached by a maneuver)."""
 
     __slots__ = ("maneuver", "parent", "children", "untried", "depth", "state", "value", "visits",
-                 "accumulated", "outcome", "levels", "closed", "best_return", "failed")
+                 "accumulated", "outcome", "levels", "closed", "best_return", "return_sum", "failed")
 
     def __init__(self, maneuver: Maneuver | None, parent: "TreeNode | None", state: EgoNodeState,
                  value: float, levels: ResourceLevels | None, outcome: Outcome) -> None:
@@ -86,6 +86,7 @@ class TreeNode:
         self.levels = levels
         self.closed = False
         self.best_return = 0.0  # raw discounted return of the best known path (max_return backup)
+        self.return_sum = 0.0  # sum of the normalised path returns backed up here (mixed_return backup)
         self.failed: list[Maneuver] = []  # maneuvers whose step failed from here (pruned from the tree)
 
     @property
@@ -225,6 +226,35 @@ def backpropagate_max_return(leaf: TreeNode, discount: float, horizon_depth: int
             node.accumulated = node.visits * node.best_return / discounted_weight(
                 horizon_depth - node.depth + 1, discount)
         node = node.parent
+
+
+def backpropagate_mixed_return(leaf: TreeNode, discount: float, horizon_depth: int, max_weight: float,
+                               dead_end: bool = False) -> None:
+    """Alternative backup: U/m = (1 - w) mean path return + w best path return.
+
+    The mean (``return_sum / m``, what :func:`backpropagate_horizon_return` keeps) is
+    robust where the forecast is wrong; the best path (:func:`backpropagate_max_return`)
+    keeps continuations that were tried and found bad from dragging a good state down.
+    ``max_weight`` = w in [0, 1]: 0 is horizon_return, 1 is max_return.
+    """
+    tail_value = 0.0 if (leaf.outcome.failure or dead_end) else leaf.value
+    raw = leaf.value + discount * tail_value * discounted_weight(horizon_depth - leaf.depth, discount)
+    if dead_end or not leaf.children:
+        leaf.best_return = raw
+    node: TreeNode | None = leaf
+    while node is not None:
+        node.visits += 1
+        parent = node.parent
+        if parent is not None:
+            weight = discounted_weight(horizon_depth - node.depth + 1, discount)
+            node.return_sum += raw / weight
+            if node is not leaf and node.children:
+                node.best_return = node.value + discount * max(c.best_return for c in node.children)
+            node.accumulated = ((1.0 - max_weight) * node.return_sum
+                                + max_weight * node.visits * node.best_return / weight)
+            if parent.parent is not None:
+                raw = parent.value + discount * raw
+        node = parent
 
 
 def draw_maneuver(untried: list[Maneuver], after_lane_change: bool, keep_lane_bias: float,
@@ -530,6 +560,8 @@ class CorMctsPlanner:
             backpropagate(node, 0.0 if dead_end else node.value, sc.discount)
         elif sc.backup == "horizon_return":
             backpropagate_horizon_return(node, sc.discount, sc.max_depth, dead_end)
+        elif sc.backup == "mixed_return":
+            backpropagate_mixed_return(node, sc.discount, sc.max_depth, sc.mixed_max_weight, dead_end)
         else:
             backpropagate_max_return(node, sc.discount, sc.max_depth, dead_end)
         self._bounds.update_path(node)

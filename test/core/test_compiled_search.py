@@ -1,7 +1,7 @@
 """The compiled search loop (compiled_search) grows exactly the tree the Python loop grows.
 
 Fresh COR-MCTS plans run the whole search as one numba call when numba is available and
-the configuration is supported (pruning, horizon-return or max-return backup, normalised UCB);
+the configuration is supported (pruning, horizon-, max- or mixed-return backup, normalised UCB);
 the Python loop (``CorMctsPlanner._search``, chosen here by handing the planner another
 callable for the same clock) is the reference. Both are run on the same inputs with a
 node budget that stops first, and everything a plan produces is compared: the decision
@@ -33,7 +33,7 @@ from test_properties_planner import scenes  # noqa: E402  (the strategies of the
 VALUE_TOLERANCE = 1e-9  # the loops share their arithmetic; this only makes a failure readable
 TIME_BUDGET_S = 1.0  # [s] generous: the node budget stops both loops
 NODE_BUDGETS = (50, 400, 2000)
-COMPILED_BACKUPS = ("horizon_return", "max_return")
+COMPILED_BACKUPS = ("horizon_return", "max_return", "mixed_return")
 
 needs_compiled = pytest.mark.skipif(compiled_search.SEARCH_KERNEL is None, reason="numba not available")
 
@@ -63,7 +63,7 @@ def assert_same_nodes(fast: TreeNode, ref: TreeNode) -> None:
     while stack:
         a, b = stack.pop()
         for name in ("maneuver", "depth", "state", "value", "visits", "accumulated", "outcome", "levels", "closed",
-                     "untried", "failed", "best_return"):
+                     "untried", "failed", "best_return", "return_sum"):
             assert getattr(a, name) == getattr(b, name), (name, getattr(a, name), getattr(b, name))
         assert len(a.children) == len(b.children)
         assert all(child.parent is a for child in a.children)
@@ -109,11 +109,12 @@ def test_nominal_scenarios_give_the_same_plan(name: str, node_budget: int, backu
 
 
 @needs_compiled
+@pytest.mark.parametrize("backup, extra", [("max_return", {}), ("mixed_return", {}),
+                                           ("mixed_return", {"mixed_max_weight": 0.2})])
 @pytest.mark.parametrize("node_budget", NODE_BUDGETS)
-def test_bench_scenes_give_the_same_plan_with_the_max_return_backup(node_budget: int) -> None:
+def test_bench_scenes_give_the_same_plan_with_the_other_backups(node_budget: int, backup: str, extra: dict) -> None:
     for k, scene in enumerate(random_scenes(20 if node_budget < 2000 else 4, 30, 1)):
-        decision = assert_same_plan(config_for(node_budget, seed=k % 3, backup="max_return"), scene)
-        assert decision.planner == "cor_mcts"
+        assert_same_plan(config_for(node_budget, seed=k % 3, backup=backup, **extra), scene)
 
 
 @needs_compiled

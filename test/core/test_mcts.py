@@ -16,6 +16,7 @@ from cormcts_ros.planner.mcts import (
     backpropagate,
     backpropagate_horizon_return,
     backpropagate_max_return,
+    backpropagate_mixed_return,
     discounted_weight,
     draw_maneuver,
     select_child,
@@ -109,6 +110,31 @@ def test_max_return_backup_keeps_the_best_child():
     backpropagate_max_return(bad, 0.9, horizon_depth=2)
     assert a.visits == 2
     assert a.mean == pytest.approx((0.8 + 0.9 * 0.9) / discounted_weight(2, 0.9))
+
+
+def _two_children_tree():
+    root = node()
+    a = node(root, value=0.8)
+    return root, a, node(a, value=0.9), node(a, value=0.1)
+
+
+@pytest.mark.parametrize("max_weight", [0.0, 0.3, 1.0])
+def test_mixed_return_backup_blends_the_mean_and_the_best_path(max_weight: float) -> None:
+    """w = 0 is the horizon-return mean, w = 1 the max-return best path, in between the blend."""
+    trees = {}
+    for name, backup in (("mean", backpropagate_horizon_return), ("best", backpropagate_max_return),
+                         ("mixed", None)):
+        root, a, good, bad = _two_children_tree()
+        for leaf in (good, bad):
+            if backup is None:
+                backpropagate_mixed_return(leaf, 0.9, 2, max_weight)
+            else:
+                backup(leaf, 0.9, horizon_depth=2)
+        trees[name] = a
+    mean, best, mixed = trees["mean"].mean, trees["best"].mean, trees["mixed"].mean
+    assert best > mean
+    assert mixed == pytest.approx((1 - max_weight) * mean + max_weight * best)
+    assert trees["mixed"].visits == 2
 
 
 def test_discounted_weight():

@@ -74,3 +74,14 @@ def test_cli_supervisor_flag_records_the_rules(tmp_path: Path) -> None:
     assert {p["rule"] for p in trace["plans"]} - {"planner"}  # per-cycle rules are in the trajectory dump
     text = (out / "results.md").read_text()
     assert "--supervisor" in text and "Decision stability" in text
+
+
+def test_results_name_the_planner_config_they_ran_with(tmp_path: Path) -> None:
+    config = tmp_path / "core.yaml"
+    config.write_text("search: {node_budget: 60}\n")
+    out = tmp_path / "out"
+    assert main(["--scenarios", "exit", "--planners", "cor_mcts", "--nominal", "--jobs", "1", "--out", str(out),
+                 "--planner-config", str(config), "--no-plots", "--no-progress"]) == 0
+    assert f"--planner-config {config}" in (out / "results.md").read_text()
+    rows = json.loads((out / "results.json").read_text())
+    assert rows[0]["plans"] > 0

@@ -1,8 +1,9 @@
 """The paper's qualitative result, closed loop on the nominal scenarios (Fig. 5c/d).
 
 COR-MCTS is checked with the core settings of both shipped node profiles (paper: 50
-nodes; vehicle: 3000 nodes, max-return backup). Scenario 1 (lane_end): the paper's fixed-horizon COR-MP overtakes and gets stuck in the
-ending left lane; COR-MCTS keeps its lane and drives on. Scenario 2 (exit): COR-MP
+nodes; vehicle: 3000 nodes, mixed-return backup). Scenario 1 (lane_end): the paper's
+fixed-horizon COR-MP overtakes and gets stuck in the ending left lane; COR-MCTS keeps its
+lane and drives on. Scenario 2 (exit): COR-MP
 overtakes and misses the exit; COR-MCTS keeps its lane and takes the exit. Open road:
 COR-MCTS overtakes the slow lead and is about as fast as the rule-based driver.
 

@@ -35,9 +35,11 @@ def test_a_node_parameter_file_gives_the_core_settings_the_node_runs(name: str) 
     assert config.search.node_budget == values["core.search.node_budget"]
 
 
-def test_the_vehicle_profile_is_the_deep_max_return_search() -> None:
+def test_the_vehicle_profile_is_the_deep_mixed_return_search() -> None:
     config = planner_config_from_args(parse("--planner-config", str(ROOT / "config" / "planner_vehicle.yaml")))
-    assert (config.search.node_budget, config.search.backup, config.search.time_budget_s) == (3000, "max_return", 0.05)
+    search = config.search
+    assert (search.node_budget, search.backup, search.mixed_max_weight, search.time_budget_s) == \
+        (3000, "mixed_return", 0.5, 0.05)
 
 
 def test_flags_override_the_file(tmp_path: Path) -> None:
