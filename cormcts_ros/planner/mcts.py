@@ -183,6 +183,18 @@ def discounted_weight(steps: int, discount: float) -> float:
     return (1.0 - discount ** steps) / (1.0 - discount)
 
 
+def leaf_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool) -> float:
+    """The raw return of the path ending at ``leaf``: its value, held to ``horizon_depth``
+    unless the step failed or the leaf is a dead end."""
+    tail_value = 0.0 if (leaf.outcome.failure or dead_end) else leaf.value
+    return leaf.value + discount * tail_value * discounted_weight(horizon_depth - leaf.depth, discount)
+
+
+def refresh_best_return(node: TreeNode, discount: float) -> None:
+    """R*(n) = v_n + gamma max over the children of R*(child) (``node`` has children)."""
+    node.best_return = node.value + discount * max(c.best_return for c in node.children)
+
+
 def backpropagate_horizon_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False) -> None:
     """Alternative backup: U(n) <- U(n) + normalised discounted return of the path below n.
 
@@ -192,8 +204,7 @@ def backpropagate_horizon_return(leaf: TreeNode, discount: float, horizon_depth:
     stays in [0, 1]. Every path is thus valued over the same horizon, which removes the
     paper backup's preference for shallow subtrees. m(n) <- m(n) + 1 as in the paper.
     """
-    tail_value = 0.0 if (leaf.outcome.failure or dead_end) else leaf.value
-    raw = leaf.value + discount * tail_value * discounted_weight(horizon_depth - leaf.depth, discount)
+    raw = leaf_return(leaf, discount, horizon_depth, dead_end)
     node: TreeNode | None = leaf
     while node is not None:
         if node.parent is not None:
@@ -214,15 +225,14 @@ def backpropagate_max_return(leaf: TreeNode, discount: float, horizon_depth: int
     kept: m(n) <- m(n) + 1 and U(n) = m(n) Q*(n), so U/m is Q* and argmax U prefers
     well-visited, high-value children.
     """
-    tail_value = 0.0 if (leaf.outcome.failure or dead_end) else leaf.value
     if dead_end or not leaf.children:
-        leaf.best_return = leaf.value + discount * tail_value * discounted_weight(horizon_depth - leaf.depth, discount)
+        leaf.best_return = leaf_return(leaf, discount, horizon_depth, dead_end)
     node: TreeNode | None = leaf
     while node is not None:
         node.visits += 1
         if node.parent is not None:
             if node is not leaf and node.children:
-                node.best_return = node.value + discount * max(c.best_return for c in node.children)
+                refresh_best_return(node, discount)
             node.accumulated = node.visits * node.best_return / discounted_weight(
                 horizon_depth - node.depth + 1, discount)
         node = node.parent
@@ -237,8 +247,7 @@ def backpropagate_mixed_return(leaf: TreeNode, discount: float, horizon_depth: i
     keeps continuations that were tried and found bad from dragging a good state down.
     ``max_weight`` = w in [0, 1]: 0 is horizon_return, 1 is max_return.
     """
-    tail_value = 0.0 if (leaf.outcome.failure or dead_end) else leaf.value
-    raw = leaf.value + discount * tail_value * discounted_weight(horizon_depth - leaf.depth, discount)
+    raw = leaf_return(leaf, discount, horizon_depth, dead_end)
     if dead_end or not leaf.children:
         leaf.best_return = raw
     node: TreeNode | None = leaf
@@ -249,7 +258,7 @@ def backpropagate_mixed_return(leaf: TreeNode, discount: float, horizon_depth: i
             weight = discounted_weight(horizon_depth - node.depth + 1, discount)
             node.return_sum += raw / weight
             if node is not leaf and node.children:
-                node.best_return = node.value + discount * max(c.best_return for c in node.children)
+                refresh_best_return(node, discount)
             node.accumulated = ((1.0 - max_weight) * node.return_sum
                                 + max_weight * node.visits * node.best_return / weight)
             if parent.parent is not None:
