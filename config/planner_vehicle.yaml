@@ -2,7 +2,8 @@
 # COR-MCTS planning at 10 Hz with a 50 ms deadline, so decisions follow the traffic closely,
 # and a deeper search than the paper's: 3000 nodes (the paper: 50) with the mixed-return
 # backup (a node's value is half the mean of the paths tried below it, half its best
-# path's; docs/planner.md). With the compiled search a 3000-node plan takes about 5 ms,
+# path's; docs/planner.md), and vehicles already moving into the ego's lane are predicted
+# in it. With the compiled search a 3000-node plan takes about 5 ms,
 # well inside the deadline (README, benchmark); in the closed-loop sweeps it fails far
 # less often than the 50-node search (README, "Evaluation results"). Stale inputs are
 # detected sooner.
@@ -81,6 +82,10 @@
     core.search.backup: "mixed_return"
     # [-] w of the mixed-return backup
     core.search.mixed_max_weight: 0.5
+    # [m] a vehicle next to the ego's lane this far off its lane centre toward it is
+    # predicted in the ego's lane too: a cut-in under way (docs/planner.md, "Prediction";
+    # the paper profile: 0, off)
+    core.prediction.cut_in_offset_m: 0.5
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)

@@ -101,6 +101,9 @@ class PredictionConfig:
     idm_comfort_decel_mps2: float = 2.0  # [m/s^2] IDM b
     idm_delta: float = 4.0  # [-] IDM acceleration exponent
     idm_desired_speed_factor: float = 1.0  # [-] desired speed = factor x current speed
+    # A cut-in under way (prediction.with_cut_in_copies); 0 = off, the paper's reading:
+    # agents keep their lateral position.
+    cut_in_offset_m: float = 0.0  # [m] an agent next to the ego's lane this far off its centre toward it is predicted in it too
 
     def __post_init__(self) -> None:
         _require(self.model in PREDICTION_MODELS, "prediction.model",
@@ -111,6 +114,7 @@ class PredictionConfig:
                      "idm_comfort_decel_mps2", "idm_delta", "idm_desired_speed_factor"):
             _positive(getattr(self, name), f"prediction.{name}")
         _non_negative(self.idm_min_gap_m, "prediction.idm_min_gap_m")
+        _non_negative(self.cut_in_offset_m, "prediction.cut_in_offset_m")
 
 
 @dataclass(frozen=True)

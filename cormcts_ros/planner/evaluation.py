@@ -19,7 +19,7 @@ from . import kernels
 from .config import PlannerConfig
 from .maneuvers import (ALL_MANEUVERS, Maneuver, bounded_motion, bounded_position_m, lateral_peak_mps2,
                         lateral_profile)
-from .prediction import AgentForecast, select_agents
+from .prediction import AgentForecast, select_agents, with_cut_in_copies
 from .safety_gate import SafetyGateConfig, check_lane_change
 from .profit import (
     ResourceLevels,
@@ -123,6 +123,8 @@ class EgoMotion(NamedTuple):
 
 
 _NOT_FROM_STANDSTILL = frozenset({Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP})
+_CONTINUATIONS = (Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED,  # ways to go on with a
+                  Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP)  # lane change in progress, least braking first
 _KERNEL_OUTCOMES = {kernels.STEP_RUNNING: Outcome.RUNNING, kernels.STEP_MISSION_DONE: Outcome.MISSION_DONE,
                     kernels.STEP_OFF_ROAD: Outcome.OFF_ROAD, kernels.STEP_MISSION_FAILED: Outcome.MISSION_FAILED}
 
@@ -159,7 +161,9 @@ class StepEvaluator:
         self.config = config
         m = config.maneuver
         self.dt_s = m.sample_dt_s
-        self.agents = select_agents(scene.agents, scene.ego, config.prediction)
+        self.agents = with_cut_in_copies(
+            select_agents(scene.agents, scene.ego, config.prediction), self.road,
+            reference_lane(self.road, scene.ego.d_m, scene.ego.heading_rad), config.prediction.cut_in_offset_m)
         self.forecast = AgentForecast(self.agents, self.road, config.prediction, self.dt_s, scene.ego,
                                       config.vehicle.length_m)
         ego_len, ego_w = config.vehicle.length_m, config.vehicle.width_m
@@ -177,6 +181,7 @@ class StepEvaluator:
         self._enter_index, self._leave_index = self._lane_change_indices()
         self.abort_maneuver = self._abort_maneuver()
         self._abort_allowed: bool | None = None  # decided on first use
+        self._braking_allowed: bool | None = None  # decided on first use
         self._init_fused_step()
 
     def _init_fused_step(self) -> None:
@@ -247,15 +252,29 @@ class StepEvaluator:
         planning cycle to the next and every flip aborted a lane change just begun.
         """
         if self._abort_allowed is None:
-            level = self.config.rules.abort_below_safety_level
-            self._abort_allowed = True
-            for maneuver in (Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED,
-                             Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP):
-                result = self.step(state, maneuver, samples)
-                if not result.outcome.failure and result.levels.safety >= level:
-                    self._abort_allowed = False
-                    break
+            self._abort_allowed = not any(self._continues_safely(state, maneuver, samples)
+                                          for maneuver in _CONTINUATIONS)
         return self._abort_allowed
+
+    def braking_allowed_mid_change(self, state: EgoNodeState, samples: int) -> bool:
+        """Whether the ego may brake below ``min_lane_change_speed_mps`` in a lane change in progress.
+
+        A car moves sideways only while it moves forward (SUMO couples lateral to
+        longitudinal speed, as physics does), so braking to a standstill half-way between
+        two lanes leaves it straddling both, whatever the planner's 3 s lateral profile
+        says. Braking there is for when it is needed: when neither accelerating nor
+        keeping the speed continues the change safely (``abort_below_safety_level``).
+        """
+        if self._braking_allowed is None:
+            self._braking_allowed = not any(
+                self._continues_safely(state, maneuver, samples)
+                for maneuver in _CONTINUATIONS[:2])
+        return self._braking_allowed
+
+    def _continues_safely(self, state: EgoNodeState, maneuver: Maneuver, samples: int) -> bool:
+        """Whether ``maneuver`` from ``state`` neither fails nor drops below ``abort_below_safety_level``."""
+        result = self.step(state, maneuver, samples)
+        return not result.outcome.failure and result.levels.safety >= self.config.rules.abort_below_safety_level
 
     def root_state(self) -> EgoNodeState:
         ego = self.scene.ego
@@ -683,6 +702,9 @@ class StepEvaluator:
         for maneuver, command in self._lane_commands(lane):
             if standing and maneuver in _NOT_FROM_STANDSTILL:
                 continue
+            if (state.sample == 0 and maneuver in _NOT_FROM_STANDSTILL and self.abort_maneuver is not None
+                    and v0 < min_change_speed_mps and not self.braking_allowed_mid_change(state, samples)):
+                continue  # no standstill between two lanes unless continuing without braking is unsafe
             bound = command.bound_mps
             if maneuver is Maneuver.KEEP_LANE_ACCELERATE and v0 >= bound - 1e-3:
                 continue

@@ -53,6 +53,36 @@ def select_agents(agents: AgentArrays, ego: EgoState, config: PredictionConfig) 
                        np.clip(selected.length_m, 0.5, 30.0), np.clip(selected.width_m, 0.3, 5.0))
 
 
+def with_cut_in_copies(agents: AgentArrays, road: Road, ego_lane: int, offset_m: float) -> AgentArrays:
+    """``agents`` plus a copy, in the ego's lane, of each agent cutting into it.
+
+    An agent counts as cutting in when it is in a lane next to ``ego_lane`` and at least
+    ``offset_m`` off that lane's centre toward the ego's lane (where the ego's lane
+    exists). The forecast keeps every agent's lateral position, so without the copy a
+    vehicle half-way into the ego's lane stays out of the ego's corridor for the whole
+    prediction and the ego drives on at speed until it is fully in (SUMO 3->2 lane drop,
+    seed 16: a vehicle pulled out of a standing queue 35 m ahead of the ego at 11 m/s).
+    The copy has the agent's id, s, speed and size, on the ego lane's centre; the original
+    stays where it is, since which way the move ends is not known. ``offset_m`` <= 0: off.
+    """
+    if offset_m <= 0.0 or len(agents) == 0 or not 0 <= ego_lane < road.lane_count:
+        return agents
+    lanes = road.lane_index_array(agents.d_m)
+    centres = road.lane_centers_d_m()
+    toward_ego_m = (agents.d_m - centres[lanes]) * np.sign(centres[ego_lane] - centres[lanes])
+    ego_lane_there = np.array([road.lane_exists(ego_lane, float(s)) for s in agents.s_m], dtype=bool)
+    cutting_in = (np.abs(lanes - ego_lane) == 1) & (toward_ego_m >= offset_m) & ego_lane_there
+    if not cutting_in.any():
+        return agents
+    index = np.flatnonzero(cutting_in)
+    copies = agents.take(index)
+    return AgentArrays(np.concatenate([agents.ids, copies.ids]), np.concatenate([agents.s_m, copies.s_m]),
+                       np.concatenate([agents.d_m, np.full(index.size, centres[ego_lane])]),
+                       np.concatenate([agents.speed_mps, copies.speed_mps]),
+                       np.concatenate([agents.length_m, copies.length_m]),
+                       np.concatenate([agents.width_m, copies.width_m]))
+
+
 class AgentForecast:
     """Predicted agent states on the global sample grid, extended on demand.
 

@@ -2,10 +2,16 @@
 
 Control modes while a policy drives the ego (documented in docs/sumo.md):
 
-- Lane changes: ``setLaneChangeMode(ego, 512)``. Bits 0-7 are zero, so SUMO makes no
+- Lane changes: ``setLaneChangeMode(ego, 256)``. Bits 0-7 are zero, so SUMO makes no
   lane change of its own (no strategic, cooperative, speed-gain or keep-right change);
-  bits 8-9 = 2: a TraCI request (``changeLane``) is carried out only when it respects the
-  speed and brake gaps of the other vehicles. A request is held for one decision period
+  bits 8-9 = 1: a TraCI request (``changeLane``) is refused only when it would collide at
+  once. Whether a gap is safe is the planner's judgement, as braking is (speed mode
+  below): with mode 512 SUMO's own secure-gap rule vetoed the planner's merges, so the
+  planner's lane-change safety was never tested and, in a dense queue at a lane drop,
+  merges the planner judged acceptable were refused until the ego stood still (SUMO
+  lane_end, vehicle profile: 95.0 % with 512, docs/sumo.md). SUMO's followers still
+  react to a cut-in with their own model; if one cannot, the collision is counted
+  against the ego. A request is held for one decision period
   and renewed while the planner keeps asking, so it lapses by itself when the planner
   changes its mind. SUMO runs lane changes continuously (``--lanechange.duration``, the
   core's 3 s); a started change is completed, new lane-change requests are ignored until
@@ -34,7 +40,7 @@ from ..planner.maneuvers import Maneuver
 from ..planner.road import Road
 from ..planner.scene import EgoState
 
-LANE_CHANGE_MODE_PLANNER = 512  # no own lane changes; TraCI requests only when safe for others
+LANE_CHANGE_MODE_PLANNER = 256  # no own lane changes; TraCI requests unless they collide at once
 SPEED_MODE_PLANNER = 6  # max accel + max decel respected; no safe speed: safety is the planner's
 SPEED_MODE_SUMO = 31  # SUMO default: all speed checks
 LANE_CHANGE_MODE_SUMO = 1621  # SUMO default: strategic, cooperative, speed gain, keep right

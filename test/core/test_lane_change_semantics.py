@@ -85,6 +85,47 @@ def test_a_change_in_progress_is_never_aborted_at_abort_level_zero_while_a_way_o
     assert Maneuver.CHANGE_LANE_RIGHT not in free.feasible_maneuvers(free.root_state(), SAMPLES)
 
 
+def slow_mid_change_scene(speed_mps: float, agents=()) -> Scene:
+    """The ego a third of the way from lane 0 into lane 1, moving left at ``speed_mps``."""
+    ego = EgoState(0.0, LANE_WIDTH_M / 3.0, speed_mps, heading_rad=MOVING_LEFT_RAD)
+    return Scene.build(ego, list(agents), two_lane_road(), None)
+
+
+BRAKING = {Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP}
+
+
+def test_a_change_in_progress_is_not_braked_to_a_standstill_between_the_lanes():
+    """Slower than min_lane_change_speed_mps half-way into lane 1 with lane 1 free: braking
+    would leave the ego standing across both lanes (a car moves sideways only while it
+    moves), so only accelerating and keeping the speed are offered; faster than that,
+    braking is offered as before."""
+    config = PlannerConfig()
+    slow = 0.5 * config.rules.min_lane_change_speed_mps
+    ev = StepEvaluator(slow_mid_change_scene(slow), config)
+    feasible = set(ev.feasible_maneuvers(ev.root_state(), SAMPLES))
+    assert not feasible & BRAKING
+    assert {Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED} <= feasible
+    assert make_planner("cor_mcts", config).plan(slow_mid_change_scene(slow)).maneuver not in BRAKING
+    fast = StepEvaluator(slow_mid_change_scene(2.0 * config.rules.min_lane_change_speed_mps), config)
+    assert BRAKING <= set(fast.feasible_maneuvers(fast.root_state(), SAMPLES))
+
+
+def test_braking_between_the_lanes_stays_possible_when_going_on_is_unsafe():
+    """A standing vehicle 8 m ahead in lane 1: neither accelerating nor keeping the speed
+    continues safely, so braking is offered (and the abort too)."""
+    config = PlannerConfig()
+    blocker = Agent(7, 8.0, LANE_WIDTH_M, 0.0)
+    ev = StepEvaluator(slow_mid_change_scene(0.5 * config.rules.min_lane_change_speed_mps, [blocker]), config)
+    assert BRAKING <= set(ev.feasible_maneuvers(ev.root_state(), SAMPLES))
+
+
+def test_braking_below_the_lane_change_speed_is_unrestricted_without_a_change_in_progress():
+    config = PlannerConfig()
+    ego = EgoState(0.0, 0.0, 0.5 * config.rules.min_lane_change_speed_mps)
+    ev = StepEvaluator(Scene.build(ego, [], two_lane_road(), None), config)
+    assert BRAKING <= set(ev.feasible_maneuvers(ev.root_state(), SAMPLES))
+
+
 def merge_scene(leader_speed_mps: float | None) -> Scene:
     """The ego at 8 m/s in lane 1; lane 0 has a vehicle 20 m ahead (or nothing)."""
     agents = [] if leader_speed_mps is None else [Agent(3, 20.0, 0.0, leader_speed_mps)]

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from cormcts_ros.planner import AgentArrays, EgoState, PredictionConfig
-from cormcts_ros.planner.prediction import AgentForecast, select_agents
+from cormcts_ros.planner import Agent, AgentArrays, EgoState, PlannerConfig, PredictionConfig, Scene, make_planner
+from cormcts_ros.planner.config import config_from_dict
+from cormcts_ros.planner.prediction import AgentForecast, select_agents, with_cut_in_copies
 from helpers import two_lane_road
 
 
@@ -71,3 +72,43 @@ def test_select_agents_is_linear_time_and_bounded():
     chosen = select_agents(agents, ego, PredictionConfig(max_agents=32))
     assert len(chosen) == 32
     assert np.abs(chosen.s_m).max() <= np.sort(np.abs(agents.s_m[(agents.s_m <= 250) & (agents.s_m >= -100)]))[31]
+
+
+def test_cut_in_copies_put_a_vehicle_moving_into_the_ego_lane_into_it():
+    """Lane 1 agents: one 0.6 m off centre toward lane 0 (cutting in), one 0.6 m off
+    centre away from it, one centred; a lane 0 agent off centre. Only the first is copied
+    into lane 0 (the ego's), with its id, s and speed; the originals stay."""
+    road = two_lane_road()
+    agents = AgentArrays(np.array([1, 2, 3, 4]), np.array([30.0, 40.0, 50.0, 60.0]),
+                         np.array([3.5 - 0.6, 3.5 + 0.6, 3.5, 0.6]), np.array([1.0, 2.0, 3.0, 4.0]),
+                         np.full(4, 4.5), np.full(4, 1.8))
+    out = with_cut_in_copies(agents, road, ego_lane=0, offset_m=0.5)
+    assert len(out) == 5
+    assert (out.ids[:4] == agents.ids).all() and (out.d_m[:4] == agents.d_m).all()
+    assert out.ids[4] == 1 and out.s_m[4] == 30.0 and out.speed_mps[4] == 1.0 and out.d_m[4] == 0.0
+    assert with_cut_in_copies(agents, road, ego_lane=0, offset_m=0.0) is agents  # off
+    assert len(with_cut_in_copies(agents, road, ego_lane=0, offset_m=0.7)) == 4  # below the offset
+    # the ego in lane 1: the lane 0 agent 0.6 m toward lane 1 is the one cutting in
+    into_left = with_cut_in_copies(agents, road, ego_lane=1, offset_m=0.5)
+    assert len(into_left) == 5 and into_left.ids[4] == 4 and into_left.d_m[4] == 3.5
+
+
+def test_no_cut_in_copy_where_the_ego_lane_has_ended():
+    road = two_lane_road(left_end_m=45.0)
+    agents = AgentArrays(np.array([1, 2]), np.array([30.0, 60.0]), np.array([0.6, 0.6]), np.array([5.0, 5.0]),
+                         np.full(2, 4.5), np.full(2, 1.8))
+    out = with_cut_in_copies(agents, road, ego_lane=1, offset_m=0.5)
+    assert list(out.ids) == [1, 2, 1]  # the agent at s = 60 m is past the end of lane 1
+
+
+def test_planner_brakes_for_a_vehicle_cutting_in_ahead():
+    """The ego at 12 m/s in lane 0; a vehicle standing 30 m ahead half-way out of lane 1
+    toward lane 0 (d = 2.3 m, its body still outside the ego's corridor). Without the
+    cut-in copies the planner keeps its speed; with them it brakes."""
+    road = two_lane_road()
+    ego = EgoState(0.0, 0.0, 12.0)
+    scene = Scene.build(ego, [Agent(9, 30.0, 2.3, 0.0)], road, None)
+    braking = {"KEEP_LANE_DECELERATE", "STOP"}
+    aware_config = config_from_dict(PlannerConfig, {"prediction": {"cut_in_offset_m": 0.5}})
+    assert make_planner("cor_mcts", PlannerConfig()).plan(scene).maneuver.name not in braking
+    assert make_planner("cor_mcts", aware_config).plan(scene).maneuver.name in braking

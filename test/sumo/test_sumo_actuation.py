@@ -46,7 +46,9 @@ def test_engage_sets_the_documented_modes_and_not_31(actuator: ManeuverActuator)
     assert ("setLaneChangeMode", "ego", LANE_CHANGE_MODE_PLANNER) in calls
     assert ("setSpeedMode", "ego", SPEED_MODE_PLANNER) in calls
     assert SPEED_MODE_PLANNER & 1 == 0, "bit 0 (safe speed) would hide rear-end collisions"
-    assert SPEED_MODE_PLANNER != 31 and LANE_CHANGE_MODE_PLANNER == 512
+    assert SPEED_MODE_PLANNER != 31
+    assert LANE_CHANGE_MODE_PLANNER & 0xFF == 0, "bits 0-7: SUMO must make no lane change of its own"
+    assert (LANE_CHANGE_MODE_PLANNER >> 8) & 3 == 1, "bits 8-9 = 1: requests refused only on overlap"
 
 
 def test_release_hands_the_ego_back_to_sumo(actuator: ManeuverActuator) -> None:

@@ -96,7 +96,7 @@ def test_episodes_are_deterministic_with_background_traffic() -> None:
 
 
 def test_planner_lane_change_requests_wait_for_a_safe_gap() -> None:
-    """SUMO refuses a TraCI lane change into a vehicle alongside (lane-change mode 512)."""
+    """SUMO refuses a TraCI lane change into a vehicle alongside (lane-change mode 256)."""
     spec = episode_spec("open_road", SEED, nominal=True)
     policy = ScriptedPolicy("left", lambda scene: Maneuver.CHANGE_LANE_LEFT)
     with SumoEpisode(spec) as episode:
@@ -117,6 +117,32 @@ def test_planner_lane_change_requests_wait_for_a_safe_gap() -> None:
             episode.command(*policy.decide(episode.scene()))
             episode.step()
         assert episode.sim.vehicle.getLaneIndex(EGO_ID) == 1
+
+
+def test_lane_change_safety_is_judged_by_the_planner_not_by_sumo() -> None:
+    """A request into a free but short gap is carried out: SUMO's own gap rule does not veto it.
+
+    The follower in the target lane is 2 m behind the ego's rear at the ego's speed and
+    does not give way (its speed is held): SUMO's secure-gap check (lane-change mode 512)
+    refuses this change for as long as the request lasts, mode 256 only refuses an
+    overlap. Whether such a cut-in is safe is the planner's call; when it is not, the
+    collision shows in the outcome instead of being prevented.
+    """
+    spec = episode_spec("open_road", SEED, nominal=True)
+    policy = ScriptedPolicy("left", lambda scene: Maneuver.CHANGE_LANE_LEFT)
+    with SumoEpisode(spec) as episode:
+        vehicle = episode.sim.vehicle
+        ego_rear_m = vehicle.getLanePosition(EGO_ID) - vehicle.getLength(EGO_ID)
+        vehicle.add("follower", "mission", typeID="bg", depart="now", departLane="1",
+                    departPos=f"{ego_rear_m - 2.0:.2f}", departSpeed=f"{spec.ego_speed_mps:.2f}")
+        episode.step()
+        assert "follower" in vehicle.getIDList()
+        vehicle.setLaneChangeMode("follower", 0)
+        for _ in range(25):  # 2.5 s of the same request; the follower does not slow down for it
+            vehicle.setSpeed("follower", spec.ego_speed_mps)
+            episode.command(*policy.decide(episode.scene()))
+            episode.step()
+        assert vehicle.getLaneIndex(EGO_ID) == 1, "the planner's request must not wait for SUMO's secure gap"
 
 
 def test_unknown_policy_is_a_clear_error() -> None:
