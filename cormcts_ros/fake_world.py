@@ -3,9 +3,10 @@
 It runs a scenario instance (:mod:`cormcts_ros.scenario`) at a fixed step:
 
 - the ego executes the newest maneuver: keep-lane maneuvers set the longitudinal
-  acceleration (accelerate up to the lane's limit, decelerate / stop down to 0); a lane
-  change moves the ego to the neighbouring lane's centre along a cosine profile over
-  ``lane_change_duration_s`` and is always completed once started; a lane change into a
+  acceleration (accelerate up to the lane's limit, decelerate / stop down to 0), also
+  while a lane change runs; a lane change moves the ego to the neighbouring lane's centre
+  along a cosine profile over ``lane_change_duration_s`` (accelerating toward the
+  target lane's limit while it is the newest maneuver) and is always completed once started; a lane change into a
   lane that does not exist at the ego's station is refused (counted);
 - the other vehicles keep their lane and follow the vehicle (or ego) ahead with IDM
   toward their initial speed, or keep a constant speed; a vehicle that reaches the end of
@@ -187,8 +188,10 @@ class FakeWorld:
         self._step_lateral(dt)
 
     def _longitudinal(self, limit_mps: float) -> tuple[float, float]:
+        """(acceleration, speed bound) of the newest maneuver; a lane change keeps running
+        under keep-lane maneuvers, at the speed they ask for."""
         cfg = self.config
-        if self._lane_change is not None:
+        if self.maneuver.is_lane_change:
             return cfg.lane_change_accel_mps2, limit_mps
         return {
             Maneuver.KEEP_LANE_ACCELERATE: (cfg.accel_mps2, limit_mps),

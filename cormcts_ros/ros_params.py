@@ -60,7 +60,8 @@ GATE_MESSAGE_PREFIX = "safety_gate"  # the core's SafetyGateConfig names its err
 MAX_SUPERVISOR_VALUE = 1e6  # [-] upper end of the declared ranges of the supervisor's numbers
 SUPERVISOR_DESCRIPTIONS = {  # fields the core documents without an inline comment
     "gate.enabled": "Check lane changes against the RSS gaps to the target lane's leader and follower",
-    "commit_lane_changes": "Keep commanding a started lane change until the ego is in the target lane "
+    "commit_lane_changes": "Carry a started lane change on until the ego is in the target lane: keep-lane "
+                           "choices pass, the planner's opposite change becomes its best keep-lane maneuver "
                            "(or abort it back when the gate finds the gap unsafe)",
 }
 DEFAULT_TREE_MAX_DEPTH = 3  # [-] tree levels below the root in the optional debug tree dump

@@ -45,6 +45,7 @@ class Task:
     decision_period_s: float
     stuck_time_s: float
     planner_config: dict = field(default_factory=dict)  # PlannerConfig overrides (config_to_dict form)
+    supervisor: bool = False  # decisions go through the core's TacticalSupervisor
 
 
 def sumo_available() -> str:
@@ -62,6 +63,7 @@ def sumo_available() -> str:
 def run_task(task: Task):
     """Worker entry point: run one episode, turn an exception into an 'error' result."""
     from .sumo.harness import EpisodeResult, HarnessConfig, run_episode
+    from .sumo.policies import make_policy
     from .sumo.scenarios import episode_spec
 
     start = time.perf_counter()
@@ -69,7 +71,8 @@ def run_task(task: Task):
     config = HarnessConfig(decision_period_s=task.decision_period_s, stuck_time_s=task.stuck_time_s,
                            planner=config_from_dict(PlannerConfig, task.planner_config))
     try:
-        return run_episode(spec, task.planner, config)
+        policy = make_policy(task.planner, spec.seed, config.planner, supervised=task.supervisor)
+        return run_episode(spec, policy, config)
     except Exception as exc:  # noqa: BLE001 - reported as an 'error' row, never hidden
         return EpisodeResult(
             scenario=task.scenario, planner=task.planner, seed=task.seed, nominal=task.nominal, outcome="error",
@@ -105,6 +108,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--decision-period", type=float, default=0.5, help="[s] policy period (default: 0.5)")
     parser.add_argument("--stuck-time", type=float, default=10.0, help="[s] stuck window (default: 10)")
     add_planner_arguments(parser)
+    parser.add_argument("--supervisor", action="store_true",
+                        help="run our planners and idm_mobil through the core's TacticalSupervisor (as the node does)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if args.episodes < 1:
@@ -136,7 +141,7 @@ def make_tasks(args: argparse.Namespace, scenarios: list[str], planners: list[st
     episodes = 1 if args.nominal else args.episodes
     planner_config = config_to_dict(planner_config_from_args(args))
     return [Task(scenario, planner, args.seed + k, args.nominal, args.decision_period, args.stuck_time,
-                 planner_config)
+                 planner_config, args.supervisor)
             for k in range(episodes) for scenario in scenarios for planner in planners]
 
 

@@ -123,8 +123,8 @@ class EgoMotion(NamedTuple):
 
 
 _NOT_FROM_STANDSTILL = frozenset({Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP})
-_CONTINUATIONS = (Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED,  # ways to go on with a
-                  Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP)  # lane change in progress, least braking first
+_UNBRAKED_CONTINUATIONS = (Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED)
+_CONTINUATIONS = _UNBRAKED_CONTINUATIONS + (Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP)  # of a lane change in progress
 _KERNEL_OUTCOMES = {kernels.STEP_RUNNING: Outcome.RUNNING, kernels.STEP_MISSION_DONE: Outcome.MISSION_DONE,
                     kernels.STEP_OFF_ROAD: Outcome.OFF_ROAD, kernels.STEP_MISSION_FAILED: Outcome.MISSION_FAILED}
 
@@ -259,16 +259,15 @@ class StepEvaluator:
     def braking_allowed_mid_change(self, state: EgoNodeState, samples: int) -> bool:
         """Whether the ego may brake below ``min_lane_change_speed_mps`` in a lane change in progress.
 
-        A car moves sideways only while it moves forward (SUMO couples lateral to
-        longitudinal speed, as physics does), so braking to a standstill half-way between
-        two lanes leaves it straddling both, whatever the planner's 3 s lateral profile
-        says. Braking there is for when it is needed: when neither accelerating nor
-        keeping the speed continues the change safely (``abort_below_safety_level``).
+        The planner's 3 s lateral profile does not depend on speed, but a car that stands
+        half-way does not finish its lane change: in SUMO the ego then stood across both
+        lanes until the stuck test fired (lane_end, 3 of 200 episodes). Braking there is
+        for when it is needed: when neither accelerating nor keeping the speed continues
+        the change safely (``abort_below_safety_level``).
         """
         if self._braking_allowed is None:
             self._braking_allowed = not any(
-                self._continues_safely(state, maneuver, samples)
-                for maneuver in _CONTINUATIONS[:2])
+                self._continues_safely(state, maneuver, samples) for maneuver in _UNBRAKED_CONTINUATIONS)
         return self._braking_allowed
 
     def _continues_safely(self, state: EgoNodeState, maneuver: Maneuver, samples: int) -> bool:

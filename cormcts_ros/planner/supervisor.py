@@ -3,10 +3,15 @@
 Every planning cycle, :class:`TacticalSupervisor` takes the planner's decision and
 applies, in order:
 
-1. **Lane-change commitment** — once a lane change has started it is commanded until the
-   ego is inside the target lane; it is *aborted* (the opposite lane change is commanded,
-   back to the origin lane) when the safety gate finds the target gap unsafe before the
-   ego's centre has crossed the lane boundary.
+1. **Lane-change commitment** — once a lane change has started it is carried on until the
+   ego is inside the target lane: the planner's keep-lane choices pass (every executor
+   continues a started change under them, at the speed they ask for), and a planner's
+   opposite lane change becomes its best keep-lane maneuver; the change is *aborted* (the
+   opposite lane change is commanded, back to the origin lane) when the safety gate finds
+   the target gap unsafe before the ego's centre has crossed the lane boundary.
+   (Commanding the lane change itself every cycle, as this rule first did, overrode the
+   planner's braking with the lane change's acceleration: in SUMO, vehicle profile, 4-15
+   rear-end collisions per 200 episodes and scenario; docs/sumo.md.)
 2. **Safety gate** — a new lane change must pass the RSS check
    (:mod:`safety_gate`); otherwise the best safe maneuver replaces it.
 3. **Hold time** — no new lane change within ``lane_change_hold_s`` after one ended.
@@ -190,8 +195,13 @@ class TacticalSupervisor:
                 else Maneuver.CHANGE_LANE_RIGHT
             return SupervisedDecision(back, decision, "abort", f"{change.maneuver.name} aborted ({gate.reason})",
                                       gate, lane_change_active=True, stuck=stuck)
-        return SupervisedDecision(change.maneuver, decision, "commit",
-                                  f"{change.maneuver.name} in progress", gate, lane_change_active=True, stuck=stuck)
+        wanted = decision.maneuver
+        if wanted is change.maneuver or not wanted.is_lane_change:
+            maneuver = wanted  # continues the change, at the speed the planner asks for
+        else:
+            maneuver = self._best(decision, lambda m: not m.is_lane_change)
+        return SupervisedDecision(maneuver, decision, "commit", f"{change.maneuver.name} in progress", gate,
+                                  lane_change_active=True, stuck=stuck)
 
     def _hysteresis(self, decision: Decision) -> Maneuver | None:
         last = self._last

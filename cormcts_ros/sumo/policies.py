@@ -28,6 +28,7 @@ import numpy as np
 
 from ..planner import PLANNER_NAMES, Maneuver, PlannerConfig, Scene, make_planner
 from ..planner.config import ConfigError
+from ..planner.supervisor import SupervisorConfig, TacticalSupervisor
 
 SUMO_DRIVER = "sumo_driver"
 IDM_MOBIL = "idm_mobil"
@@ -54,15 +55,24 @@ class Policy(Protocol):
 
 @dataclass
 class PlannerPolicy:
-    """One of our planners behind the Policy interface."""
+    """One of our planners behind the Policy interface, optionally through the supervisor.
+
+    With ``supervisor`` every decision goes through the core's :class:`TacticalSupervisor`
+    (lane-change commitment / abort, RSS gate, hold time, hysteresis, stuck recovery), as
+    the planner node runs it by default; the planning time reported is the planner's.
+    """
 
     name: str
     planner: object
     drives_ego: bool = True
+    supervisor: TacticalSupervisor | None = None
 
     def decide(self, scene: Scene, now_s: float | None = None) -> tuple[Maneuver, float]:
         decision = self.planner.plan(scene, now_s=now_s)  # type: ignore[attr-defined]
-        return decision.maneuver, float(decision.elapsed_s)
+        maneuver = decision.maneuver
+        if self.supervisor is not None:
+            maneuver = self.supervisor.step(scene, decision, 0.0 if now_s is None else now_s).maneuver
+        return maneuver, float(decision.elapsed_s)
 
 
 @dataclass
@@ -156,14 +166,19 @@ def _make_idm_mobil() -> object:
     return module.IdmMobilPlanner()
 
 
-def make_policy(name: str, seed: int = 0, config: PlannerConfig | None = None) -> Policy:
-    """The policy called ``name``; planners get ``search.seed = seed``."""
+def make_policy(name: str, seed: int = 0, config: PlannerConfig | None = None, supervised: bool = False) -> Policy:
+    """The policy called ``name``; planners get ``search.seed = seed``.
+
+    ``supervised``: our planners and idm_mobil decide through a fresh
+    :class:`TacticalSupervisor` with its default rules (the other policies ignore it).
+    """
     config = config or PlannerConfig()
     config = dataclasses.replace(config, search=dataclasses.replace(config.search, seed=int(seed) % (2 ** 31)))
+    supervisor = TacticalSupervisor(SupervisorConfig(), config.vehicle.length_m) if supervised else None
     if name in PLANNER_NAMES:
-        return PlannerPolicy(name, make_planner(name, config))
+        return PlannerPolicy(name, make_planner(name, config), supervisor=supervisor)
     if name == IDM_MOBIL:
-        return PlannerPolicy(name, _make_idm_mobil())
+        return PlannerPolicy(name, _make_idm_mobil(), supervisor=supervisor)
     if name == SUMO_DRIVER:
         return SumoDriverPolicy()
     if name in SCRIPTED_RULES:

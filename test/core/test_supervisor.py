@@ -63,9 +63,13 @@ def test_lane_change_is_committed_then_held_back():
     means = {Maneuver.CHANGE_LANE_LEFT: 0.8}
     out = sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, means), 0.0)
     assert out.maneuver is Maneuver.CHANGE_LANE_LEFT and out.rule == "planner"
-    # mid-change the planner flips to keep lane: the change is committed
+    # mid-change the planner picks a keep-lane maneuver: it passes (it continues the change)
     out = sup.step(ego_scene(1.0), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 1.0)
-    assert out.maneuver is Maneuver.CHANGE_LANE_LEFT and out.rule == "commit" and out.lane_change_active
+    assert out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED and out.rule == "commit" and out.lane_change_active
+    # ... and its opposite change becomes its best keep-lane maneuver: no flip back
+    means = {Maneuver.CHANGE_LANE_RIGHT: 0.9, Maneuver.KEEP_LANE_DECELERATE: 0.7}
+    out = sup.step(ego_scene(1.2), fake_decision(Maneuver.CHANGE_LANE_RIGHT, means, set(ALL_MANEUVERS)), 1.2)
+    assert out.maneuver is Maneuver.KEEP_LANE_DECELERATE and out.rule == "commit" and out.lane_change_active
     # arrived in the left lane at t = 3 s: done; a new change at t = 4 s is held back
     sup.step(ego_scene(3.5), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 3.0)
     assert not sup.lane_change_active
@@ -87,6 +91,16 @@ def test_running_lane_change_is_aborted_when_the_gap_closes_before_the_boundary(
     assert out.maneuver is Maneuver.CHANGE_LANE_RIGHT  # keeps returning until back in its lane
     out = sup.step(ego_scene(0.05, [fast_follower]), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 1.5)
     assert not sup.lane_change_active
+
+
+def test_braking_during_a_committed_lane_change_is_passed_on():
+    """The planner brakes half-way through a change: the supervisor must not replace the
+    braking by the lane change (which executors run at the lane change's acceleration)."""
+    sup = TacticalSupervisor()
+    sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
+    for maneuver in (Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP):
+        out = sup.step(ego_scene(1.5), fake_decision(maneuver), 1.0)
+        assert out.maneuver is maneuver and out.lane_change_active
 
 
 def test_past_the_boundary_a_lane_change_is_completed_not_aborted():

@@ -11,6 +11,11 @@ require_sumo()
 pytestmark = pytest.mark.sumo
 
 from cormcts_ros import sumo_eval  # noqa: E402
+from cormcts_ros.planner import Agent, EgoState, Lane, Maneuver, Road, Scene  # noqa: E402
+from cormcts_ros.planner.decision import Decision, ManeuverValue  # noqa: E402
+from cormcts_ros.planner.maneuvers import ALL_MANEUVERS  # noqa: E402
+from cormcts_ros.planner.supervisor import TacticalSupervisor  # noqa: E402
+from cormcts_ros.sumo.policies import PlannerPolicy, make_policy  # noqa: E402
 
 ROW_KEYS = {"scenario", "planner", "nominal", "episodes", "success_rate", "collisions", "stuck", "missed",
             "teleports", "mean_speed_mps", "plan_time_median_ms"}
@@ -71,3 +76,32 @@ def test_planner_options_reach_every_episode(tmp_path) -> None:
 def test_invalid_planner_options_are_rejected(tmp_path, capsys) -> None:
     assert sumo_eval.main(["--planners", "cor_mcts", "--node-budget", "1", "--out", str(tmp_path), "--quiet"]) == 2
     assert "search.node_budget" in capsys.readouterr().err
+
+
+def test_supervisor_option_reaches_every_episode() -> None:
+    on = sumo_eval.make_tasks(sumo_eval.parse_args(["--episodes", "2", "--supervisor"]), ["exit"], ["cor_mcts"])
+    off = sumo_eval.make_tasks(sumo_eval.parse_args(["--episodes", "2"]), ["exit"], ["cor_mcts"])
+    assert [t.supervisor for t in on] == [True, True] and [t.supervisor for t in off] == [False, False]
+
+
+class AlwaysLeft:
+    """A planner that always asks for the left lane, whatever is there."""
+
+    def plan(self, scene, now_s=None):
+        values = tuple(ManeuverValue(m, True, 0.5, 0.9 if m is Maneuver.CHANGE_LANE_LEFT else 0.5, 4.5, 5)
+                       for m in ALL_MANEUVERS)
+        return Decision(Maneuver.CHANGE_LANE_LEFT, values, "always_left", 7, 1, 6, 0.001,
+                        (Maneuver.CHANGE_LANE_LEFT,), "node_budget", 5.0)
+
+
+def test_supervised_policy_refuses_a_lane_change_into_a_vehicle_alongside() -> None:
+    """A vehicle 6 m behind in the left lane, 4 m/s faster: the supervisor's RSS gate turns
+    the planner's CHANGE_LANE_LEFT into a keep-lane maneuver; without it the change is sent."""
+    road = Road((Lane(), Lane()))
+    scene = Scene.build(EgoState(0.0, 0.0, 8.0), [Agent(3, -6.0, road.lane_center_d_m(1), 12.0)], road)
+    plain = PlannerPolicy("always_left", AlwaysLeft())
+    supervised = PlannerPolicy("always_left", AlwaysLeft(), supervisor=TacticalSupervisor())
+    assert plain.decide(scene, 0.0)[0] is Maneuver.CHANGE_LANE_LEFT
+    assert supervised.decide(scene, 0.0)[0] is not Maneuver.CHANGE_LANE_LEFT
+    assert make_policy("cor_mcts", 1, supervised=True).supervisor is not None
+    assert make_policy("cor_mcts", 1).supervisor is None

@@ -95,7 +95,7 @@ def test_episodes_are_deterministic_with_background_traffic() -> None:
     assert dataclasses.replace(first, **strip) == dataclasses.replace(second, **strip)
 
 
-def test_planner_lane_change_requests_wait_for_a_safe_gap() -> None:
+def test_planner_lane_change_requests_wait_while_the_lane_is_taken() -> None:
     """SUMO refuses a TraCI lane change into a vehicle alongside (lane-change mode 256)."""
     spec = episode_spec("open_road", SEED, nominal=True)
     policy = ScriptedPolicy("left", lambda scene: Maneuver.CHANGE_LANE_LEFT)
