@@ -8,10 +8,11 @@ applies, in order:
    continues a started change under them, at the speed they ask for), and a planner's
    opposite lane change becomes its best keep-lane maneuver; the change is *aborted* (the
    opposite lane change is commanded, back to the origin lane) when the safety gate finds
-   the target gap unsafe before the ego's centre has crossed the lane boundary.
-   (Commanding the lane change itself every cycle, as this rule first did, overrode the
-   planner's braking with the lane change's acceleration: in SUMO, vehicle profile, 4-15
-   rear-end collisions per 200 episodes and scenario; docs/sumo.md.)
+   the target gap unsafe before the ego's centre has crossed the lane boundary. An
+   executor that cannot reverse a started change (SUMO) completes it anyway; the abort
+   then ends in the target lane instead of commanding a new change back (which, at the
+   lane change's acceleration, ran the ego into the slow vehicle it had pulled out from:
+   SUMO, vehicle profile, 4-15 collisions per 200 episodes and scenario).
 2. **Safety gate** — a new lane change must pass the RSS check
    (:mod:`safety_gate`); otherwise the best safe maneuver replaces it.
 3. **Hold time** — no new lane change within ``lane_change_hold_s`` after one ended.
@@ -124,8 +125,15 @@ class TacticalSupervisor:
         if change is None:
             return
         road, ego = scene.road, scene.ego
+
+        def centred(lane: int) -> bool:
+            return 0 <= lane < road.lane_count and abs(ego.d_m - road.lane_center_d_m(lane)) < LANE_CENTRE_TOLERANCE_M
+
         goal = change.origin_lane if change.aborted else change.target_lane
-        if 0 <= goal < road.lane_count and abs(ego.d_m - road.lane_center_d_m(goal)) < LANE_CENTRE_TOLERANCE_M:
+        # An aborted change that arrives in the target lane was completed by an executor that
+        # cannot reverse a started change (SUMO): it is over; returning now would be a new
+        # lane change, into whatever made the abort necessary.
+        if centred(goal) or (change.aborted and centred(change.target_lane)):
             self._lane_change = None
             self._hold_until_s = now_s + self.config.lane_change_hold_s
 

@@ -103,6 +103,19 @@ def test_braking_during_a_committed_lane_change_is_passed_on():
         assert out.maneuver is maneuver and out.lane_change_active
 
 
+def test_an_abort_the_executor_did_not_carry_out_ends_in_the_target_lane():
+    """Aborted, but the ego arrives in the target lane (an executor that completes every
+    started change): the change is over and no new change back is commanded (hold)."""
+    sup = TacticalSupervisor()
+    left = two_lane_road().lane_center_d_m(1)
+    sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
+    fast_follower = Agent(9, -8.0, left, 16.0)
+    out = sup.step(ego_scene(0.5, [fast_follower]), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.5)
+    assert out.rule == "abort"
+    out = sup.step(ego_scene(left), fake_decision(Maneuver.STOP, feasible=set(ALL_MANEUVERS)), 3.0)
+    assert not sup.lane_change_active and out.maneuver is Maneuver.STOP
+
+
 def test_past_the_boundary_a_lane_change_is_completed_not_aborted():
     sup = TacticalSupervisor()
     sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
