@@ -45,6 +45,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--backup", default="mixed_return",
                         help="search backup (default mixed_return, the vehicle profile's; the paper profile's: "
                              "horizon_return)")
+    parser.add_argument("--cut-in-offset-m", type=float, default=0.5,
+                        help="core.prediction.cut_in_offset_m (default 0.5, the vehicle profile's; the paper's: 0)")
     parser.add_argument("--planner", default="cor_mcts", help="planner name (default cor_mcts)")
     parser.add_argument("--objects", type=int, default=20, help="tracked objects (default 20)")
     parser.add_argument("--perception-hz", type=float, default=20.0, help="perception rate (default 20)")
@@ -108,6 +110,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     planner_args = ["--ros-args", "-p", "scenario:=open_road", "-p", f"planning_rate_hz:={args.rate_hz}",
                     "-p", f"core.search.time_budget_s:={args.budget_s}", "-p", f"core.search.node_budget:={args.nodes}",
                     "-p", f"core.search.backup:={args.backup}",
+                    "-p", f"core.prediction.cut_in_offset_m:={args.cut_in_offset_m}",
                     "-p", f"planner_name:={args.planner}", "-p", "log_decisions:=false"]
     import subprocess
 
@@ -153,7 +156,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         ros_env.release_domain_id(domain_id)
     summary = summarize(samples, 1.0 / args.rate_hz)
     summary.update({"planner": args.planner, "rate_hz": args.rate_hz, "budget_s": args.budget_s,
-                    "node_budget": args.nodes, "backup": args.backup, "objects": args.objects,
+                    "node_budget": args.nodes, "backup": args.backup, "cut_in_offset_m": args.cut_in_offset_m,
+                    "objects": args.objects,
                     "perception_hz": args.perception_hz,
                     "logs": str(logs), "complete": len(samples) >= args.cycles})
     return summary
@@ -161,7 +165,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
 def _table(s: dict[str, Any]) -> str:
     rows = [
-        ("setup", f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}), {s['rate_hz']:g} Hz, "
+        ("setup", f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}, cut-in offset "
+                  f"{s['cut_in_offset_m']:g} m), {s['rate_hz']:g} Hz, "
                   f"{1000 * s['budget_s']:g} ms "
                   f"budget; {s['objects']} objects at {s['perception_hz']:g} Hz (min seen {s['objects_min']})"),
         ("cycles measured", f"{s['cycles']}" + ("" if s["complete"] else " (INCOMPLETE: see logs)")),
