@@ -5,9 +5,9 @@ It runs a scenario instance (:mod:`cormcts_ros.scenario`) at a fixed step:
 - the ego executes the newest maneuver: keep-lane maneuvers set the longitudinal
   acceleration (accelerate up to the lane's limit, decelerate / stop down to 0), also
   while a lane change runs; a lane change moves the ego to the neighbouring lane's centre
-  along a cosine profile over ``lane_change_duration_s`` (accelerating toward the
-  target lane's limit while it is the newest maneuver) and is always completed once started; a lane change into a
-  lane that does not exist at the ego's station is refused (counted);
+  along a cosine profile over ``lane_change_duration_s`` (accelerating toward the target
+  lane's limit while it is the newest maneuver) and is always completed once started; a
+  lane change into a lane that does not exist at the ego's station is refused (counted);
 - the other vehicles keep their lane and follow the vehicle (or ego) ahead with IDM
   toward their initial speed, or keep a constant speed; a vehicle that reaches the end of
   its lane leaves the world;

@@ -31,6 +31,18 @@ def test_lane_change_takes_the_configured_duration_and_happens_once_per_command(
     assert world.lane_changes == 1 and world.ego_lane == 1
 
 
+def test_braking_during_a_lane_change_slows_the_ego_and_the_change_completes() -> None:
+    world = _world("open_road")
+    world.command(Maneuver.CHANGE_LANE_LEFT)
+    _run(world, 1.0)
+    v_mid = world.ego_speed_mps
+    world.command(Maneuver.KEEP_LANE_DECELERATE)  # the planner brakes half-way
+    _run(world, 1.0)
+    assert world.ego_speed_mps < v_mid - 1.0
+    _run(world, 1.5)
+    assert world.ego_lane == 1 and world.lane_changes == 1
+
+
 def test_lane_change_into_a_missing_lane_is_refused() -> None:
     world = _world("open_road")
     world.command(Maneuver.CHANGE_LANE_RIGHT)  # lane 0 is the rightmost
