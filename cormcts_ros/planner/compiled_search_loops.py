@@ -55,7 +55,7 @@ ACCELERATE, DECELERATE, STOP = (int(Maneuver.KEEP_LANE_ACCELERATE), int(Maneuver
                                 int(Maneuver.STOP))
 KEEP_LANE_MASK = sum(1 << int(m) for m in KEEP_LANE_MANEUVERS)  # favoured after a lane change
 STEP = kernels.STEP_KERNEL
-BACKUP_MAX_RETURN = BACKUP_CODES["max_return"]  # ip[P_BACKUP] of mcts.backpropagate_max_return
+BACKUP_MAX_RETURN = BACKUP_CODES["max_return"]  # ip[P_BACKUP] of mcts.backpropagate_max_return (mixed, w = 1)
 BACKUP_MIXED_RETURN = BACKUP_CODES["mixed_return"]  # ip[P_BACKUP] of mcts.backpropagate_mixed_return
 
 jit = numba.njit(cache=True, nogil=True)
@@ -430,10 +430,10 @@ def _close_upward(node_i, children, node):
 @jit
 def _backup(node_f, node_i, children, leaf, dead_end, weights, bounds, sp, ip):
     """The configured backup (``ip[P_BACKUP]``), then ValueBounds.update_path."""
-    if ip[P_BACKUP] == BACKUP_MAX_RETURN:
-        _backup_max_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip)
+    if ip[P_BACKUP] == BACKUP_MAX_RETURN:  # mcts.backpropagate_max_return: mixed with w = 1
+        _backup_mixed_return(node_f, node_i, children, leaf, dead_end, weights, 1.0, sp, ip)
     elif ip[P_BACKUP] == BACKUP_MIXED_RETURN:
-        _backup_mixed_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip)
+        _backup_mixed_return(node_f, node_i, children, leaf, dead_end, weights, sp[S_MIXED_WEIGHT], sp, ip)
     else:
         _backup_horizon_return(node_f, node_i, leaf, dead_end, weights, sp, ip)
     node = leaf
@@ -467,29 +467,9 @@ def _best_child_return(node_f, node_i, children, node):
 
 
 @jit
-def _backup_max_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip):
-    """mcts.backpropagate_max_return."""
+def _backup_mixed_return(node_f, node_i, children, leaf, dead_end, weights, max_weight, sp, ip):
+    """mcts.backpropagate_mixed_return with w = ``max_weight``."""
     discount = sp[S_DISCOUNT]
-    horizon = ip[P_MAX_DEPTH]
-    if dead_end or node_i[leaf, I_CHILDREN] == 0:
-        node_f[leaf, F_BEST_RETURN] = _leaf_return(node_f, node_i, leaf, dead_end, weights, discount, horizon)
-    node = leaf
-    while node >= 0:
-        node_i[node, I_VISITS] += 1
-        if node_i[node, I_PARENT] >= 0:
-            if node != leaf and node_i[node, I_CHILDREN] > 0:
-                node_f[node, F_BEST_RETURN] = node_f[node, F_VALUE] + discount * _best_child_return(
-                    node_f, node_i, children, node)
-            node_f[node, F_ACCUMULATED] = node_i[node, I_VISITS] * node_f[node, F_BEST_RETURN] / _weight(
-                weights, horizon - node_i[node, I_DEPTH] + 1)
-        node = node_i[node, I_PARENT]
-
-
-@jit
-def _backup_mixed_return(node_f, node_i, children, leaf, dead_end, weights, sp, ip):
-    """mcts.backpropagate_mixed_return."""
-    discount = sp[S_DISCOUNT]
-    max_weight = sp[S_MIXED_WEIGHT]
     horizon = ip[P_MAX_DEPTH]
     raw = _leaf_return(node_f, node_i, leaf, dead_end, weights, discount, horizon)
     if dead_end or node_i[leaf, I_CHILDREN] == 0:

@@ -223,19 +223,10 @@ def backpropagate_max_return(leaf: TreeNode, discount: float, horizon_depth: int
     to ``horizon_depth`` (0 after a failure or at a dead end) and W_n normalises to
     [0, 1] as in :func:`backpropagate_horizon_return`. The paper's node statistics are
     kept: m(n) <- m(n) + 1 and U(n) = m(n) Q*(n), so U/m is Q* and argmax U prefers
-    well-visited, high-value children.
+    well-visited, high-value children. It is :func:`backpropagate_mixed_return` with
+    w = 1 (the same arithmetic, exactly: the mean's share is 0).
     """
-    if dead_end or not leaf.children:
-        leaf.best_return = leaf_return(leaf, discount, horizon_depth, dead_end)
-    node: TreeNode | None = leaf
-    while node is not None:
-        node.visits += 1
-        if node.parent is not None:
-            if node is not leaf and node.children:
-                refresh_best_return(node, discount)
-            node.accumulated = node.visits * node.best_return / discounted_weight(
-                horizon_depth - node.depth + 1, discount)
-        node = node.parent
+    backpropagate_mixed_return(leaf, discount, horizon_depth, 1.0, dead_end)
 
 
 def backpropagate_mixed_return(leaf: TreeNode, discount: float, horizon_depth: int, max_weight: float,
