@@ -17,7 +17,8 @@ No function here spins a node or imports rclpy; every one is unit-tested on mess
 Malformed input raises :class:`AdapterError`, never anything else.
 """
 
-from .decision import (
+from msg_adapters.debug import DEBUG_SCHEMA, debug_dict, debug_from_msg, debug_to_msg, gate_dict
+from msg_adapters.decision import (
     MANEUVER_NAMES,
     VALUES_SCHEMA,
     decision_to_values_dict,
@@ -26,13 +27,18 @@ from .decision import (
     maneuver_to_msg,
     values_from_msg,
 )
-from .debug import DEBUG_SCHEMA, debug_dict, debug_from_msg, debug_to_msg, gate_dict
-from .diagnostics import Level, diagnostics_msg, status_level, status_msg, status_values
-from .ego import DEFAULT_CHILD_FRAME_ID, ego_to_odometry, odometry_to_ego
-from .errors import AdapterError
-from .markers import decision_to_markers
-from .objects import OBJECTS_NAMESPACE, DecodedObjects, decode_objects, encode_objects
-from .stamps import ns_from_time, time_from_ns
+from msg_adapters.diagnostics import (
+    Level,
+    diagnostics_msg,
+    status_level,
+    status_msg,
+    status_values,
+)
+from msg_adapters.ego import DEFAULT_CHILD_FRAME_ID, ego_to_odometry, odometry_to_ego
+from msg_adapters.errors import AdapterError
+from msg_adapters.markers import decision_to_markers
+from msg_adapters.objects import OBJECTS_NAMESPACE, DecodedObjects, decode_objects, encode_objects
+from msg_adapters.stamps import ns_from_time, time_from_ns
 
 __all__ = [
     "AdapterError", "DEBUG_SCHEMA", "DEFAULT_CHILD_FRAME_ID", "DecodedObjects", "Level", "MANEUVER_NAMES",

@@ -21,8 +21,7 @@ from std_msgs.msg import String
 
 from cormcts_ros.planner.safety_gate import GateResult
 from cormcts_ros.planner.supervisor import SupervisedDecision
-
-from .decision import json_payload, maneuver_value_dict
+from msg_adapters.decision import json_payload, maneuver_value_dict
 
 DEBUG_SCHEMA = "cormcts_ros/debug/1"
 

@@ -21,8 +21,7 @@ from typing import Any, Mapping
 from std_msgs.msg import String
 
 from cormcts_ros.planner import Decision, Maneuver, ManeuverValue
-
-from .errors import AdapterError
+from msg_adapters.errors import AdapterError
 
 VALUES_SCHEMA = "cormcts_ros/maneuver_values/1"
 REUSE_FIELDS: tuple[str, ...] = ("tree_reuse", "tree_reuse_reason", "reused_nodes")  # Decision.extra keys

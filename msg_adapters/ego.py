@@ -14,9 +14,8 @@ from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 
 from cormcts_ros.planner import EgoState, RoadFrame
-
-from .errors import AdapterError
-from .geometry import quaternion_from_yaw, wrap_angle_rad, yaw_from_quaternion
+from msg_adapters.errors import AdapterError
+from msg_adapters.geometry import quaternion_from_yaw, wrap_angle_rad, yaw_from_quaternion
 
 DEFAULT_CHILD_FRAME_ID = "base_link"
 

@@ -31,9 +31,8 @@ from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 
 from cormcts_ros.planner import Agent, RoadFrame
-
-from .errors import AdapterError
-from .geometry import quaternion_from_yaw
+from msg_adapters.errors import AdapterError
+from msg_adapters.geometry import quaternion_from_yaw
 
 OBJECTS_NAMESPACE = "objects"
 DEFAULT_OBJECT_HEIGHT_M = 1.5  # [m] box height when encoding (the planner does not use it)

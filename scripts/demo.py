@@ -18,8 +18,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from cormcts_ros import ros_env
-from cormcts_ros.scenario import KPH_PER_MPS, load_scenario
+from cormcts_ros.ros import env as ros_env
+from cormcts_ros.worlds.scenario import KPH_PER_MPS, load_scenario
 
 SHORT = {"CHANGE_LANE_LEFT": "left", "CHANGE_LANE_RIGHT": "right", "KEEP_LANE_ACCELERATE": "accel",
          "KEEP_LANE_SAME_SPEED": "same", "KEEP_LANE_DECELERATE": "decel", "STOP": "stop"}
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.node import Node
     from std_msgs.msg import String
 
-    from cormcts_ros import ros_topics as topics
+    from cormcts_ros.ros import topics
 
     duration_s = load_scenario(args.scenario or "lane_end").nominal().duration_s
     domain_id = ros_env.claim_domain_id()
@@ -59,8 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     logs = Path(tempfile.mkdtemp(prefix="cormcts_demo_"))
     extra = ["--ros-args", "-p", f"scenario:={args.scenario}"] if args.scenario else []
     processes = []
-    for name, module in (("fake_perception", "cormcts_ros.fake_perception"),
-                         ("planner_node", "cormcts_ros.planner_node")):
+    for name, module in (("fake_perception", "cormcts_ros.ros.fake_perception"),
+                         ("planner_node", "cormcts_ros.ros.planner_node")):
         with open(logs / f"{name}.log", "wb") as log:
             processes.append(subprocess.Popen(_executable(name, module) + extra, env=env, stdout=log,
                                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))

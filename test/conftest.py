@@ -1,27 +1,21 @@
 """Shared test setup: LOCALHOST discovery and a private ROS domain for every test process.
 
 Runs before any test module imports rclpy, so every context created in a test, and
-every child process started with :func:`ros_support.child_env`, uses
+every child process started with :func:`support.ros.child_env`, uses
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` that no other
-process on the machine holds (see :mod:`cormcts_ros.ros_env`; pytest-xdist workers
+process on the machine holds (see :mod:`cormcts_ros.ros.env`; pytest-xdist workers
 each claim their own).
 """
 
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 from typing import Iterator
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-if str(ROOT) not in sys.path:  # running from a source tree without installing
-    sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from cormcts_ros import ros_env  # noqa: E402 - after the path set-up
+from cormcts_ros.ros import env as ros_env
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = ros_env.DISCOVERY_RANGE
 os.environ["ROS_DOMAIN_ID"] = str(ros_env.claim_domain_id())
@@ -61,10 +55,25 @@ def pytest_configure(config: pytest.Config) -> None:
 @pytest.fixture
 def session(ros_domain: int, tmp_path: Path):
     """A group of node processes on this test's private ROS domain, closed afterwards."""
-    from ros_support import Session  # noqa: PLC0415 - test/ is on sys.path by now
+    from support.ros import Session
 
     s = Session(ros_domain, tmp_path)
     try:
         yield s
     finally:
         s.close()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def sumo_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Generate the networks of this test session into a fresh folder ($CORMCTS_SUMO_CACHE)."""
+    path = tmp_path_factory.mktemp("sumo_cache")
+    old = os.environ.get("CORMCTS_SUMO_CACHE")
+    os.environ["CORMCTS_SUMO_CACHE"] = str(path)
+    try:
+        yield path
+    finally:
+        if old is None:
+            os.environ.pop("CORMCTS_SUMO_CACHE", None)
+        else:
+            os.environ["CORMCTS_SUMO_CACHE"] = old

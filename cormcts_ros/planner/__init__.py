@@ -1,15 +1,14 @@
 """Pure planner core of cormcts_ros: road, maneuvers, prediction, COR-MP, COR-MCTS.
 
-Imports no rclpy and no ROS message package (test/test_core_imports.py enforces it).
+Imports no rclpy and no ROS message package (test/package/test_import_boundary.py enforces it).
 Typical use::
 
     from cormcts_ros.planner import PlannerConfig, make_planner, Scene
     decision = make_planner("cor_mcts", PlannerConfig()).plan(scene)
 """
 
-from .api import PLANNER_NAMES, Planner, make_planner, note_executed
-from .baseline import CorMpPlanner
-from .config import (
+from cormcts_ros.planner.baseline import CorMpPlanner
+from cormcts_ros.planner.config import (
     ConfigError,
     ManeuverConfig,
     PlannerConfig,
@@ -24,13 +23,21 @@ from .config import (
     config_from_dict,
     config_to_dict,
 )
-from .decision import Decision, ManeuverValue
-from .evaluation import EgoNodeState, Outcome, StepEvaluator, StepResult
-from .maneuvers import ALL_MANEUVERS, Maneuver
-from .mcts import CorMctsPlanner, fallback_maneuver
-from .profit import RESOURCE_NAMES, ResourceLevels
-from .road import ExitRamp, Intersection, Lane, Road, RoadFrame, StraightRoadFrame
-from .scene import Agent, AgentArrays, EgoState, Mission, MissionKind, Scene
+from cormcts_ros.planner.decision import Decision, ManeuverValue
+from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
+from cormcts_ros.planner.profit import RESOURCE_NAMES, ResourceLevels
+from cormcts_ros.planner.registry import PLANNER_NAMES, Planner, make_planner, note_executed
+from cormcts_ros.planner.road import (
+    ExitRamp,
+    Intersection,
+    Lane,
+    Road,
+    RoadFrame,
+    StraightRoadFrame,
+)
+from cormcts_ros.planner.scene import Agent, AgentArrays, EgoState, Mission, MissionKind, Scene
+from cormcts_ros.planner.search.mcts import CorMctsPlanner, fallback_maneuver
+from cormcts_ros.planner.step_model import EgoNodeState, Outcome, StepEvaluator, StepResult
 
 __all__ = [
     "ALL_MANEUVERS", "Agent", "AgentArrays", "ConfigError", "CorMctsPlanner", "CorMpPlanner", "Decision",

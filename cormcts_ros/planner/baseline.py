@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import time
 
-from .config import PlannerConfig
-from .decision import Decision, ManeuverValue
-from .evaluation import StepEvaluator
-from .maneuvers import ALL_MANEUVERS
-from .mcts import Clock, fallback_maneuver, non_finite_ego_decision
-from .profit import weighted_utilities
-from .scene import Scene
+from cormcts_ros.planner.config import PlannerConfig
+from cormcts_ros.planner.decision import Decision, ManeuverValue
+from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
+from cormcts_ros.planner.profit import weighted_utilities
+from cormcts_ros.planner.scene import Scene
+from cormcts_ros.planner.search.mcts import Clock, fallback_maneuver, non_finite_ego_decision
+from cormcts_ros.planner.step_model import StepEvaluator
 
 
 class CorMpPlanner:

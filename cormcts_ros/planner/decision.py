@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from .maneuvers import Maneuver
+from cormcts_ros.planner.maneuvers import Maneuver
 
 
 @dataclass(frozen=True)

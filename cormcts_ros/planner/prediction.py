@@ -13,17 +13,17 @@ Models (``PredictionConfig.model``):
   Vectorised over agents; the only Python loop is over time (every
   IDM_SAMPLES_PER_STEP samples, with the sample in between on the same
   constant-acceleration segment). With numba that loop is compiled
-  (``kernels.IDM_KERNEL``, same arithmetic; test/core/test_step_kernel.py).
+  (``kernels.IDM_KERNEL``, same arithmetic; test/planner/backends/test_step_kernel.py).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import kernels
-from .config import PredictionConfig
-from .road import Road
-from .scene import AgentArrays, EgoState
+from cormcts_ros.planner.backends import kernels
+from cormcts_ros.planner.config import PredictionConfig
+from cormcts_ros.planner.road import Road
+from cormcts_ros.planner.scene import AgentArrays, EgoState
 
 IDM_MIN_GAP_FLOOR_M = 0.1  # [m] keeps the IDM interaction term finite when boxes touch
 MAX_AGENT_SPEED_MPS = 100.0  # [m/s] faster perceived speeds are clamped (a perception error, 360 km/h)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from .config import ProfitConfig
+from cormcts_ros.planner.config import ProfitConfig
 
 GRAVITY_MPS2 = 9.81  # [m/s^2]
 

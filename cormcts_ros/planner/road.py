@@ -18,7 +18,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .config import ConfigError
+from cormcts_ros.planner.config import ConfigError
 
 INF_M = math.inf  # [m] "no end" for lanes that continue past the planning horizon
 

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import ConfigError
-from .maneuvers import Maneuver
-from .prediction import MAX_AGENT_SPEED_MPS
-from .scene import Scene
+from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.maneuvers import Maneuver
+from cormcts_ros.planner.prediction import MAX_AGENT_SPEED_MPS
+from cormcts_ros.planner.scene import Scene
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import ConfigError
-from .road import ExitRamp, Intersection, Road
+from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.road import ExitRamp, Intersection, Road
 
 
 class MissionKind(enum.Enum):

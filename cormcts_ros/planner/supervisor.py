@@ -35,11 +35,11 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from .config import ConfigError
-from .decision import Decision
-from .maneuvers import KEEP_LANE_MANEUVERS, Maneuver
-from .safety_gate import GateResult, SafetyGateConfig, check_lane_change
-from .scene import Scene
+from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.decision import Decision
+from cormcts_ros.planner.maneuvers import KEEP_LANE_MANEUVERS, Maneuver
+from cormcts_ros.planner.safety_gate import GateResult, SafetyGateConfig, check_lane_change
+from cormcts_ros.planner.scene import Scene
 
 LANE_CENTRE_TOLERANCE_M = 0.3  # [m] within this of the target centre a lane change is complete
 

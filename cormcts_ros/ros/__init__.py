@@ -1,0 +1,1 @@
+"""Everything that touches ROS: the nodes, the planning cycle, parameters, topics, process env."""

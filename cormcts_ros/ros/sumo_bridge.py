@@ -1,0 +1,199 @@
+"""SUMO bridge: the real planner node drives a SUMO vehicle over DDS.
+
+Runs one SUMO episode (:class:`cormcts_ros.worlds.sumo.harness.SumoEpisode`, libsumo in this
+process) and, every SUMO step, publishes what a vehicle's perception would:
+
+- ``ego/odometry`` (``nav_msgs/Odometry``) and ``perception/objects`` (the MarkerArray
+  encoding), both built by the :mod:`msg_adapters` encode functions, sensor-data QoS,
+  in the road frame of the generated network (``map``, straight along x);
+- ``sumo_bridge/outcome`` (``std_msgs/String``, JSON, reliable + transient local): the
+  episode's state while it runs and its judged result (outcome, detail, edge reached,
+  time, speed...) once it ends.
+
+It subscribes to ``planner/maneuver`` (``std_msgs/String``) and applies each maneuver
+through :mod:`cormcts_ros.worlds.sumo.actuation` (lane-change requests with SUMO's own lane
+changing off, speed commands; see docs/sumo.md). SUMO does not step until the first
+maneuver arrives, so DDS discovery does not eat into the episode. Simulated time runs
+at ``real_time_factor`` times wall time.
+
+The planner node needs the network's road: ``python -m cormcts_ros.worlds.sumo.planner_params``
+writes its params file. Run (each process with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+and its own ROS_DOMAIN_ID)::
+
+    sumo_bridge --ros-args -p scenario:=exit -p ego_lane:=1
+    planner_node --ros-args --params-file /tmp/planner_exit.yaml
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from typing import Any
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from cormcts_ros.planner import ConfigError, Maneuver
+from cormcts_ros.ros import topics
+from cormcts_ros.ros.node_main import run_node
+from cormcts_ros.ros.params import (
+    ParamsError,
+    ParamSpec,
+    check_no_unknown_parameters,
+    declare_specs,
+)
+from msg_adapters import AdapterError, ego_to_odometry, encode_objects, maneuver_from_msg
+
+NODE_NAME = "sumo_bridge"
+OUTCOME_TOPIC = "sumo_bridge/outcome"
+OUTCOME_PERIOD_S = 0.5  # [s] the outcome/state is republished this often
+WARN_THROTTLE_S = 2.0  # [s]
+ON_FINISH_CHOICES = ("hold", "exit")
+
+
+def bridge_specs() -> list[ParamSpec]:
+    """Parameters of the bridge (read-only: set them at startup)."""
+    from cormcts_ros.worlds.sumo.networks import SUMO_SCENARIO_NAMES
+
+    ro = {"read_only": True}
+    return [
+        ParamSpec("scenario", "exit", f"SUMO scenario: one of {', '.join(SUMO_SCENARIO_NAMES)}.",
+                  choices=SUMO_SCENARIO_NAMES, **ro),
+        ParamSpec("seed", 0, "Episode seed (SUMO --seed and the family draw).", min_value=0, max_value=2**31 - 1,
+                  **ro),
+        ParamSpec("nominal", True, "Run the nominal (paper) case: no background traffic.", **ro),
+        ParamSpec("ego_lane", -1, "Lane the ego starts in (-1 = the scenario's).", min_value=-1, max_value=8, **ro),
+        ParamSpec("feature_s_m", 0.0, "[m] Lane end / diverge start / stop line (0 = the scenario's).",
+                  min_value=0.0, max_value=2000.0, **ro),
+        ParamSpec("real_time_factor", 1.0, "[-] Simulated seconds per wall-clock second.", min_value=0.1,
+                  max_value=20.0, **ro),
+        ParamSpec("lane_change_hold_s", 3.0, "[s] Simulated time a lane-change request stays active (renewed by "
+                  "every lane-change maneuver received).", min_value=0.1, max_value=30.0, **ro),
+        ParamSpec("stuck_time_s", 10.0, "[s] Simulated time of the stuck test window.", min_value=1.0,
+                  max_value=600.0, **ro),
+        ParamSpec("wait_for_planner", True, "Do not step SUMO before the first maneuver arrives.", **ro),
+        ParamSpec("on_finish", "hold", "After the outcome: 'hold' (keep publishing it) or 'exit' (stop the node).",
+                  choices=ON_FINISH_CHOICES, **ro),
+    ]
+
+
+class SumoBridgeNode(Node):
+    """Steps SUMO, publishes the ego and the objects, applies the planner's maneuvers."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        values = declare_specs(self, bridge_specs())
+        check_no_unknown_parameters(self)
+        self._episode = _start_episode(values)
+        network = self._episode.network
+        self._frame = network.frame
+        self._wait = bool(values["wait_for_planner"])
+        self._exit_on_finish = values["on_finish"] == "exit"
+        self._pending: Maneuver | None = None
+        self._received = 0
+        self._applied = 0
+        self._last_d_m = self._episode.reading.d_m
+        self._result: dict[str, Any] | None = None
+        step_s = self._episode.config.step_length_s
+        self._ego_pub = self.create_publisher(Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS)
+        self._objects_pub = self.create_publisher(MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS)
+        self._outcome_pub = self.create_publisher(String, OUTCOME_TOPIC, topics.OUTCOME_QOS)
+        self.create_subscription(String, topics.MANEUVER_TOPIC, self._on_maneuver, topics.DECISION_QOS)
+        self._timer = self.create_timer(step_s / float(values["real_time_factor"]), self._on_tick)
+        self.create_timer(OUTCOME_PERIOD_S, self._publish_outcome)
+        self.get_logger().info(
+            f"SUMO {network.name} (feature at {network.params.feature_s_m:g} m, seed {self._episode.spec.seed}), "
+            f"ego in lane {self._episode.spec.ego_lane}, mission {network.mission.kind.value}, "
+            f"x{float(values['real_time_factor']):g} real time" + ("; waiting for planner/maneuver" if self._wait else ""))
+
+    # --- callbacks ----------------------------------------------------------------------
+
+    def _on_maneuver(self, msg: String) -> None:
+        try:
+            self._pending = maneuver_from_msg(msg)
+            self._received += 1
+        except AdapterError as exc:
+            self.get_logger().warning(str(exc), throttle_duration_sec=WARN_THROTTLE_S)
+
+    def _on_tick(self) -> None:
+        episode = self._episode
+        if self._result is not None:
+            return
+        if self._pending is not None:
+            if episode.command(self._pending):
+                self._applied += 1
+            self._pending = None
+        if self._applied or self._received or not self._wait:
+            if episode.step() is not None:
+                self._finish()
+                return
+        self._publish_perception()
+
+    def _publish_perception(self) -> None:
+        episode = self._episode
+        stamp = self.get_clock().now().to_msg()
+        ego = episode.ego_state()
+        lateral_mps = (ego.d_m - self._last_d_m) / episode.config.step_length_s
+        self._last_d_m = ego.d_m
+        self._ego_pub.publish(ego_to_odometry(ego, self._frame, stamp, lateral_speed_mps=lateral_mps))
+        self._objects_pub.publish(encode_objects(episode.scene().agents.to_agents(), self._frame, stamp))
+
+    def _finish(self) -> None:
+        result = self._episode.result("planner_node")
+        self._episode.close()
+        self._result = {k: v for k, v in dataclasses.asdict(result).items() if k != "plan_times_ms"}
+        self._result.update(status="finished", maneuvers_received=self._received, maneuvers_applied=self._applied)
+        log = self.get_logger().info if result.success else self.get_logger().warning
+        log(f"episode {result.outcome}: {result.detail} (t={result.sim_time_s:.1f} s, "
+            f"{result.mean_speed_mps:.2f} m/s, {self._applied} maneuvers applied)")
+        self._publish_outcome()
+        if self._exit_on_finish:
+            raise SystemExit(0)
+
+    def outcome_dict(self) -> dict[str, Any]:
+        """The outcome payload: the result once finished, else the running state."""
+        if self._result is not None:
+            return self._result
+        r, ep = self._episode.reading, self._episode
+        return {"status": "running" if self._applied or not self._wait else "waiting",
+                "scenario": ep.spec.scenario, "t_s": round(ep.steps * ep.config.step_length_s, 2),
+                "ego": {"s_m": round(r.s_m, 2), "d_m": round(r.d_m, 3), "edge": r.edge_id,
+                        "speed_mps": round(r.speed_mps, 3)},
+                "maneuvers_received": self._received, "maneuvers_applied": self._applied}
+
+    def _publish_outcome(self) -> None:
+        self._outcome_pub.publish(String(data=json.dumps(self.outcome_dict(), separators=(",", ":"))))
+
+    def destroy_node(self) -> None:
+        self._episode.close()
+        super().destroy_node()
+
+
+def _start_episode(values: dict[str, Any]):
+    """The SUMO episode the parameters describe (raises ParamsError for bad combinations)."""
+    from cormcts_ros.worlds.sumo.harness import HarnessConfig, SumoEpisode
+    from cormcts_ros.worlds.sumo.scenarios import episode_spec, with_overrides
+
+    try:
+        spec = episode_spec(str(values["scenario"]), int(values["seed"]), bool(values["nominal"]))
+        lane = int(values["ego_lane"])
+        feature = float(values["feature_s_m"])
+        spec = with_overrides(spec, ego_lane=None if lane < 0 else lane, feature_s_m=feature if feature > 0 else None)
+        config = HarnessConfig(decision_period_s=float(values["lane_change_hold_s"]),
+                               stuck_time_s=float(values["stuck_time_s"]))
+        return SumoEpisode(spec, config)
+    except ConfigError as exc:
+        raise ParamsError(str(exc)) from exc
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point (``sumo_bridge``); the shared node main with one more startup error."""
+    return run_node(SumoBridgeNode, NODE_NAME, args, {
+        ImportError: lambda exc: f"the SUMO extra is not installed ({exc}): pip install 'cormcts_ros[sumo]'"})
+
+
+if __name__ == "__main__":
+    sys.exit(main())

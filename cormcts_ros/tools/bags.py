@@ -1,0 +1,304 @@
+"""Record the planner's inputs and outputs to a rosbag2 bag, and replay a bag into a planner.
+
+``python -m cormcts_ros.tools.bags record --out DIR --duration S [--storage mcap|sqlite3]``
+subscribes *raw* (serialized CDR, no decoding) to the planner's input topics
+(``ego/odometry``, ``perception/objects``) and output topics (``planner/maneuver``,
+``planner/maneuver_values``, ``planner/debug``) and writes every message with its receive
+time into a rosbag2 bag (rosbags' writer; MCAP by default).
+
+``python -m cormcts_ros.tools.bags replay --bag DIR`` reproduces the recorded decisions
+with a running ``planner_node`` (started by the user with the same parameters and seed):
+it reads the recorded decisions (``planner/maneuver_values``); each names the header
+stamps of the odometry and object list it planned on (``input_stamps_ns``). For each
+recorded decision in turn, the replay publishes exactly that input pair (the recorded
+bytes, refreshed at :data:`REFRESH_HZ` so that it never goes stale) until the planner
+publishes a decision made on it, then compares the planner's two choices (the planner's
+own maneuver; the supervised one is reported beside it, see :class:`ReplayReport`) and
+moves on.
+This *lockstep* replay makes the comparison independent of the timer phase: a replay
+at recorded timing would let the new node's timer sample other odometry messages than
+the recorded one did, so its decisions would differ for that reason alone. It prints
+the agreement (matching decisions / compared decisions) and, with ``--json``, a JSON
+object.
+
+What can still differ: the supervised output (the supervisor's timers run on the
+replaying node's clock, and its history before the bag begins is unknown); a decision that the recorded planner cut at its deadline
+(``stop_reason: deadline``) depends on the machine's speed; recorded cycles that fell
+back because of stale or missing inputs are not compared (they depend on timing).
+Needs the ``bag`` extra (``pip install .[bag]``: rosbags).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+MSGTYPES: dict[str, str] = {  # topic -> ROS message type, for the bag's connections
+    "ego/odometry": "nav_msgs/msg/Odometry",
+    "perception/objects": "visualization_msgs/msg/MarkerArray",
+    "planner/maneuver": "std_msgs/msg/String",
+    "planner/maneuver_values": "std_msgs/msg/String",
+    "planner/debug": "std_msgs/msg/String",
+}
+INPUT_TOPICS = ("ego/odometry", "perception/objects")
+VALUES_TOPIC = "planner/maneuver_values"
+STORAGES = ("mcap", "sqlite3")
+BAG_VERSION = 9  # rosbag2 metadata version written (Jazzy reads it)
+REFRESH_HZ = 20.0  # [Hz] the replayed input pair is republished this often (newer than any stale timeout)
+DECISION_TIMEOUT_S = 15.0  # [s] wait this long for the planner's decision on one input pair (paper rate: 1.1 s)
+DISCOVERY_TIMEOUT_S = 20.0  # [s] wait this long for the planner's first decision
+NS_PER_S = 1_000_000_000
+
+
+def _ros_classes() -> dict[str, Any]:
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import String
+    from visualization_msgs.msg import MarkerArray
+
+    return {"nav_msgs/msg/Odometry": Odometry, "visualization_msgs/msg/MarkerArray": MarkerArray,
+            "std_msgs/msg/String": String}
+
+
+def _qos(topic: str) -> Any:
+    from cormcts_ros.ros import topics
+
+    return topics.SENSOR_QOS if topic in INPUT_TOPICS else topics.DECISION_QOS
+
+
+# --- record -----------------------------------------------------------------------------------
+
+def record(out: Path, duration_s: float, storage: str = "mcap") -> dict[str, int]:
+    """Record the planner's topics for ``duration_s`` into the new bag ``out``; returns counts per topic."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    writer = Writer(out, version=BAG_VERSION, storage_plugin=plugin)
+    writer.open()
+    counts = {topic: 0 for topic in MSGTYPES}
+    rclpy.init()
+    node = rclpy.create_node("cormcts_bag_recorder")
+    classes = _ros_classes()
+    try:
+        for topic, msgtype in MSGTYPES.items():
+            connection = writer.add_connection(topic, msgtype, typestore=typestore)
+
+            def on_raw(data: bytes, topic: str = topic, connection: Any = connection) -> None:
+                writer.write(connection, node.get_clock().now().nanoseconds, data)
+                counts[topic] += 1
+
+            node.create_subscription(classes[msgtype], topic, on_raw, _qos(topic), raw=True)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        deadline = time.monotonic() + duration_s
+        while time.monotonic() < deadline and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        writer.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return counts
+
+
+# --- reading a bag ----------------------------------------------------------------------------
+
+@dataclass
+class RecordedRun:
+    """What a bag holds: raw inputs by header stamp, and the recorded decisions in order."""
+
+    odometry: dict[int, bytes] = field(default_factory=dict)  # header stamp [ns] -> serialized Odometry
+    objects: dict[int, bytes] = field(default_factory=dict)  # header stamp [ns] -> serialized MarkerArray
+    decisions: list[dict[str, Any]] = field(default_factory=list)  # values payloads, in recording order
+
+
+def _header_stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * NS_PER_S + int(header.stamp.nanosec)
+
+
+def read_bag(path: Path) -> RecordedRun:
+    """Read a bag written by :func:`record` (inputs keyed by header stamp)."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from rosbags.rosbag2 import Reader
+    from std_msgs.msg import String
+    from visualization_msgs.msg import MarkerArray
+
+    run = RecordedRun()
+    with Reader(path) as reader:
+        for connection, _, raw in reader.messages():
+            data = bytes(raw)
+            if connection.topic == "ego/odometry":
+                run.odometry[_header_stamp_ns(deserialize_message(data, Odometry).header)] = data
+            elif connection.topic == "perception/objects":
+                msg = deserialize_message(data, MarkerArray)
+                if msg.markers:
+                    run.objects[_header_stamp_ns(msg.markers[0].header)] = data
+            elif connection.topic == VALUES_TOPIC:
+                run.decisions.append(json.loads(deserialize_message(data, String).data))
+    return run
+
+
+def replayable(run: RecordedRun) -> list[dict[str, Any]]:
+    """Recorded decisions that were planned (not an input fallback) on inputs the bag holds."""
+    out = []
+    for d in run.decisions:
+        stamps = d.get("input_stamps_ns") or {}
+        if d.get("stop_reason") == "input_fallback" or stamps.get("ego") not in run.odometry \
+                or stamps.get("objects") not in run.objects:
+            continue
+        out.append(d)
+    return out
+
+
+# --- replay -----------------------------------------------------------------------------------
+
+def planner_choice(payload: dict[str, Any]) -> str:
+    """The planner's own maneuver of a values payload (before the supervisor; ``chosen``
+    when the payload predates the supervisor fields)."""
+    return str(payload.get("planner_maneuver") or payload["chosen"])
+
+
+@dataclass
+class ReplayReport:
+    """Recorded vs replayed decisions, pairwise: the planner's own choices (compared), and
+    the supervised (published) ones, reported as ``supervised_agreement``.
+
+    The planner's choice is a function of the inputs and the seed. The supervised one also
+    depends on the supervisor's history (a lane change that ended just before the bag
+    begins still blocks a new one for ``lane_change_hold_s``), which a replay cannot
+    rebuild when the recording starts mid-maneuver.
+    """
+
+    recorded: list[str] = field(default_factory=list)
+    replayed: list[str | None] = field(default_factory=list)  # None: no decision on that input in time
+    recorded_supervised: list[str] = field(default_factory=list)
+    replayed_supervised: list[str | None] = field(default_factory=list)
+
+    @property
+    def compared(self) -> int:
+        return sum(1 for r in self.replayed if r is not None)
+
+    @property
+    def matches(self) -> int:
+        return sum(1 for a, b in zip(self.recorded, self.replayed) if a == b)
+
+    @property
+    def agreement(self) -> float:
+        return self.matches / self.compared if self.compared else 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        mismatches = [{"index": i, "recorded": a, "replayed": b}
+                      for i, (a, b) in enumerate(zip(self.recorded, self.replayed)) if a != b]
+        supervised = sum(1 for a, b in zip(self.recorded_supervised, self.replayed_supervised) if a == b)
+        return {"recorded": len(self.recorded), "compared": self.compared, "matches": self.matches,
+                "agreement": round(self.agreement, 4), "mismatches": mismatches,
+                "supervised_agreement": round(supervised / self.compared, 4) if self.compared else 0.0}
+
+
+def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> ReplayReport:
+    """Replay the bag's inputs decision by decision into a running planner_node and compare."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    run = read_bag(path)
+    wanted = replayable(run)
+    report = ReplayReport(recorded=[planner_choice(d) for d in wanted],
+                          recorded_supervised=[str(d["chosen"]) for d in wanted])
+    classes = _ros_classes()
+    rclpy.init()
+    node = rclpy.create_node("cormcts_bag_replay")
+    seen: list[dict[str, Any]] = []
+    try:
+        ego_pub = node.create_publisher(classes[MSGTYPES["ego/odometry"]], "ego/odometry", _qos("ego/odometry"))
+        objects_pub = node.create_publisher(classes[MSGTYPES["perception/objects"]], "perception/objects",
+                                            _qos("perception/objects"))
+        node.create_subscription(String, VALUES_TOPIC, lambda m: seen.append(json.loads(m.data)),
+                                 _qos(VALUES_TOPIC))
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        for index, decision in enumerate(wanted):
+            stamps = decision["input_stamps_ns"]
+            pair = (run.odometry[stamps["ego"]], run.objects[stamps["objects"]])
+            timeout_s = decision_timeout_s + (DISCOVERY_TIMEOUT_S if index == 0 else 0.0)
+            payload = _decide_on(executor, ego_pub, objects_pub, pair, stamps, seen, timeout_s)
+            report.replayed.append(None if payload is None else planner_choice(payload))
+            report.replayed_supervised.append(None if payload is None else str(payload["chosen"]))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return report
+
+
+def _decide_on(executor: Any, ego_pub: Any, objects_pub: Any, pair: tuple[bytes, bytes],
+               stamps: dict[str, int], seen: list[dict[str, Any]], timeout_s: float) -> dict[str, Any] | None:
+    """Publish one recorded input pair until the planner decides on it; its values payload (None: timeout)."""
+    start = len(seen)
+    deadline = time.monotonic() + timeout_s
+    next_publish = 0.0
+    while time.monotonic() < deadline:
+        for payload in seen[start:]:
+            if payload.get("input_stamps_ns") == stamps:
+                return payload
+        now = time.monotonic()
+        if now >= next_publish:
+            ego_pub.publish(pair[0])
+            objects_pub.publish(pair[1])
+            next_publish = now + 1.0 / REFRESH_HZ
+        executor.spin_once(timeout_sec=0.01)
+    return None
+
+
+# --- CLI --------------------------------------------------------------------------------------
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cormcts_bag", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    rec = sub.add_parser("record", help="record the planner's inputs and outputs into a new bag")
+    rec.add_argument("--out", type=Path, required=True, help="bag directory to create (must not exist)")
+    rec.add_argument("--duration", type=float, required=True, help="[s] how long to record")
+    rec.add_argument("--storage", choices=STORAGES, default="mcap")
+    rep = sub.add_parser("replay", help="replay a bag's inputs into a running planner_node and compare")
+    rep.add_argument("--bag", type=Path, required=True)
+    rep.add_argument("--timeout", type=float, default=DECISION_TIMEOUT_S,
+                     help="[s] wait this long for the planner's decision on each input pair")
+    rep.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point (``cormcts_bag``). ROS arguments are not taken: use the environment."""
+    args = _parser().parse_args(argv)
+    if args.command == "record":
+        if args.out.exists():
+            print(f"error: {args.out} exists; the bag directory must be new", file=sys.stderr)
+            return 2
+        counts = record(args.out, args.duration, args.storage)
+        print(json.dumps({"bag": str(args.out), "storage": args.storage, "messages": counts}))
+        return 0
+    if not args.bag.exists():
+        print(f"error: no bag at {args.bag}", file=sys.stderr)
+        return 2
+    report = replay(args.bag, args.timeout)
+    if args.json:
+        print(json.dumps(report.as_dict()))
+    else:
+        print(f"replayed {report.compared} of {len(report.recorded)} recorded decisions: "
+              f"{report.matches} agree, agreement {100.0 * report.agreement:.1f} %")
+        for m in report.as_dict()["mismatches"]:
+            print(f"  decision {m['index']}: recorded {m['recorded']}, replayed {m['replayed']}")
+    return 0 if report.compared else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Worlds the planner drives in: scenario files, the own closed-loop sim, the fake world, SUMO."""

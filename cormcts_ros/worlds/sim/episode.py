@@ -1,0 +1,168 @@
+"""Run one closed-loop episode: a world and a planner, replanning at a fixed rate.
+
+Every ``1 / replan_rate_hz`` seconds of world time the planner gets the scene built from
+the world (``World.scene``: the core's ``Scene.build``) and its decision goes to the
+ego's controller; between replans the controller keeps executing the last decision.
+Planning takes no world time (the world waits for the planner; its wall-clock time is
+measured and reported separately).
+
+With ``EpisodeConfig.supervisor`` the planner's decision first goes through the core's
+:class:`TacticalSupervisor` (lane-change commitment / abort, safety gate, hold time,
+hysteresis, stuck recovery), and the supervised maneuver is what the controller executes
+and what the plan records (and so the decision-stability metrics) contain; the rule
+that decided each cycle is recorded as well.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.registry import Planner, note_executed
+from cormcts_ros.planner.supervisor import SupervisorConfig, TacticalSupervisor
+from cormcts_ros.worlds.scenario import ScenarioInstance
+from cormcts_ros.worlds.sim.config import WorldConfig
+from cormcts_ros.worlds.sim.world import EpisodeOutcome, World
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """How an episode is run (the world itself is configured by :class:`WorldConfig`)."""
+
+    replan_rate_hz: float = 5.0  # [Hz] planner calls per second of world time
+    time_budget_s: float | None = None  # [s] passed to plan(); None: the planner's configured budget
+    supervisor: bool = False  # run the decisions through the core's TacticalSupervisor
+    supervisor_config: SupervisorConfig | None = None  # None: the supervisor's defaults
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.replan_rate_hz, (int, float)) and math.isfinite(self.replan_rate_hz)
+                and 0.1 <= self.replan_rate_hz <= 100.0):
+            raise ConfigError(f"episode.replan_rate_hz: must be in [0.1, 100] Hz, got {self.replan_rate_hz!r}")
+        if self.time_budget_s is not None and not (math.isfinite(self.time_budget_s)
+                                                   and 0.0 < self.time_budget_s <= 1.0):
+            raise ConfigError(f"episode.time_budget_s: must be in (0, 1] s, got {self.time_budget_s!r}")
+        if not isinstance(self.supervisor, bool):
+            raise ConfigError("episode.supervisor: must be a boolean")
+
+    def replan_every_steps(self, dt_s: float) -> int:
+        """World steps between planner calls; the rate must be a whole number of steps."""
+        steps = 1.0 / (self.replan_rate_hz * dt_s)
+        if steps < 1.0 - 1e-9 or abs(steps - round(steps)) > 1e-6:
+            raise ConfigError(f"episode.replan_rate_hz: {self.replan_rate_hz} Hz is not a whole number of "
+                              f"world steps of {dt_s} s")
+        return int(round(steps))
+
+
+@dataclass
+class Trace:
+    """The ego (and the scenario's lead) at every world step, starting at t = 0."""
+
+    time_s: list[float] = field(default_factory=list)
+    s_m: list[float] = field(default_factory=list)
+    d_m: list[float] = field(default_factory=list)
+    speed_mps: list[float] = field(default_factory=list)
+    accel_mps2: list[float] = field(default_factory=list)
+    lane: list[int] = field(default_factory=list)  # the controller's reference lane
+    maneuver: list[int] = field(default_factory=list)  # the decision being executed
+    aeb: list[bool] = field(default_factory=list)
+    ttc_s: list[float] = field(default_factory=list)
+    lead_s_m: list[float] = field(default_factory=list)  # nan when there is no lead (any more)
+    lead_d_m: list[float] = field(default_factory=list)
+
+    def record(self, world: World) -> None:
+        e = world.ego
+        self.time_s.append(world.time_s)
+        self.s_m.append(e.s_m)
+        self.d_m.append(e.d_m)
+        self.speed_mps.append(e.speed_mps)
+        self.accel_mps2.append(e.accel_mps2)
+        self.lane.append(e.lane)
+        self.maneuver.append(int(e.maneuver))
+        self.aeb.append(e.aeb_active)
+        self.ttc_s.append(world.min_ttc_s())
+        lead = world.lead_position()
+        self.lead_s_m.append(lead[0] if lead else math.nan)
+        self.lead_d_m.append(lead[1] if lead else math.nan)
+
+    def as_dict(self) -> dict[str, list]:
+        """JSON-ready columns (nan/inf become None)."""
+        def clean(values: list) -> list:
+            return [None if isinstance(x, float) and not math.isfinite(x) else x for x in values]
+        return {name: clean(getattr(self, name)) for name in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True)
+class PlanRecord:
+    """One planner call (``maneuver``: the one executed, after the supervisor if any)."""
+
+    time_s: float
+    maneuver: int
+    elapsed_ms: float
+    nodes: int
+    depth: int
+    fallback: bool
+    lane_change_started: bool
+    planner_maneuver: int = -1  # the planner's own choice (= maneuver without a supervisor)
+    rule: str = "planner"  # the supervisor rule that decided (SupervisedDecision.rule)
+    tree_reuse: str = ""  # COR-MCTS with tree reuse: "rebuilt", "continued" or "advanced"
+
+
+@dataclass
+class EpisodeRun:
+    """Everything an episode produced."""
+
+    instance: ScenarioInstance
+    planner: str
+    outcome: EpisodeOutcome
+    trace: Trace
+    plans: list[PlanRecord]
+    lane_changes: int
+    aeb_interventions: int
+    aeb_time_s: float
+    traffic_collisions: int
+    duration_s: float  # world time when the episode ended
+    lane_change_aborts: int = 0  # running lane changes the controller reversed
+    supervised: bool = False  # the decisions went through the TacticalSupervisor
+
+
+def run_episode(instance: ScenarioInstance, planner: Planner, episode: EpisodeConfig | None = None,
+                world_config: WorldConfig | None = None, rng: np.random.Generator | None = None) -> EpisodeRun:
+    """Run ``planner`` closed loop on ``instance`` until an ending rule fires."""
+    episode = episode or EpisodeConfig()
+    world = World(instance, world_config, rng)
+    every = episode.replan_every_steps(world.config.dt_s)
+    supervisor = TacticalSupervisor(episode.supervisor_config, world.config.ego_length_m) \
+        if episode.supervisor else None
+    trace, plans = Trace(), []
+    step = 0
+    while True:
+        if step % every == 0:
+            plans.append(_plan_once(world, planner, episode, supervisor))
+        trace.record(world)
+        outcome = world.step()
+        step += 1
+        if outcome.terminal:
+            trace.record(world)
+            break
+    e = world.ego
+    return EpisodeRun(instance, getattr(planner, "name", type(planner).__name__), outcome, trace, plans,
+                      e.lane_changes_started, e.aeb_interventions, e.aeb_time_s, world.traffic.traffic_collisions,
+                      world.time_s, e.lane_change_aborts, supervisor is not None)
+
+
+def _plan_once(world: World, planner: Planner, episode: EpisodeConfig,
+               supervisor: TacticalSupervisor | None) -> PlanRecord:
+    scene = world.scene()
+    decision = planner.plan(scene, episode.time_budget_s, now_s=world.time_s)
+    executed, rule = decision.maneuver, "planner"
+    if supervisor is not None:
+        supervised = supervisor.step(scene, decision, world.time_s)
+        executed, rule = supervised.maneuver, supervised.rule
+        note_executed(planner, executed)
+    started = world.command(executed)
+    return PlanRecord(world.time_s, int(executed), 1000.0 * decision.elapsed_s, decision.nodes,
+                      decision.depth, decision.fallback, started, int(decision.maneuver), rule,
+                      str(decision.extra.get("tree_reuse", "")))

@@ -1,0 +1,164 @@
+"""Per-episode metrics and their aggregation into result rows (pure functions).
+
+Episode records and rows are plain JSON-ready dictionaries, so other harnesses (SUMO)
+can produce the same keys. Definitions (docs/evaluation.md, "Metrics"):
+
+- ``mean_speed_mps``: distance along the road / episode duration.
+- ``time_to_complete_s``: episode duration of successful episodes (None otherwise).
+- ``lane_changes_per_km``: lane changes started by the ego per km driven.
+- ``max_abs_accel_mps2`` / ``max_abs_jerk_mps3``: of the ego's executed longitudinal
+  acceleration (jerk = its finite difference per world step).
+- ``min_ttc_s``: smallest time-to-collision with a vehicle in the ego's path, ahead or
+  behind, over the episode (None when nothing ever closed in).
+- ``decision_changes_per_min``: executed decisions (the supervisor's output when it is in
+  the loop, else the planner's) that differ from the previous one, per minute of world
+  time; ``reversals``: A -> B -> A where B lasted at most 2 s. The planner's own stream
+  is kept as ``planner_decision_changes_per_min`` / ``planner_reversals``.
+- ``plan_nodes_median``: median tree size the decisions rested on (Decision.nodes);
+  ``tree_reuse_share``: share of plans that kept the tree (continued or advanced; None
+  when tree reuse is off).
+- ``supervisor_rules``: planning cycles decided by each supervisor rule (gate, abort,
+  hold, hysteresis, recovery, commit); ``lane_change_aborts``: running lane changes the
+  controller reversed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from cormcts_ros.worlds.sim.episode import EpisodeRun
+
+REVERSAL_WINDOW_S = 2.0  # [s] B must not last longer than this for A -> B -> A to count
+ROW_KEYS: tuple[str, ...] = (
+    "scenario", "planner", "nominal", "episodes", "success_rate", "collisions", "stuck", "missed", "off_road",
+    "timeouts", "mean_speed_mps", "time_to_complete_s", "lane_changes_per_km", "max_abs_accel_mps2",
+    "max_abs_jerk_mps3", "min_ttc_s", "plan_time_median_ms", "plan_time_p95_ms", "plan_time_max_ms",
+    "decision_changes_per_min", "reversals", "aeb_interventions", "traffic_collisions", "plans",
+    "supervisor", "lane_change_aborts", "supervisor_rules", "plan_nodes_median", "tree_reuse_share")
+SUPERVISOR_RULES: tuple[str, ...] = ("gate", "abort", "hold", "hysteresis", "recovery", "commit")
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def decision_changes(maneuvers: Sequence[int]) -> int:
+    """Number of decisions that differ from the previous one."""
+    return sum(1 for a, b in zip(maneuvers[:-1], maneuvers[1:]) if a != b)
+
+
+def count_reversals(times_s: Sequence[float], maneuvers: Sequence[int], window_s: float = REVERSAL_WINDOW_S) -> int:
+    """A -> B -> A in the decision stream with B held for at most ``window_s``."""
+    runs: list[tuple[int, float]] = []  # (maneuver, start time) of each run of equal decisions
+    for t, m in zip(times_s, maneuvers):
+        if not runs or runs[-1][0] != m:
+            runs.append((m, t))
+    return sum(1 for k in range(1, len(runs) - 1)
+               if runs[k - 1][0] == runs[k + 1][0] and runs[k + 1][1] - runs[k][1] <= window_s + 1e-9)
+
+
+def supervisor_rule_counts(rules: Sequence[str]) -> dict[str, int]:
+    """Planning cycles decided by each supervisor rule (zeros without a supervisor)."""
+    return {name: sum(1 for r in rules if r == name) for name in SUPERVISOR_RULES}
+
+
+def max_abs_jerk_mps3(accel_mps2: Sequence[float], dt_s: float) -> float:
+    if len(accel_mps2) < 2:
+        return 0.0
+    return float(np.max(np.abs(np.diff(np.asarray(accel_mps2, dtype=float)))) / dt_s)
+
+
+def episode_record(run: EpisodeRun, dt_s: float, nominal: bool, episode: int = 0) -> dict[str, Any]:
+    """The JSON-ready summary of one episode (one line of episodes.jsonl)."""
+    trace = run.trace
+    distance_m = trace.s_m[-1] - trace.s_m[0]
+    duration = max(run.duration_s, dt_s)
+    times = [p.time_s for p in run.plans]
+    maneuvers = [p.maneuver for p in run.plans]
+    planner_maneuvers = [p.planner_maneuver if p.planner_maneuver >= 0 else p.maneuver for p in run.plans]
+    plan_ms = np.array([p.elapsed_ms for p in run.plans], dtype=float)
+    ttc = min(trace.ttc_s) if trace.ttc_s else math.inf
+    return {
+        "scenario": run.instance.name, "planner": run.planner, "nominal": nominal, "episode": episode,
+        "seed": run.instance.seed, "outcome": run.outcome.value, "success": run.outcome.success,
+        "duration_s": round(run.duration_s, 3), "distance_m": round(distance_m, 3),
+        "mean_speed_mps": distance_m / duration,
+        "time_to_complete_s": round(run.duration_s, 3) if run.outcome.success else None,
+        "lane_changes": run.lane_changes,
+        "lane_changes_per_km": run.lane_changes / (distance_m / 1000.0) if distance_m > 1.0 else 0.0,
+        "max_abs_accel_mps2": float(np.max(np.abs(trace.accel_mps2))) if trace.accel_mps2 else 0.0,
+        "max_abs_jerk_mps3": max_abs_jerk_mps3(trace.accel_mps2, dt_s),
+        "min_ttc_s": _finite_or_none(ttc),
+        "decision_changes_per_min": decision_changes(maneuvers) / (duration / 60.0),
+        "reversals": count_reversals(times, maneuvers),
+        "planner_decision_changes_per_min": decision_changes(planner_maneuvers) / (duration / 60.0),
+        "planner_reversals": count_reversals(times, planner_maneuvers),
+        "supervisor": run.supervised, "lane_change_aborts": run.lane_change_aborts,
+        "supervisor_rules": supervisor_rule_counts([p.rule for p in run.plans]),
+        "aeb_interventions": run.aeb_interventions, "aeb_time_s": round(run.aeb_time_s, 3),
+        "traffic_collisions": run.traffic_collisions,
+        "fallbacks": sum(1 for p in run.plans if p.fallback), "plans": len(run.plans),
+        "final_lane": run.instance.road.lane_at_d(trace.d_m[-1]), "final_s_m": round(trace.s_m[-1], 3),
+        "plan_time_median_ms": float(np.median(plan_ms)) if plan_ms.size else None,
+        "plan_time_p95_ms": float(np.percentile(plan_ms, 95)) if plan_ms.size else None,
+        "plan_time_max_ms": float(np.max(plan_ms)) if plan_ms.size else None,
+        "plan_times_ms": [round(float(x), 3) for x in plan_ms],
+        "plan_nodes": [p.nodes for p in run.plans],
+        "tree_reuse": [p.tree_reuse for p in run.plans],
+    }
+
+
+def tree_reuse_share(modes: Sequence[str]) -> float | None:
+    """Share of plans that kept the tree; None when no plan used tree reuse."""
+    used = [m for m in modes if m]
+    return sum(1 for m in used if m != "rebuilt") / len(used) if used else None
+
+
+def _mean(values: Iterable[float | None]) -> float | None:
+    kept = [v for v in values if v is not None]
+    return float(np.mean(kept)) if kept else None
+
+
+def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One result row from the records of one scenario x planner x nominal/family."""
+    if not records:
+        raise ValueError("aggregate: no episode records")
+    first = records[0]
+    outcomes = [r["outcome"] for r in records]
+    plan_ms = np.concatenate([np.asarray(r["plan_times_ms"], dtype=float) for r in records])
+    nodes = np.concatenate([np.asarray(r.get("plan_nodes", []), dtype=float) for r in records])
+    distance_km = sum(r["distance_m"] for r in records) / 1000.0
+    ttcs = [r["min_ttc_s"] for r in records if r["min_ttc_s"] is not None]
+    return {
+        "scenario": first["scenario"], "planner": first["planner"], "nominal": first["nominal"],
+        "episodes": len(records),
+        "success_rate": sum(1 for r in records if r["success"]) / len(records),
+        "collisions": outcomes.count("collision"),
+        "stuck": outcomes.count("stuck"),
+        "missed": outcomes.count("missed_exit") + outcomes.count("missed_turn"),
+        "off_road": outcomes.count("off_road"),
+        "timeouts": outcomes.count("timeout"),
+        "mean_speed_mps": _mean(r["mean_speed_mps"] for r in records),
+        "time_to_complete_s": _mean(r["time_to_complete_s"] for r in records),
+        "lane_changes_per_km": sum(r["lane_changes"] for r in records) / distance_km if distance_km > 0 else 0.0,
+        "max_abs_accel_mps2": max(r["max_abs_accel_mps2"] for r in records),
+        "max_abs_jerk_mps3": max(r["max_abs_jerk_mps3"] for r in records),
+        "min_ttc_s": min(ttcs) if ttcs else None,
+        "plan_time_median_ms": float(np.median(plan_ms)) if plan_ms.size else None,
+        "plan_time_p95_ms": float(np.percentile(plan_ms, 95)) if plan_ms.size else None,
+        "plan_time_max_ms": float(np.max(plan_ms)) if plan_ms.size else None,
+        "decision_changes_per_min": _mean(r["decision_changes_per_min"] for r in records),
+        "reversals": sum(r["reversals"] for r in records),
+        "supervisor": first.get("supervisor", False),
+        "lane_change_aborts": sum(r.get("lane_change_aborts", 0) for r in records),
+        "supervisor_rules": {name: sum(r.get("supervisor_rules", {}).get(name, 0) for r in records)
+                             for name in SUPERVISOR_RULES},
+        "aeb_interventions": sum(r["aeb_interventions"] for r in records),
+        "traffic_collisions": sum(r["traffic_collisions"] for r in records),
+        "plans": int(plan_ms.size),
+        "plan_nodes_median": float(np.median(nodes)) if nodes.size else None,
+        "tree_reuse_share": tree_reuse_share([m for r in records for m in r.get("tree_reuse", [])]),
+    }

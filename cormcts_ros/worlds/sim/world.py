@@ -1,0 +1,234 @@
+"""The closed-loop world: road, ego (through its controller), reacting traffic, and the
+rules that end an episode. Pure Python + numpy, fixed time step.
+
+Road coordinates throughout (s along, d left, lane 0 rightmost), on the straight road of
+the scenario. Boxes are axis-aligned in (s, d) (headings stay below a few degrees).
+
+Episode-ending rules, checked after every step in this order:
+
+1. ``collision``: the ego's box overlaps a vehicle's box.
+2. Mission: ``exit_taken`` when the ego is in the exit's lane (its box inside the lane, up
+   to ``mission_lane_tolerance_m``) with its centre inside the diverge window;
+   ``missed_exit`` when its centre passes the window's end otherwise. ``turn_made`` when
+   the ego's front reaches the stop line in the left-turn lane; ``missed_turn`` when it
+   reaches it in another lane.
+3. ``off_road``: the ego's centre is beyond the road edge, or its front is past the end of
+   the lane its centre is in (a turn lane ends at the stop line: rule 2 decides there).
+4. ``goal_reached`` (drive_on missions): the ego's centre passes ``goal_s_m``.
+5. ``stuck``: the ego has been slower than ``stuck_speed_mps`` for more than ``stuck_time_s``.
+6. ``timeout``: ``duration_s`` has elapsed.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+
+import numpy as np
+
+from cormcts_ros.planner.maneuvers import Maneuver
+from cormcts_ros.planner.scene import Agent, EgoState, MissionKind, Scene
+from cormcts_ros.worlds.scenario import ScenarioInstance
+from cormcts_ros.worlds.sim.config import WorldConfig
+from cormcts_ros.worlds.sim.controller import EgoController, PathObstacle
+from cormcts_ros.worlds.sim.traffic import Body, Traffic
+
+
+class EpisodeOutcome(str, enum.Enum):
+    """How an episode ended (``running`` while it has not)."""
+
+    RUNNING = "running"
+    GOAL_REACHED = "goal_reached"
+    EXIT_TAKEN = "exit_taken"
+    TURN_MADE = "turn_made"
+    COLLISION = "collision"
+    OFF_ROAD = "off_road"
+    STUCK = "stuck"
+    MISSED_EXIT = "missed_exit"
+    MISSED_TURN = "missed_turn"
+    TIMEOUT = "timeout"
+
+    @property
+    def success(self) -> bool:
+        return self in (EpisodeOutcome.GOAL_REACHED, EpisodeOutcome.EXIT_TAKEN, EpisodeOutcome.TURN_MADE)
+
+    @property
+    def terminal(self) -> bool:
+        return self is not EpisodeOutcome.RUNNING
+
+    @property
+    def missed(self) -> bool:
+        return self in (EpisodeOutcome.MISSED_EXIT, EpisodeOutcome.MISSED_TURN)
+
+
+class World:
+    """One episode's world, built from a scenario instance."""
+
+    def __init__(self, instance: ScenarioInstance, config: WorldConfig | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        self.instance = instance
+        self.config = config or WorldConfig()
+        self.road = instance.road
+        self.mission = instance.mission
+        seed = instance.seed if instance.seed is not None else 0
+        self.rng = rng if rng is not None else np.random.default_rng(seed)
+        ego = instance.ego_state()
+        self.ego = EgoController(self.road, self.config.controller, ego.s_m, ego.d_m, ego.speed_mps)
+        self.traffic = Traffic(self.road, instance.vehicles, self.config, self.rng)
+        self.steps = 0
+        self.time_s = 0.0  # = steps * dt_s (no accumulated round-off)
+        self.slow_time_s = 0.0
+        self.outcome = EpisodeOutcome.RUNNING
+        lead = next((v for v in instance.vehicles if v.role == "lead"), None)
+        self.lead_id: int | None = lead.vehicle_id if lead is not None else None
+
+    # --- what the planner sees ----------------------------------------------------------
+
+    def ego_body(self) -> Body:
+        e, c = self.ego, self.config
+        return Body(e.s_m, e.d_m, e.speed_mps, c.ego_length_m, c.ego_width_m, e.lane)
+
+    def ego_state(self) -> EgoState:
+        e = self.ego
+        return EgoState(e.s_m, e.d_m, e.speed_mps, e.accel_mps2, e.heading_rad)
+
+    def sensed_agents(self) -> list[Agent]:
+        """Vehicles within sensing range of the ego, as the planner's Agents (exact states)."""
+        t, c = self.traffic, self.config
+        ds = t.s_m - self.ego.s_m
+        keep = np.flatnonzero((ds <= c.sensing_ahead_m) & (ds >= -c.sensing_behind_m))
+        return [Agent(int(t.ids[i]), float(t.s_m[i]), float(t.d_m[i]), float(t.speed_mps[i]),
+                      float(t.length_m[i]), float(t.width_m[i])) for i in keep]
+
+    def scene(self) -> Scene:
+        """The planner's input for the current state (core API: Scene.build)."""
+        return Scene.build(self.ego_state(), self.sensed_agents(), self.road, self.mission)
+
+    # --- stepping -----------------------------------------------------------------------
+
+    def command(self, maneuver: Maneuver) -> bool:
+        """Hand a decision to the ego's controller; True when it started a lane change."""
+        return self.ego.command(maneuver)
+
+    def step(self) -> EpisodeOutcome:
+        """Advance the world by one ``dt_s`` and return the (possibly terminal) outcome."""
+        if self.outcome.terminal:
+            return self.outcome
+        dt = self.config.dt_s
+        obstacle = self.path_obstacle()
+        ego_before = self.ego_body()  # traffic reacts to the ego's state at the start of the step
+        self.ego.step(dt, obstacle)
+        self.traffic.step(self.time_s, dt, ego_before)
+        self.steps += 1
+        self.time_s = self.steps * dt
+        self.outcome = self._check()
+        return self.outcome
+
+    # --- interaction helpers ------------------------------------------------------------
+
+    def _in_path(self, margin_m: float) -> np.ndarray:
+        t = self.traffic
+        return np.abs(t.d_m - self.ego.d_m) < 0.5 * (t.width_m + self.config.ego_width_m) + margin_m
+
+    def path_obstacle(self) -> PathObstacle | None:
+        """Nearest obstacle ahead in the ego's path: a vehicle, or the end of the ego's lane."""
+        t, e = self.traffic, self.ego
+        best: PathObstacle | None = None
+        if len(t):
+            gap = t.s_m - e.s_m - 0.5 * (t.length_m + self.config.ego_length_m)
+            ahead = np.flatnonzero(self._in_path(self.config.controller.aeb_lateral_margin_m) & (t.s_m > e.s_m))
+            if ahead.size:
+                j = ahead[np.argmin(gap[ahead])]
+                best = PathObstacle(float(gap[j]), float(t.speed_mps[j]), "vehicle")
+        end_gap = self._lane_end_gap_m()
+        if math.isfinite(end_gap) and (best is None or end_gap < best.gap_m):
+            best = PathObstacle(end_gap, 0.0, "lane_end")
+        return best
+
+    def _lane_end_gap_m(self) -> float:
+        """Gap from the ego's front to the end of the lane its centre is in (inf: no end)."""
+        lane = self.road.lane_at_d(self.ego.d_m)
+        end = self.road.lane_end_s_m(lane)
+        if not math.isfinite(end):
+            return math.inf
+        if self.mission.kind is MissionKind.TURN_LEFT and lane == self.mission.target_lane:
+            return math.inf  # the turn lane ends at the stop line, where the ego turns
+        return end - self.ego.s_m - 0.5 * self.config.ego_length_m
+
+    def min_ttc_s(self) -> float:
+        """Smallest time-to-collision with a vehicle in the ego's path (ahead or behind), inf if none closes."""
+        t, e = self.traffic, self.ego
+        if len(t) == 0:
+            return math.inf
+        in_path = self._in_path(0.0)
+        gap = np.abs(t.s_m - e.s_m) - 0.5 * (t.length_m + self.config.ego_length_m)
+        closing = np.where(t.s_m > e.s_m, e.speed_mps - t.speed_mps, t.speed_mps - e.speed_mps)
+        valid = in_path & (closing > 0.0) & (gap > 0.0)
+        if not valid.any():
+            return math.inf
+        return float(np.min(gap[valid] / closing[valid]))
+
+    def lead_position(self) -> tuple[float, float] | None:
+        """(s, d) of the scenario's lead vehicle, None when it has left (turned)."""
+        if self.lead_id is None:
+            return None
+        index = self.traffic.index_of(self.lead_id)
+        if index is None:
+            return None
+        return float(self.traffic.s_m[index]), float(self.traffic.d_m[index])
+
+    # --- episode-ending rules -----------------------------------------------------------
+
+    def ego_in_lane(self, lane: int) -> bool:
+        """The ego's box lies inside ``lane`` (up to ``mission_lane_tolerance_m``)."""
+        if not 0 <= lane < self.road.lane_count:
+            return False
+        slack = 0.5 * (self.road.lanes[lane].width_m - self.config.ego_width_m) + self.config.mission_lane_tolerance_m
+        return abs(self.ego.d_m - self.road.lane_center_d_m(lane)) <= slack
+
+    def _collided(self) -> bool:
+        t = self.traffic
+        if len(t) == 0:
+            return False
+        ds = np.abs(t.s_m - self.ego.s_m)
+        overlap = (ds < 0.5 * (t.length_m + self.config.ego_length_m)) & self._in_path(0.0)
+        return bool(overlap.any())
+
+    def _mission_outcome(self) -> EpisodeOutcome:
+        m, e = self.mission, self.ego
+        if m.kind is MissionKind.TAKE_EXIT and m.target_lane is not None:
+            if m.open_s_m <= e.s_m <= m.close_s_m and self.ego_in_lane(m.target_lane):
+                return EpisodeOutcome.EXIT_TAKEN
+            if e.s_m > m.close_s_m:
+                return EpisodeOutcome.MISSED_EXIT
+        if m.kind is MissionKind.TURN_LEFT and m.target_lane is not None and self.road.intersection is not None:
+            if e.s_m + 0.5 * self.config.ego_length_m >= self.road.intersection.stop_line_s_m:
+                return EpisodeOutcome.TURN_MADE if self.ego_in_lane(m.target_lane) else EpisodeOutcome.MISSED_TURN
+        return EpisodeOutcome.RUNNING
+
+    def _off_road(self) -> bool:
+        e = self.ego
+        if not self.road.on_road(e.d_m):
+            return True
+        lane = self.road.lane_at_d(e.d_m)
+        return not self.road.lane_exists(lane, e.s_m) or self._lane_end_gap_m() < 0.0
+
+    def _check(self) -> EpisodeOutcome:
+        if self._collided():
+            return EpisodeOutcome.COLLISION
+        mission = self._mission_outcome()
+        if mission.terminal:
+            return mission
+        if self._off_road():
+            return EpisodeOutcome.OFF_ROAD
+        if self.mission.kind is MissionKind.DRIVE_ON and self.ego.s_m >= self.instance.goal_s_m:
+            return EpisodeOutcome.GOAL_REACHED
+        if self.ego.speed_mps < self.config.stuck_speed_mps:
+            self.slow_time_s += self.config.dt_s
+        else:
+            self.slow_time_s = 0.0
+        if self.slow_time_s > self.config.stuck_time_s + 1e-9:
+            return EpisodeOutcome.STUCK
+        if self.time_s >= self.instance.duration_s - 1e-9:
+            return EpisodeOutcome.TIMEOUT
+        return EpisodeOutcome.RUNNING

@@ -1,0 +1,87 @@
+"""The evaluation command: outputs, required keys, seeds, errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from cormcts_ros.tools.evaluate.own_world import episode_seed, main
+
+REQUIRED_ROW_KEYS = ("scenario", "planner", "nominal", "episodes", "success_rate", "collisions", "stuck", "missed",
+                     "mean_speed_mps", "time_to_complete_s", "lane_changes_per_km", "max_abs_accel_mps2",
+                     "max_abs_jerk_mps3", "min_ttc_s", "plan_time_median_ms", "plan_time_p95_ms",
+                     "plan_time_max_ms", "decision_changes_per_min", "reversals")
+
+
+def test_cli_writes_results_with_required_keys(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code = main(["--scenarios", "exit", "--planners", "idm_mobil,cor_mp", "--episodes", "2", "--jobs", "1",
+                 "--seed", "3", "--out", str(out), "--no-progress"])
+    assert code == 0
+    rows = json.loads((out / "results.json").read_text())
+    assert [(r["planner"], r["nominal"], r["episodes"]) for r in rows] == [
+        ("idm_mobil", True, 1), ("cor_mp", True, 1), ("idm_mobil", False, 2), ("cor_mp", False, 2)]
+    for row in rows:
+        assert row["scenario"] == "exit"
+        for key in REQUIRED_ROW_KEYS:
+            assert key in row, key
+        assert 0.0 <= row["success_rate"] <= 1.0 and row["plan_time_median_ms"] > 0.0
+    episodes = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len(episodes) == 6
+    family_seeds = {r["planner"]: [e["seed"] for e in episodes if e["planner"] == r["planner"] and not e["nominal"]]
+                    for r in rows}
+    assert family_seeds["idm_mobil"] == family_seeds["cor_mp"] == [episode_seed(3, "exit", k) for k in range(2)]
+    assert (out / "results.md").read_text().startswith("# Closed-loop evaluation results")
+    for name in ("path_exit.png", "plan_time_violin.png"):
+        assert (out / "plots" / name).stat().st_size > 10_000
+    assert (out / "trajectories" / "exit__cor_mp.json").is_file()
+
+
+def test_cli_in_parallel_gives_the_same_outcomes(tmp_path: Path) -> None:
+    args = ["--scenarios", "lane_end", "--planners", "idm_mobil", "--episodes", "3", "--no-plots", "--no-progress"]
+    assert main(args + ["--jobs", "1", "--out", str(tmp_path / "a")]) == 0
+    assert main(args + ["--jobs", "2", "--out", str(tmp_path / "b")]) == 0
+
+    def outcomes(d: str) -> list[tuple]:
+        lines = (tmp_path / d / "episodes.jsonl").read_text().splitlines()
+        return [(e["nominal"], e["episode"], e["seed"], e["outcome"], e["final_s_m"]) for e in map(json.loads, lines)]
+
+    assert outcomes("a") == outcomes("b")
+
+
+def test_cli_rejects_unknown_planner_and_scenario(tmp_path: Path, capsys) -> None:
+    assert main(["--planners", "magic", "--out", str(tmp_path)]) == 2
+    assert "magic" in capsys.readouterr().err
+    assert main(["--scenarios", "nowhere", "--out", str(tmp_path)]) == 2
+    assert main(["--rate-hz", "3", "--out", str(tmp_path)]) == 2
+    bad = tmp_path / "world.yaml"
+    bad.write_text("controller: {aeb: false}\n")
+    assert main(["--world-config", str(bad), "--out", str(tmp_path)]) == 2
+    assert "controller.aeb" in capsys.readouterr().err
+
+
+def test_cli_supervisor_flag_records_the_rules(tmp_path: Path) -> None:
+    out = tmp_path / "sup"
+    assert main(["--scenarios", "open_road", "--planners", "cor_mp", "--nominal", "--supervisor", "--jobs", "1",
+                 "--no-plots", "--no-progress", "--out", str(out)]) == 0
+    (row,) = json.loads((out / "results.json").read_text())
+    assert row["supervisor"] is True and set(row["supervisor_rules"]) >= {"gate", "abort", "hold", "hysteresis",
+                                                                        "recovery"}
+    assert sum(row["supervisor_rules"].values()) > 0  # at least one cycle was decided by a supervisor rule
+    (episode,) = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert episode["supervisor"] is True and "planner_decision_changes_per_min" in episode
+    trace = json.loads((out / "trajectories" / "open_road__cor_mp.json").read_text())
+    assert {p["rule"] for p in trace["plans"]} - {"planner"}  # per-cycle rules are in the trajectory dump
+    text = (out / "results.md").read_text()
+    assert "--supervisor" in text and "Decision stability" in text
+
+
+def test_results_name_the_planner_config_they_ran_with(tmp_path: Path) -> None:
+    config = tmp_path / "core.yaml"
+    config.write_text("search: {node_budget: 60}\n")
+    out = tmp_path / "out"
+    assert main(["--scenarios", "exit", "--planners", "cor_mcts", "--nominal", "--jobs", "1", "--out", str(out),
+                 "--planner-config", str(config), "--no-plots", "--no-progress"]) == 0
+    assert f"--planner-config {config}" in (out / "results.md").read_text()
+    rows = json.loads((out / "results.json").read_text())
+    assert rows[0]["plans"] > 0

@@ -1,0 +1,53 @@
+"""The SUMO -> core adapter: frames, front bumper -> centre, neighbours, the road (with SUMO running)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from support.sumo import require_sumo
+
+require_sumo()
+pytestmark = pytest.mark.sumo
+
+from cormcts_ros.worlds.sumo.harness import SumoEpisode  # noqa: E402
+from cormcts_ros.worlds.sumo.networks import NetworkParams, build_network  # noqa: E402
+from cormcts_ros.worlds.sumo.perception import reading_from_values, sumo_angle_to_yaw_rad  # noqa: E402
+from cormcts_ros.worlds.sumo.scenarios import episode_spec  # noqa: E402
+
+
+def test_sumo_angles_become_road_headings() -> None:
+    assert sumo_angle_to_yaw_rad(90.0) == pytest.approx(0.0)  # SUMO: clockwise from north
+    assert sumo_angle_to_yaw_rad(0.0) == pytest.approx(math.pi / 2)
+
+
+def test_front_bumper_becomes_the_centre_and_speed_is_projected() -> None:
+    network = build_network(NetworkParams("open_road"))
+    straight = reading_from_values("a", network, 52.25, 3.5, 90.0, 10.0, 4.5, 1.8, "road", 1)
+    assert (straight.s_m, straight.d_m, straight.speed_mps) == pytest.approx((50.0, 3.5, 10.0))
+    turning = reading_from_values("b", network, 10.0, 0.0, 60.0, 10.0, 4.0, 1.8, "road", 0)  # 30 deg to the left
+    assert turning.heading_rad == pytest.approx(math.radians(30.0))
+    assert turning.speed_mps == pytest.approx(10.0 * math.cos(math.radians(30.0)))
+    assert turning.s_m == pytest.approx(10.0 - 2.0 * math.cos(math.radians(30.0)))
+
+
+def test_scene_from_a_running_simulation_matches_the_episode_spec() -> None:
+    spec = episode_spec("lane_end", seed=0, nominal=True)
+    with SumoEpisode(spec) as episode:
+        scene = episode.scene()
+        assert scene.ego.s_m == pytest.approx(0.0, abs=0.6) and scene.ego.d_m == pytest.approx(0.0, abs=1e-6)
+        assert scene.ego.speed_mps == pytest.approx(spec.ego_speed_mps, abs=0.3)
+        (lead,) = scene.agents.to_agents()
+        assert lead.s_m == pytest.approx(30.0, abs=1.0) and lead.d_m == pytest.approx(0.0, abs=1e-6)
+        assert lead.speed_mps == pytest.approx(20.0 / 3.6, abs=0.2) and lead.length_m == 4.5
+        assert scene.road is episode.network.road and scene.road.lane_end_s_m(1) < 160.0
+
+
+def test_neighbours_cover_background_traffic_within_the_radius() -> None:
+    spec = episode_spec("open_road", seed=3)
+    with SumoEpisode(spec) as episode:
+        agents = episode.scene().agents
+        near = [v for v in (spec.lead, *spec.background) if abs(v.s_m) <= 190.0]
+        assert len(agents) >= len(near) >= 2
+        assert len(set(agents.ids.tolist())) == len(agents), "agent ids must be unique"
