@@ -7,6 +7,7 @@ Typical use::
     decision = make_planner("cor_mcts", PlannerConfig()).plan(scene)
 """
 
+from cormcts_ros.planner.backends import BACKEND_NAMES, warm_up
 from cormcts_ros.planner.baseline import CorMpPlanner
 from cormcts_ros.planner.config import (
     ConfigError,
@@ -37,14 +38,14 @@ from cormcts_ros.planner.road import (
 )
 from cormcts_ros.planner.scene import Agent, AgentArrays, EgoState, Mission, MissionKind, Scene
 from cormcts_ros.planner.search.mcts import CorMctsPlanner, fallback_maneuver
-from cormcts_ros.planner.step_model import EgoNodeState, Outcome, StepEvaluator, StepResult
+from cormcts_ros.planner.step_model import EgoNodeState, Outcome, StepModel, StepResult
 
 __all__ = [
-    "ALL_MANEUVERS", "Agent", "AgentArrays", "ConfigError", "CorMctsPlanner", "CorMpPlanner", "Decision",
+    "ALL_MANEUVERS", "BACKEND_NAMES", "Agent", "AgentArrays", "ConfigError", "CorMctsPlanner", "CorMpPlanner", "Decision",
     "EgoNodeState", "EgoState", "ExitRamp", "Intersection", "Lane", "Maneuver", "ManeuverConfig",
     "ManeuverValue", "Mission", "MissionKind", "Outcome", "PLANNER_NAMES", "Planner", "PlannerConfig",
     "PredictionConfig", "ProfitConfig", "RESOURCE_NAMES", "ResourceLevels", "ResourceReferences",
-    "ResourceWeights", "ReuseConfig", "Road", "RulesConfig", "RoadFrame", "Scene", "SearchConfig", "StepEvaluator", "StepResult",
+    "ResourceWeights", "ReuseConfig", "Road", "RulesConfig", "RoadFrame", "Scene", "SearchConfig", "StepModel", "StepResult",
     "StraightRoadFrame", "VehicleConfig", "config_from_dict", "config_to_dict", "fallback_maneuver",
-    "make_planner", "note_executed",
+    "make_planner", "note_executed", "warm_up",
 ]

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import time
 
+from cormcts_ros.planner.backends import kernels_for
 from cormcts_ros.planner.config import PlannerConfig
 from cormcts_ros.planner.decision import Decision, ManeuverValue
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
 from cormcts_ros.planner.profit import weighted_utilities
 from cormcts_ros.planner.scene import Scene
 from cormcts_ros.planner.search.mcts import Clock, fallback_maneuver, non_finite_ego_decision
-from cormcts_ros.planner.step_model import StepEvaluator
+from cormcts_ros.planner.step_model import RoadTablesCache, StepModel
 
 
 class CorMpPlanner:
@@ -26,6 +27,8 @@ class CorMpPlanner:
     def __init__(self, config: PlannerConfig, clock: Clock = time.perf_counter) -> None:
         self.config = config
         self.clock = clock
+        self.kernels = kernels_for(config.search.backend)
+        self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
 
     def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
         """Score every feasible maneuver over the fixed horizon; ``time_budget_s`` is unused."""
@@ -34,16 +37,16 @@ class CorMpPlanner:
         if not scene.ego.is_finite():
             return non_finite_ego_decision(self.name, scene, m.baseline_horizon_s)
         samples = max(1, int(round(m.baseline_horizon_s / m.sample_dt_s)))
-        evaluator = StepEvaluator(scene, self.config)
-        root = evaluator.root_state()
+        model = StepModel(scene, self.config, self.kernels, self._road_tables)
+        root = model.root_state()
         values: list[ManeuverValue] = []
         results = {}
-        feasible = evaluator.feasible_maneuvers(root, samples)
+        feasible = model.feasible_maneuvers(root, samples)
         for maneuver in ALL_MANEUVERS:
             if maneuver not in feasible:
                 values.append(ManeuverValue(maneuver, False, 0.0, 0.0, 0.0, 0))
                 continue
-            result = evaluator.step(root, maneuver, samples)
+            result = model.step(root, maneuver, samples)
             results[maneuver] = result
             values.append(ManeuverValue(maneuver, True, result.value, result.value, result.value, 1,
                                         result.outcome.terminal))

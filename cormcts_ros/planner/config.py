@@ -198,6 +198,7 @@ class ProfitConfig:
 
 
 DECISION_RULES = ("max_accumulated", "max_mean")
+BACKENDS = ("auto", "numba", "python")  # who runs the search's math (cormcts_ros.planner.backends)
 BACKUP_RULES = ("paper", "horizon_return", "max_return", "mixed_return")
 
 
@@ -217,6 +218,7 @@ class SearchConfig:
     mixed_max_weight: float = 0.5  # [-] "mixed_return": U/m = (1 - w) mean path return + w best path return
     max_depth: int = 12  # [-] tree levels below the root (bounds the prediction horizon)
     seed: int = 0  # seed of the expansion RNG; same seed and input give the same decision
+    backend: str = "auto"  # "numba" (compiled), "python" (no numba needed, slow) or "auto": numba when available
 
     def __post_init__(self) -> None:
         _require(isinstance(self.node_budget, int) and 2 <= self.node_budget <= 1_000_000,
@@ -239,6 +241,7 @@ class SearchConfig:
                  f"must be an integer in [1, 100], got {self.max_depth!r}")
         _require(isinstance(self.seed, int) and self.seed >= 0, "search.seed",
                  f"must be an integer >= 0, got {self.seed!r}")
+        _require(self.backend in BACKENDS, "search.backend", f"must be one of {BACKENDS}, got {self.backend!r}")
 
 
 @dataclass(frozen=True)

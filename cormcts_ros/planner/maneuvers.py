@@ -9,20 +9,20 @@ Kinematics (all values from :class:`ManeuverConfig`):
 - CHANGE_LANE_LEFT / RIGHT: lateral move to the neighbouring lane's centre with a
   cosine profile over lane_change_duration_s (peak lateral acceleration
   pi^2/2 * W / T^2); longitudinally toward the target lane's speed (its limit, capped by
-  the slowest vehicle ahead in it: ``StepEvaluator.merge_speed_mps``), at
+  the slowest vehicle ahead in it: ``StepModel.merge_speed_mps``), at
   +lane_change_accel_mps2 up to it or -decel_mps2 down to it.
 
-Longitudinal motion is closed form (constant acceleration with a speed bound), sampled
-at sample_dt_s, so one call builds the whole step with a handful of numpy operations.
+Longitudinal motion is closed form (constant acceleration with a speed bound), so one
+step costs a handful of arithmetic operations per sample. The motion functions are shared
+math (:func:`jitable`): the search's compiled step uses the same ones.
 """
 
 from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
 
-import numpy as np
+from cormcts_ros.planner.backends.shared import jitable
 
 
 class Maneuver(enum.IntEnum):
@@ -54,54 +54,40 @@ KEEP_LANE_MANEUVERS: frozenset[Maneuver] = frozenset(
     {Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED, Maneuver.KEEP_LANE_DECELERATE})
 
 
-@dataclass(frozen=True)
-class EgoTrajectory:
-    """The ego sampled over one maneuver step (samples at t0 + k*dt, k = 1..n)."""
-
-    s_m: np.ndarray
-    d_m: np.ndarray
-    speed_mps: np.ndarray
-    accel_mps2: np.ndarray  # longitudinal acceleration at each sample
-    peak_lat_accel_mps2: float  # peak lateral acceleration of the lateral profile
+@jitable
+def holds_speed(v0_mps: float, accel_mps2: float, bound_mps: float) -> bool:
+    """Whether :func:`bounded_motion_at` keeps ``v0`` (no acceleration, or the bound reached)."""
+    return accel_mps2 == 0.0 or (accel_mps2 > 0.0 and v0_mps >= bound_mps) or (accel_mps2 < 0.0 and v0_mps <= bound_mps)
 
 
-def bounded_motion(s0_m: float, v0_mps: float, accel_mps2: float, bound_mps: float,
-                   times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Constant acceleration from (s0, v0) until the speed reaches ``bound_mps``, then hold.
+@jitable
+def bounded_motion_at(s0_m: float, v0_mps: float, accel_mps2: float, bound_mps: float,
+                      time_s: float) -> tuple[float, float, float]:
+    """(s, v, a) at ``time_s`` of constant acceleration from (s0, v0) until the speed reaches
+    ``bound_mps``, then holding it.
 
     ``accel_mps2`` may be negative (then ``bound_mps`` is a lower bound, e.g. 0).
-    Returns (s, v, a) at ``times_s``.
     """
-    if accel_mps2 == 0.0 or (accel_mps2 > 0.0 and v0_mps >= bound_mps) or (accel_mps2 < 0.0 and v0_mps <= bound_mps):
-        v = np.full_like(times_s, v0_mps)
-        return s0_m + v0_mps * times_s, v, np.zeros_like(times_s)
+    if holds_speed(v0_mps, accel_mps2, bound_mps):
+        return s0_m + v0_mps * time_s, v0_mps, 0.0
     t_reach = (bound_mps - v0_mps) / accel_mps2  # > 0
-    t_acc = np.minimum(times_s, t_reach)
-    v = v0_mps + accel_mps2 * t_acc
-    s = s0_m + v0_mps * t_acc + 0.5 * accel_mps2 * t_acc * t_acc + bound_mps * (times_s - t_acc)
-    a = np.where(times_s < t_reach, accel_mps2, 0.0)
-    return s, v, a
+    t_acc = t_reach if t_reach < time_s else time_s
+    s_m = s0_m + v0_mps * t_acc + 0.5 * accel_mps2 * t_acc * t_acc + bound_mps * (time_s - t_acc)
+    return s_m, v0_mps + accel_mps2 * t_acc, accel_mps2 if time_s < t_reach else 0.0
 
 
-def lateral_profile(d0_m: float, d1_m: float, duration_s: float, times_s: np.ndarray) -> tuple[np.ndarray, float]:
-    """Cosine lateral move from d0 to d1 over ``duration_s``; returns (d, peak |a_lat|)."""
+@jitable
+def lateral_offset_m(d0_m: float, d1_m: float, duration_s: float, time_s: float) -> float:
+    """Lateral position at ``time_s`` of the cosine move from d0 to d1 over ``duration_s``."""
     if d0_m == d1_m:
-        return np.full_like(times_s, d0_m), 0.0
-    phase = np.minimum(times_s / duration_s, 1.0)
-    d = d0_m + (d1_m - d0_m) * 0.5 * (1.0 - np.cos(math.pi * phase))
-    return d, lateral_peak_mps2(d0_m, d1_m, duration_s)
+        return d0_m
+    phase = time_s / duration_s
+    return d0_m + (d1_m - d0_m) * 0.5 * (1.0 - math.cos(math.pi * (phase if phase < 1.0 else 1.0)))
 
 
+@jitable
 def lateral_peak_mps2(d0_m: float, d1_m: float, duration_s: float) -> float:
-    """Peak |lateral acceleration| of :func:`lateral_profile`: pi^2/2 |d1 - d0| / T^2."""
+    """Peak |lateral acceleration| of :func:`lateral_offset_m`: pi^2/2 |d1 - d0| / T^2."""
     if d0_m == d1_m:
         return 0.0
     return 0.5 * math.pi * math.pi * abs(d1_m - d0_m) / (duration_s * duration_s)
-
-
-def bounded_position_m(s0_m: float, v0_mps: float, accel_mps2: float, bound_mps: float, time_s: float) -> float:
-    """Scalar :func:`bounded_motion` position at one time (cheap, for feasibility checks)."""
-    if accel_mps2 == 0.0 or (accel_mps2 > 0.0 and v0_mps >= bound_mps) or (accel_mps2 < 0.0 and v0_mps <= bound_mps):
-        return s0_m + v0_mps * time_s
-    t_acc = min(time_s, (bound_mps - v0_mps) / accel_mps2)
-    return s0_m + v0_mps * t_acc + 0.5 * accel_mps2 * t_acc * t_acc + bound_mps * (time_s - t_acc)

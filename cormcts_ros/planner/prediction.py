@@ -9,18 +9,19 @@ slice. Cost: O(agents x samples) once, instead of once per node.
 Models (``PredictionConfig.model``):
 - ``constant_velocity``: each agent keeps its lane and speed (closed form).
 - ``idm``: each agent follows the nearest agent ahead in its own lane with the
-  Intelligent Driver Model (Treiber et al.), desired speed = its current speed x factor.
-  Vectorised over agents; the only Python loop is over time (every
-  IDM_SAMPLES_PER_STEP samples, with the sample in between on the same
-  constant-acceleration segment). With numba that loop is compiled
-  (``kernels.IDM_KERNEL``, same arithmetic; test/planner/backends/test_step_kernel.py).
+  Intelligent Driver Model (Treiber et al.), desired speed = its current speed x factor,
+  integrated every IDM_SAMPLES_PER_STEP samples (the sample in between on the same
+  constant-acceleration segment) by :func:`idm_extend`, shared math that the numba
+  backend compiles.
 """
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
-from cormcts_ros.planner.backends import kernels
+from cormcts_ros.planner.backends.shared import jitable
 from cormcts_ros.planner.config import PredictionConfig
 from cormcts_ros.planner.road import Road
 from cormcts_ros.planner.scene import AgentArrays, EgoState
@@ -83,17 +84,50 @@ def with_cut_in_copies(agents: AgentArrays, road: Road, ego_lane: int, offset_m:
                        np.concatenate([agents.width_m, copies.width_m]))
 
 
+@jitable
+def idm_extend(s, v, first: int, last: int, followers, leaders, half_gap_m, desired_mps, max_accel_mps2: float,
+               min_gap_m: float, time_headway_s: float, delta: float, sqrt_ab: float, gap_floor_m: float,
+               dt_s: float, samples_per_step: int) -> None:
+    """Integrate rows ``first + 1 .. last`` of the IDM forecast (s, v) in place.
+
+    Every ``samples_per_step`` samples the followers' speeds move by their IDM
+    acceleration over the whole integration step (never below 0; the others keep their
+    speed); the positions follow the trapezoid of the speeds, the sample in between lies
+    on the same constant-acceleration segment.
+    """
+    step_s = samples_per_step * dt_s
+    columns = s.shape[1]
+    for k in range(first, last, samples_per_step):
+        for j in range(columns):
+            v[k + 2, j] = v[k, j]
+        for i in range(followers.shape[0]):
+            f, lead = followers[i], leaders[i]
+            v_f = v[k, f]
+            gap = max(s[k, lead] - s[k, f] - half_gap_m[i], gap_floor_m)
+            s_star = min_gap_m + max(0.0, v_f * time_headway_s + v_f * (v_f - v[k, lead]) / sqrt_ab)
+            free = 1.0 - (v_f / desired_mps[i]) ** delta
+            ratio = s_star / gap
+            v[k + 2, f] = max(v_f + max_accel_mps2 * (free - ratio * ratio) * step_s, 0.0)
+        for j in range(columns):
+            v[k + 1, j] = (v[k, j] + v[k + 2, j]) * 0.5
+            s[k + 1, j] = s[k, j] + 0.5 * (v[k, j] + v[k + 1, j]) * dt_s
+            s[k + 2, j] = s[k, j] + 0.5 * (v[k, j] + v[k + 2, j]) * step_s
+
+
 class AgentForecast:
     """Predicted agent states on the global sample grid, extended on demand.
 
-    Arrays have shape (samples + 1, agents); row 0 is the current state.
+    Arrays have shape (samples + 1, agents); row 0 is the current state. ``extend`` is
+    :func:`idm_extend` as the planner's backend runs it (plain or compiled).
     """
 
     def __init__(self, agents: AgentArrays, road: Road, config: PredictionConfig, dt_s: float,
-                 ego: EgoState | None = None, ego_length_m: float = 4.5) -> None:
+                 ego: EgoState | None = None, ego_length_m: float = 4.5,
+                 extend: Callable[..., None] = idm_extend) -> None:
         self.agents = agents
         self.dt_s = dt_s
         self._config = config
+        self._extend = extend
         n = len(agents)
         # With IDM, agents behind the ego in its lane follow the ego, assumed to keep its
         # current speed (a path-independent stand-in, so the forecast stays shared by all
@@ -157,43 +191,12 @@ class AgentForecast:
                 grown = np.empty((capacity, getattr(self, name).shape[1]))
                 grown[: self._filled + 1] = getattr(self, name)[: self._filled + 1]
                 setattr(self, name, grown)
-        if kernels.IDM_KERNEL is not None:
-            c = self._config
-            kernels.IDM_KERNEL(self._s, self._v, self._filled, samples, self._followers, self._follower_leaders,
-                               self._follower_half_gap_m, self._follower_desired_mps, c.idm_max_accel_mps2,
-                               c.idm_min_gap_m, c.idm_time_headway_s, c.idm_delta, self._sqrt_ab,
-                               IDM_MIN_GAP_FLOOR_M, self.dt_s, IDM_SAMPLES_PER_STEP)
-        else:
-            self._extend_numpy(samples)
-        self._filled = samples
-
-    def _extend_numpy(self, samples: int) -> None:
-        """Integrate samples ``filled + 1 .. samples`` with numpy (one step per loop pass)."""
-        dt = self.dt_s
-        step_s = IDM_SAMPLES_PER_STEP * dt
-        followers = self._followers
-        for k in range(self._filled, samples, IDM_SAMPLES_PER_STEP):
-            s, v = self._s[k], self._v[k]
-            v_next = self._v[k + 2]
-            v_next[:] = v
-            if followers.size:
-                v_next[followers] = np.maximum(v[followers] + self._idm_accel(s, v) * step_s, 0.0)
-            # piecewise-constant acceleration over the integration step, without reversing;
-            # the sample in between lies on the same constant-acceleration segment
-            v_mid = self._v[k + 1]
-            np.multiply(v + v_next, 0.5, out=v_mid)
-            self._s[k + 1] = s + 0.5 * (v + v_mid) * dt
-            self._s[k + 2] = s + 0.5 * (v + v_next) * step_s
-
-    def _idm_accel(self, s: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """IDM acceleration of the followers, given all agents' s and v at one sample."""
         c = self._config
-        f, lead = self._followers, self._follower_leaders
-        v_f = v[f]
-        gap = np.maximum(s[lead] - s[f] - self._follower_half_gap_m, IDM_MIN_GAP_FLOOR_M)
-        s_star = c.idm_min_gap_m + np.maximum(0.0, v_f * c.idm_time_headway_s + v_f * (v_f - v[lead]) / self._sqrt_ab)
-        free = 1.0 - (v_f / self._follower_desired_mps) ** c.idm_delta
-        return c.idm_max_accel_mps2 * (free - (s_star / gap) ** 2)
+        self._extend(self._s, self._v, self._filled, samples, self._followers, self._follower_leaders,
+                     self._follower_half_gap_m, self._follower_desired_mps, c.idm_max_accel_mps2, c.idm_min_gap_m,
+                     c.idm_time_headway_s, c.idm_delta, self._sqrt_ab, IDM_MIN_GAP_FLOOR_M, self.dt_s,
+                     IDM_SAMPLES_PER_STEP)
+        self._filled = samples
 
     @property
     def s_rows(self) -> np.ndarray:

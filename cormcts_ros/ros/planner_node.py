@@ -29,8 +29,8 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from cormcts_ros.planner import make_planner, note_executed
-from cormcts_ros.planner.search.mcts import tree_to_dict
+from cormcts_ros.planner import make_planner, note_executed, warm_up
+from cormcts_ros.planner.search.tree import tree_to_dict
 from cormcts_ros.ros import topics
 from cormcts_ros.ros.cycle_supervision import Supervision, make_supervisor, supervise
 from cormcts_ros.ros.node_main import run_node
@@ -80,6 +80,9 @@ class PlannerNode(Node):
         check_no_unknown_parameters(self)
         self._road = road_settings_from_values(self._values, explicit_parameter_names(self))
         self._settings = planning_settings_from_values(self._values)
+        warm_started = time.perf_counter()
+        kernels = warm_up(self._settings.core.search.backend)  # compile now, not in the first cycle
+        warm_up_s = time.perf_counter() - warm_started
         self._planner = make_planner(self._settings.planner_name, self._settings.core)
         self._supervisor = make_supervisor(self._settings)
         self._pending: tuple[dict[str, Any], PlanningSettings] | None = None
@@ -103,7 +106,8 @@ class PlannerNode(Node):
             f"planning with {self._settings.planner_name} at {self._settings.planning_rate_hz:g} Hz, budget "
             f"{self._settings.core.search.node_budget} nodes / {self._settings.core.search.time_budget_s:g} s; "
             f"road from {self._road.source}: {self._road.road.lane_count} lanes, mission "
-            f"{self._road.mission.kind.value}, frame {self._road.frame.frame_id!r}; package at {PACKAGE_DIR}")
+            f"{self._road.mission.kind.value}, frame {self._road.frame.frame_id!r}; {kernels.name} backend ready in "
+            f"{warm_up_s:.1f} s; package at {PACKAGE_DIR}")
 
     @property
     def settings(self) -> PlanningSettings:

@@ -24,17 +24,18 @@ from typing import Sequence
 import numpy as np
 
 from cormcts_ros.planner import (
+    BACKEND_NAMES,
     Agent,
     EgoNodeState,
     EgoState,
     Maneuver,
     PlannerConfig,
     Scene,
-    StepEvaluator,
+    StepModel,
     make_planner,
+    warm_up,
 )
-from cormcts_ros.planner.backends import compiled_search, kernels
-from cormcts_ros.planner.search.mcts import TreeNode
+from cormcts_ros.planner.search.tree import TreeNode
 from cormcts_ros.worlds.scenario import SCENARIO_NAMES, load_scenario
 
 DEFAULT_VEHICLES = 10
@@ -85,17 +86,17 @@ def plan_times_ms(planner_name: str, config: PlannerConfig, scenes: Sequence[Sce
 
 
 def evaluation_time_us(config: PlannerConfig, scenes: Sequence[Scene], per_scene: int = 300) -> float:
-    """Mean time of one node evaluation (StepEvaluator.step), over all maneuvers and scenes."""
+    """Mean time of one node evaluation (StepModel.step), over all maneuvers and scenes."""
     samples = config.maneuver.samples_per_step
     total_s, count = 0.0, 0
     for scene in scenes:
-        evaluator = StepEvaluator(scene, config)
-        root = evaluator.root_state()
-        evaluator.forecast.ensure(samples)
-        maneuvers = [m for m in Maneuver if evaluator.feasible(root, m, samples)] or [Maneuver.STOP]
+        model = StepModel(scene, config)
+        root = model.root_state()
+        model.forecast.ensure(samples)
+        maneuvers = [m for m in Maneuver if model.feasible(root, m, samples)] or [Maneuver.STOP]
         start = time.perf_counter()
         for k in range(per_scene):
-            evaluator.step(root, maneuvers[k % len(maneuvers)], samples)
+            model.step(root, maneuvers[k % len(maneuvers)], samples)
         total_s += time.perf_counter() - start
         count += per_scene
     return total_s / count * 1e6
@@ -120,7 +121,7 @@ def evaluation_in_tree_us(config: PlannerConfig, scenes: Sequence[Scene], repeat
     ``evaluation_time_us`` steps from the root only, with the forecast already extended;
     inside a tree the steps start deeper (later samples, other lanes) and extend the
     forecast as they go. This replays the steps that built each tree (pruned failures
-    are not kept in the tree and are left out) on a fresh evaluator, forecast included.
+    are not kept in the tree and are left out) on a fresh model, forecast included.
     """
     samples = config.maneuver.samples_per_step
     planner = make_planner("cor_mcts", config)
@@ -130,10 +131,10 @@ def evaluation_in_tree_us(config: PlannerConfig, scenes: Sequence[Scene], repeat
         assert planner.last_root is not None
         steps = tree_steps(planner.last_root)
         for _ in range(repeats):
-            evaluator = StepEvaluator(scene, config)
+            model = StepModel(scene, config)
             start = time.perf_counter()
             for state, maneuver in steps:
-                evaluator.step(state, maneuver, samples)
+                model.step(state, maneuver, samples)
             total_s += time.perf_counter() - start
             count += len(steps)
     return total_s / max(count, 1) * 1e6
@@ -143,13 +144,15 @@ def with_search(config: PlannerConfig, **changes) -> PlannerConfig:
     return dataclasses.replace(config, search=dataclasses.replace(config.search, **changes))
 
 
-def run(vehicles: int, scenes_count: int, repeats: int, seed: int) -> dict[str, float]:
-    config = PlannerConfig()
+def run(vehicles: int, scenes_count: int, repeats: int, seed: int, backend: str = "auto") -> dict[str, float]:
+    config = with_search(PlannerConfig(), backend=backend)
+    kernels = warm_up(backend)
     scenes = random_scenes(scenes_count, vehicles, seed)
     plan_times_ms("cor_mcts", config, scenes[:4], 1)  # warm-up (imports, caches)
     results: dict[str, float] = {"vehicles": float(vehicles), "scenes": float(len(scenes)),
-                                 "numba_kernels": 1.0 if kernels.BACKEND == "numba" else 0.0,
-                                 "compiled_search": 1.0 if compiled_search.BACKEND == "numba" else 0.0}
+                                 "numba_kernels": 1.0 if kernels.name == "numba" else 0.0,
+                                 "compiled_search": 1.0 if make_planner("cor_mcts", config).uses_compiled_loop
+                                 else 0.0}
     for name, key in (("cor_mp", "cor_mp"), ("cor_mcts", "cor_mcts_pruning"),
                       ("cor_mcts_no_pruning", "cor_mcts_no_pruning")):
         times = plan_times_ms(name, config, scenes, repeats)
@@ -192,7 +195,7 @@ def scaling(config: PlannerConfig, seed: int) -> dict[str, float]:
 def format_report(r: dict[str, float]) -> str:
     lines = [f"COR-MCTS planner core benchmark: {int(r['scenes'])} scenes x repeats, {int(r['vehicles'])} vehicles, "
              "paper budget (50 nodes, 1 s)",
-             f"kernels: {'numba' if r['numba_kernels'] else 'numpy (no numba, or CORMCTS_NO_NUMBA set)'}; "
+             f"backend: {'numba' if r['numba_kernels'] else 'python (no numba, NUMBA_DISABLE_JIT, or chosen)'}; "
              f"search loop: {'compiled' if r.get('compiled_search') else 'Python'}",
              f"{'planner':24s} {'median':>9s} {'p95':>9s} {'p99':>9s} {'max':>9s}  [ms]"]
     for key, label in (("cor_mp", "COR-MP (5 s horizon)"), ("cor_mcts_pruning", "COR-MCTS, pruning"),
@@ -225,6 +228,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scenes", type=int, default=DEFAULT_SCENES, help="randomised scenes")
     parser.add_argument("--repeats", type=int, default=3, help="plans per scene and planner")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene generator")
+    parser.add_argument("--backend", default="auto", choices=BACKEND_NAMES, help="search.backend of every planner")
     parser.add_argument("--freeze-gc", action="store_true",
                         help="gc.freeze() after the imports: the ~1e5 objects of numpy/numba are then left out of "
                              "the garbage collector's full passes (each ~40 ms otherwise)")
@@ -232,7 +236,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.freeze_gc:
         gc.collect()
         gc.freeze()
-    results = run(args.vehicles, args.scenes, args.repeats, args.seed)
+    results = run(args.vehicles, args.scenes, args.repeats, args.seed, args.backend)
     print(json.dumps(results, indent=2, sort_keys=True) if args.json else format_report(results))
     return 0
 

@@ -12,7 +12,7 @@ from cormcts_ros.planner import (
     Outcome,
     PlannerConfig,
     Scene,
-    StepEvaluator,
+    StepModel,
     make_planner,
 )
 from cormcts_ros.planner.config import config_from_dict
@@ -49,7 +49,7 @@ def mid_change_scene(agents=()) -> Scene:
 
 
 def test_keep_lane_during_a_change_continues_it_and_the_opposite_change_aborts_it():
-    ev = StepEvaluator(mid_change_scene(), PlannerConfig())
+    ev = StepModel(mid_change_scene(), PlannerConfig())
     root = ev.root_state()
     assert root.lane == 1
     assert ev.abort_maneuver is Maneuver.CHANGE_LANE_RIGHT
@@ -62,7 +62,7 @@ def test_keep_lane_during_a_change_continues_it_and_the_opposite_change_aborts_i
 
 def test_no_abort_is_defined_without_a_lateral_move():
     ego = EgoState(0.0, 1.0, 30 * KPH)  # off centre, heading 0: no lane change in progress
-    ev = StepEvaluator(Scene.build(ego, [], two_lane_road(), None), PlannerConfig())
+    ev = StepModel(Scene.build(ego, [], two_lane_road(), None), PlannerConfig())
     assert ev.abort_maneuver is None and ev.root_state().lane == 0
     assert Maneuver.CHANGE_LANE_LEFT in ev.feasible_maneuvers(ev.root_state(), SAMPLES)
 
@@ -70,10 +70,10 @@ def test_no_abort_is_defined_without_a_lateral_move():
 def test_a_change_in_progress_is_aborted_only_when_continuing_it_is_unsafe():
     """Free lane 1: the change continues (no abort offered). A standing vehicle 8 m ahead in
     lane 1: every way of continuing runs into it, so the abort is offered and chosen."""
-    free = StepEvaluator(mid_change_scene(), PlannerConfig())
+    free = StepModel(mid_change_scene(), PlannerConfig())
     assert Maneuver.CHANGE_LANE_RIGHT not in free.feasible_maneuvers(free.root_state(), SAMPLES)
     blocker = Agent(7, 8.0, LANE_WIDTH_M, 0.0)
-    blocked = StepEvaluator(mid_change_scene([blocker]), PlannerConfig())
+    blocked = StepModel(mid_change_scene([blocker]), PlannerConfig())
     assert Maneuver.CHANGE_LANE_RIGHT in blocked.feasible_maneuvers(blocked.root_state(), SAMPLES)
     decision = make_planner("cor_mcts", PlannerConfig()).plan(mid_change_scene([blocker]))
     assert decision.maneuver is Maneuver.CHANGE_LANE_RIGHT
@@ -81,7 +81,7 @@ def test_a_change_in_progress_is_aborted_only_when_continuing_it_is_unsafe():
 
 def test_a_change_in_progress_is_never_aborted_at_abort_level_zero_while_a_way_on_is_free():
     config = config_from_dict(PlannerConfig, {"rules": {"abort_below_safety_level": 0.0}})
-    free = StepEvaluator(mid_change_scene(), config)
+    free = StepModel(mid_change_scene(), config)
     assert Maneuver.CHANGE_LANE_RIGHT not in free.feasible_maneuvers(free.root_state(), SAMPLES)
 
 
@@ -101,12 +101,12 @@ def test_a_change_in_progress_is_not_braked_to_a_standstill_between_the_lanes():
     braking is offered as before."""
     config = PlannerConfig()
     slow = 0.5 * config.rules.min_lane_change_speed_mps
-    ev = StepEvaluator(slow_mid_change_scene(slow), config)
+    ev = StepModel(slow_mid_change_scene(slow), config)
     feasible = set(ev.feasible_maneuvers(ev.root_state(), SAMPLES))
     assert not feasible & BRAKING
     assert {Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED} <= feasible
     assert make_planner("cor_mcts", config).plan(slow_mid_change_scene(slow)).maneuver not in BRAKING
-    fast = StepEvaluator(slow_mid_change_scene(2.0 * config.rules.min_lane_change_speed_mps), config)
+    fast = StepModel(slow_mid_change_scene(2.0 * config.rules.min_lane_change_speed_mps), config)
     assert BRAKING <= set(fast.feasible_maneuvers(fast.root_state(), SAMPLES))
 
 
@@ -115,14 +115,14 @@ def test_braking_between_the_lanes_stays_possible_when_going_on_is_unsafe():
     continues safely, so braking is offered (and the abort too)."""
     config = PlannerConfig()
     blocker = Agent(7, 8.0, LANE_WIDTH_M, 0.0)
-    ev = StepEvaluator(slow_mid_change_scene(0.5 * config.rules.min_lane_change_speed_mps, [blocker]), config)
+    ev = StepModel(slow_mid_change_scene(0.5 * config.rules.min_lane_change_speed_mps, [blocker]), config)
     assert BRAKING <= set(ev.feasible_maneuvers(ev.root_state(), SAMPLES))
 
 
 def test_braking_below_the_lane_change_speed_is_unrestricted_without_a_change_in_progress():
     config = PlannerConfig()
     ego = EgoState(0.0, 0.0, 0.5 * config.rules.min_lane_change_speed_mps)
-    ev = StepEvaluator(Scene.build(ego, [], two_lane_road(), None), config)
+    ev = StepModel(Scene.build(ego, [], two_lane_road(), None), config)
     assert BRAKING <= set(ev.feasible_maneuvers(ev.root_state(), SAMPLES))
 
 
@@ -134,7 +134,7 @@ def merge_scene(leader_speed_mps: float | None) -> Scene:
 
 
 def test_a_lane_change_into_a_slower_lane_merges_behind_its_vehicle():
-    ev = StepEvaluator(merge_scene(leader_speed_mps=5.0), PlannerConfig())
+    ev = StepModel(merge_scene(leader_speed_mps=5.0), PlannerConfig())
     result = ev.step(ev.root_state(), Maneuver.CHANGE_LANE_RIGHT, SAMPLES)
     assert result.outcome is Outcome.RUNNING  # accelerating at +1 m/s^2 it would run into the vehicle
     assert result.state.speed_mps == pytest.approx(5.0)
@@ -143,14 +143,14 @@ def test_a_lane_change_into_a_slower_lane_merges_behind_its_vehicle():
 
 def test_a_lane_change_into_a_free_lane_accelerates_toward_the_limit():
     config = PlannerConfig()
-    ev = StepEvaluator(merge_scene(leader_speed_mps=None), config)
+    ev = StepModel(merge_scene(leader_speed_mps=None), config)
     result = ev.step(ev.root_state(), Maneuver.CHANGE_LANE_RIGHT, SAMPLES)
     expected_mps = min(8.0 + config.maneuver.lane_change_accel_mps2 * config.maneuver.step_duration_s, 50 * KPH)
     assert result.state.speed_mps == pytest.approx(expected_mps)
 
 
 def test_a_lane_change_into_a_faster_lane_accelerates_only_up_to_its_speed():
-    ev = StepEvaluator(merge_scene(leader_speed_mps=10.0), PlannerConfig())
+    ev = StepModel(merge_scene(leader_speed_mps=10.0), PlannerConfig())
     result = ev.step(ev.root_state(), Maneuver.CHANGE_LANE_RIGHT, SAMPLES)
     assert result.state.speed_mps == pytest.approx(10.0)
 
@@ -163,6 +163,6 @@ def test_rss_gate_rule_makes_refused_lane_changes_infeasible_at_the_root() -> No
     gated = dataclasses.replace(config, rules=dataclasses.replace(config.rules, lane_change_rss_gate=True))
     samples = config.maneuver.samples_per_step
     for cfg, offered in ((config, True), (gated, False)):
-        evaluator = StepEvaluator(crowded, cfg)
-        feasible = evaluator.feasible_maneuvers(evaluator.root_state(), samples)
+        model = StepModel(crowded, cfg)
+        feasible = model.feasible_maneuvers(model.root_state(), samples)
         assert (Maneuver.CHANGE_LANE_LEFT in feasible) is offered

@@ -2,15 +2,14 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from cormcts_ros.planner.maneuvers import (
     ALL_MANEUVERS,
     Maneuver,
-    bounded_motion,
-    bounded_position_m,
-    lateral_profile,
+    bounded_motion_at,
+    lateral_offset_m,
+    lateral_peak_mps2,
 )
 
 
@@ -23,25 +22,26 @@ def test_the_six_paper_actions():
 
 
 def test_accelerate_until_the_bound():
-    t = np.array([1.0, 2.0, 3.0, 4.0])
-    s, v, a = bounded_motion(0.0, 5.0, 1.0, 7.0, t)
-    assert v == pytest.approx([6.0, 7.0, 7.0, 7.0])
-    assert s == pytest.approx([5.5, 12.0, 19.0, 26.0])
-    assert a == pytest.approx([1.0, 0.0, 0.0, 0.0])  # t = 2 is the instant the bound is reached
-    assert bounded_position_m(0.0, 5.0, 1.0, 7.0, 3.0) == pytest.approx(19.0)
+    motion = [bounded_motion_at(0.0, 5.0, 1.0, 7.0, t) for t in (1.0, 2.0, 3.0, 4.0)]
+    assert [v for _, v, _ in motion] == pytest.approx([6.0, 7.0, 7.0, 7.0])
+    assert [s for s, _, _ in motion] == pytest.approx([5.5, 12.0, 19.0, 26.0])
+    assert [a for _, _, a in motion] == pytest.approx([1.0, 0.0, 0.0, 0.0])  # t = 2: the bound is reached
 
 
 def test_brake_to_standstill_and_stay():
-    t = np.array([1.0, 2.0, 3.0])
-    s, v, _ = bounded_motion(10.0, 3.0, -1.5, 0.0, t)
-    assert v == pytest.approx([1.5, 0.0, 0.0])
-    assert s == pytest.approx([12.25, 13.0, 13.0])
+    motion = [bounded_motion_at(10.0, 3.0, -1.5, 0.0, t) for t in (1.0, 2.0, 3.0)]
+    assert [v for _, v, _ in motion] == pytest.approx([1.5, 0.0, 0.0])
+    assert [s for s, _, _ in motion] == pytest.approx([12.25, 13.0, 13.0])
+
+
+def test_a_speed_at_its_bound_is_held():
+    assert bounded_motion_at(0.0, 7.0, 1.0, 7.0, 2.0) == (14.0, 7.0, 0.0)
+    assert bounded_motion_at(0.0, 0.0, -1.5, 0.0, 2.0) == (0.0, 0.0, 0.0)
 
 
 def test_lateral_cosine_profile():
-    t = np.array([0.75, 1.5, 3.0, 4.0])
-    d, peak = lateral_profile(0.0, 3.5, 3.0, t)
+    d = [lateral_offset_m(0.0, 3.5, 3.0, t) for t in (0.75, 1.5, 3.0, 4.0)]
     assert d[1] == pytest.approx(1.75) and d[2] == pytest.approx(3.5) and d[3] == pytest.approx(3.5)
     assert d[0] == pytest.approx(3.5 * 0.5 * (1.0 - math.cos(math.pi * 0.25)))
-    assert peak == pytest.approx(0.5 * math.pi ** 2 * 3.5 / 9.0)
-    assert lateral_profile(1.0, 1.0, 3.0, t)[1] == 0.0
+    assert lateral_peak_mps2(0.0, 3.5, 3.0) == pytest.approx(0.5 * math.pi ** 2 * 3.5 / 9.0)
+    assert lateral_peak_mps2(1.0, 1.0, 3.0) == 0.0 and lateral_offset_m(1.0, 1.0, 3.0, 1.0) == 1.0

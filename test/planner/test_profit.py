@@ -74,8 +74,10 @@ def test_comfort_level():
 
 
 def test_objective_level_and_lane_change_distance():
-    assert lane_change_distance_m(1, 10.0, 3.0, CFG) == pytest.approx(10.0 * 3.0 + 10.0)
-    assert lane_change_distance_m(-2, 1.0, 3.0, CFG) == pytest.approx(2 * (3.0 * 3.0 + 10.0))  # speed floor 3
+    assert lane_change_distance_m(1, 10.0, 3.0, CFG.objective_min_speed_mps, CFG.objective_buffer_m) == \
+        pytest.approx(10.0 * 3.0 + 10.0)
+    assert lane_change_distance_m(-2, 1.0, 3.0, CFG.objective_min_speed_mps, CFG.objective_buffer_m) == \
+        pytest.approx(2 * (3.0 * 3.0 + 10.0))  # speed floor 3
     assert objective_level(100.0, 40.0, 20.0) == 1.0
     assert objective_level(50.0, 40.0, 20.0) == pytest.approx(0.5)
     assert objective_level(30.0, 40.0, 20.0) == 0.0
@@ -97,11 +99,12 @@ def test_apriori_lane_level():
 
 
 def test_energy_level():
-    power = specific_traction_power_w_per_kg(10.0, 0.0, CFG)
+    rolling, aero = CFG.energy_roll_coeff * 9.81, CFG.energy_aero_per_mass
+    power = specific_traction_power_w_per_kg(10.0, 0.0, rolling, aero)
     assert power == pytest.approx(10.0 * (0.012 * 9.81 + 2.6e-4 * 100.0))
-    assert energy_level(power, CFG) == pytest.approx(1.0 - power / 20.0)
-    assert specific_traction_power_w_per_kg(10.0, -3.0, CFG) == 0.0  # braking costs no traction energy
-    assert energy_level(100.0, CFG) == 0.0
+    assert energy_level(power, CFG.energy_ref_power_w_per_kg) == pytest.approx(1.0 - power / 20.0)
+    assert specific_traction_power_w_per_kg(10.0, -3.0, rolling, aero) == 0.0  # braking costs no traction energy
+    assert energy_level(100.0, CFG.energy_ref_power_w_per_kg) == 0.0
 
 
 def test_weights_must_sum_to_one():

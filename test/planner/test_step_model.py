@@ -15,7 +15,7 @@ from cormcts_ros.planner import (
     PlannerConfig,
     Road,
     Scene,
-    StepEvaluator,
+    StepModel,
 )
 from support.scenes import KPH, lead, scene, two_lane_road
 
@@ -23,7 +23,7 @@ SAMPLES = PlannerConfig().maneuver.samples_per_step
 
 
 def step(sc, maneuver):
-    ev = StepEvaluator(sc, PlannerConfig())
+    ev = StepModel(sc, PlannerConfig())
     return ev, ev.step(ev.root_state(), maneuver, SAMPLES)
 
 
@@ -129,14 +129,14 @@ def test_a_blocking_vehicle_in_the_target_lane_raises_the_distance_needed():
     (scene(road=two_lane_road(left_end_m=30.0), ego_lane=1, ego_speed_mps=10.0), Maneuver.STOP, True),
 ])
 def test_feasibility_rules(sc, maneuver, feasible):
-    ev = StepEvaluator(sc, PlannerConfig())
+    ev = StepModel(sc, PlannerConfig())
     assert ev.feasible(ev.root_state(), maneuver, SAMPLES) is feasible
 
 
 def test_empty_scene_and_root_lane():
     road = two_lane_road()
     sc = Scene.build(EgoState(0.0, 3.2, 5.0), [], road)
-    ev = StepEvaluator(sc, PlannerConfig())
+    ev = StepModel(sc, PlannerConfig())
     assert ev.root_state().lane == 1
     assert ev.step(ev.root_state(), Maneuver.KEEP_LANE_SAME_SPEED, SAMPLES).levels.safety == 1.0
     assert ev.preferred_lane(0.0) == 0  # keep right when there is no mission

@@ -22,7 +22,7 @@ from cormcts_ros.planner.safety_gate import (
     check_lane_change,
     rss_safe_distance_m,
 )
-from cormcts_ros.planner.search.mcts import tree_to_dict
+from cormcts_ros.planner.search.tree import tree_to_dict
 from cormcts_ros.planner.supervisor import SupervisorConfig, TacticalSupervisor
 from support.scenes import lead, nominal_scene, scene, two_lane_road
 

@@ -32,11 +32,11 @@ def scene_as_predicted(p: CorMctsPlanner, base: Scene, now_s: float, ego_shift_m
     anchor = p.kept_tree
     assert anchor is not None
     elapsed = now_s - anchor.start_time_s
-    s_m, d_m, speed = predicted_ego(anchor.evaluator, anchor.start_state, anchor.maneuver, elapsed)
-    predicted = anchor.evaluator.agents
+    s_m, d_m, speed = predicted_ego(anchor.model, anchor.start_state, anchor.maneuver, elapsed)
+    predicted = anchor.model.agents
     agents = []
     if len(predicted):
-        pred_s, pred_v = forecast_at(anchor.evaluator, anchor.start_state.sample + elapsed / anchor.evaluator.dt_s)
+        pred_s, pred_v = forecast_at(anchor.model, anchor.start_state.sample + elapsed / anchor.model.dt_s)
         for k in range(len(predicted)):
             if int(predicted.ids[k]) != drop_agent:
                 agents.append(Agent(int(predicted.ids[k]), float(pred_s[k]), float(predicted.d_m[k]), float(pred_v[k]),

@@ -1,6 +1,6 @@
 """The bench's in-tree evaluation figure replays exactly the steps that built a tree."""
 
-from cormcts_ros.planner import PlannerConfig, StepEvaluator, make_planner
+from cormcts_ros.planner import PlannerConfig, StepModel, make_planner
 from cormcts_ros.tools.bench import tree_steps
 from support.scenes import nominal_scene
 
@@ -23,7 +23,7 @@ def test_replayed_steps_reproduce_every_node_of_the_tree():
     steps = tree_steps(root)
     nodes = tree_nodes(root)
     assert len(steps) == len(nodes) > 20
-    evaluator = StepEvaluator(scene, config)
-    replayed = {(state, maneuver): evaluator.step(state, maneuver, config.maneuver.samples_per_step).state
+    model = StepModel(scene, config)
+    replayed = {(state, maneuver): model.step(state, maneuver, config.maneuver.samples_per_step).state
                 for state, maneuver in steps}
     assert all(replayed[(node.parent.state, node.maneuver)] == node.state for node in nodes)

@@ -1,8 +1,6 @@
 """COR-MCTS: the anytime Monte Carlo tree search of the paper (section Method).
 
-Node n = <v, m, U, UCB>: immediate profit v of the state (COR-MP), visits m, accumulated
-profit U, and UCB(n) = U/m + c sqrt(ln M / m), c = sqrt(2), M the parent's visits (with
-``normalize_ucb``, U/m is first rescaled to [0, 1] over the tree's value range).
+The tree, its UCB and its backups are :mod:`.tree`; this module grows and reads it.
 
 An iteration:
 
@@ -31,6 +29,13 @@ dead end and backs up 0), unsafe states (safety below ``UNSAFE_SAFETY_LEVEL``) a
 and subtrees with nothing left to expand are closed. Without pruning every maneuver is
 simulated from every non-terminal state, and selection may reach a terminal leaf again,
 which costs an iteration and adds no node: the paper's "stuck in the tree".
+
+With the numba backend, the tree of a fresh plan grows in one compiled call
+(:mod:`..backends.compiled_tree`, the same search to the last bit) where that loop
+implements the configuration (pruning, the horizon-, max- or mixed-return backup, the
+normalised UCB) and the deadline is read from ``time.perf_counter``'s clock (an injected
+clock is read by the Python loop). Otherwise, and when a kept tree grows (tree reuse),
+the Python loop below runs, with the backend's steps.
 """
 
 from __future__ import annotations
@@ -43,12 +48,13 @@ from typing import Callable
 
 import numpy as np
 
-from cormcts_ros.planner.backends import compiled_search
+from cormcts_ros.planner.backends import kernels_for
 from cormcts_ros.planner.config import PlannerConfig
 from cormcts_ros.planner.decision import Decision, ManeuverValue
-from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, KEEP_LANE_MANEUVERS, Maneuver
-from cormcts_ros.planner.profit import ResourceLevels, weighted_utilities
+from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
+from cormcts_ros.planner.profit import weighted_utilities
 from cormcts_ros.planner.scene import Scene
+from cormcts_ros.planner.search import array_tree
 from cormcts_ros.planner.search.reuse import (
     ReuseAnchor,
     ReuseVerdict,
@@ -57,220 +63,28 @@ from cormcts_ros.planner.search.reuse import (
     detach_subtree,
     recompute_closed,
 )
-from cormcts_ros.planner.step_model import EgoNodeState, Outcome, StepEvaluator, StepResult
+from cormcts_ros.planner.search.tree import (
+    TreeNode,
+    ValueBounds,
+    backpropagate,
+    backpropagate_horizon_return,
+    backpropagate_max_return,
+    backpropagate_mixed_return,
+    draw_maneuver,
+    is_leaf_node,
+    select_child,
+)
+from cormcts_ros.planner.step_kernel import STANDSTILL_MPS
+from cormcts_ros.planner.step_model import (
+    Outcome,
+    RoadTablesCache,
+    StepModel,
+    StepResult,
+)
 
-UNSAFE_SAFETY_LEVEL = 0.25  # [-] with pruning, states below this safety level are not expanded
 MAX_ITERATIONS_PER_NODE = 100  # [-] iterations may not exceed this times the node budget
 
 Clock = Callable[[], float]
-
-
-class TreeNode:
-    """One node of the search tree (a state reached by a maneuver)."""
-
-    __slots__ = ("maneuver", "parent", "children", "untried", "depth", "state", "value", "visits",
-                 "accumulated", "outcome", "levels", "closed", "best_return", "return_sum", "failed")
-
-    def __init__(self, maneuver: Maneuver | None, parent: "TreeNode | None", state: EgoNodeState,
-                 value: float, levels: ResourceLevels | None, outcome: Outcome) -> None:
-        self.maneuver = maneuver
-        self.parent = parent
-        self.children: list[TreeNode] = []
-        self.untried: list[Maneuver] | None = None  # computed when first selected
-        self.depth = 0 if parent is None else parent.depth + 1
-        self.state = state
-        self.value = value  # v
-        self.visits = 0  # m
-        self.accumulated = 0.0  # U
-        self.outcome = outcome
-        self.levels = levels
-        self.closed = False
-        self.best_return = 0.0  # raw discounted return of the best known path (max_return backup)
-        self.return_sum = 0.0  # sum of the normalised path returns backed up here (mixed_return backup)
-        self.failed: list[Maneuver] = []  # maneuvers whose step failed from here (pruned from the tree)
-
-    @property
-    def mean(self) -> float:
-        """U / m (0 before the first visit)."""
-        return self.accumulated / self.visits if self.visits else 0.0
-
-
-def ucb(child: TreeNode, parent_visits: int, exploration_c: float, exploit: float | None = None) -> float:
-    """UCB(n) = U(n)/m(n) + c sqrt(ln M / m(n)); unvisited children come first.
-
-    ``exploit`` replaces U/m (the normalised value, see :func:`select_child`).
-    """
-    if child.visits == 0:
-        return math.inf
-    value = child.accumulated / child.visits if exploit is None else exploit
-    return value + exploration_c * math.sqrt(math.log(max(parent_visits, 1)) / child.visits)
-
-
-class ValueBounds:
-    """Smallest and largest U/m seen in the tree (for the normalised UCB, as in MuZero)."""
-
-    __slots__ = ("low", "high")
-
-    def __init__(self) -> None:
-        self.low = math.inf
-        self.high = -math.inf
-
-    def update_path(self, leaf: "TreeNode") -> None:
-        node: TreeNode | None = leaf
-        while node is not None and node.parent is not None:
-            mean = node.accumulated / node.visits if node.visits else 0.0  # node.mean, inlined
-            if mean < self.low:
-                self.low = mean
-            if mean > self.high:
-                self.high = mean
-            node = node.parent
-
-    def include(self, mean: float) -> None:
-        self.low = min(self.low, mean)
-        self.high = max(self.high, mean)
-
-    def normalize(self, mean: float) -> float:
-        span = self.high - self.low
-        return (mean - self.low) / span if span > 1e-12 else 0.5
-
-
-def select_child(node: TreeNode, exploration_c: float, bounds: ValueBounds | None) -> TreeNode | None:
-    """The open child with the largest UCB; None when every child is closed.
-
-    With ``bounds`` the exploitation term U/m is rescaled to [0, 1] by the smallest and
-    largest U/m in the whole tree before the bonus c sqrt(ln M / m) is added (as MuZero
-    does), so that c = sqrt(2) balances exploration against the spread of values the
-    tree actually sees rather than against the nominal [0, 1] range of v.
-    """
-    # The same arithmetic as ucb() and ValueBounds.normalize(), inlined: this loop runs at
-    # every level of every descent, and ln M is the same for all children.
-    log_visits = math.log(max(node.visits, 1))
-    low = bounds.low if bounds is not None else 0.0
-    span = bounds.high - bounds.low if bounds is not None else 0.0
-    best, best_score = None, -math.inf
-    for child in node.children:
-        if child.closed:
-            continue
-        visits = child.visits
-        if visits == 0:
-            return child
-        exploit = child.accumulated / visits
-        if bounds is not None:
-            exploit = (exploit - low) / span if span > 1e-12 else 0.5
-        score = exploit + exploration_c * math.sqrt(log_visits / visits)
-        if score > best_score:
-            best, best_score = child, score
-    return best
-
-
-def backpropagate(leaf: TreeNode, value: float, discount: float) -> None:
-    """U(n) <- U(n) + gamma^t v and m(n) <- m(n) + 1 from ``leaf`` (t = 0) to the root."""
-    node: TreeNode | None = leaf
-    weight = 1.0
-    while node is not None:
-        node.accumulated += weight * value
-        node.visits += 1
-        weight *= discount
-        node = node.parent
-
-
-def discounted_weight(steps: int, discount: float) -> float:
-    """sum_{j=0}^{steps-1} gamma^j (the weight of ``steps`` discounted steps)."""
-    if steps <= 0:
-        return 0.0
-    if discount == 1.0:
-        return float(steps)
-    return (1.0 - discount ** steps) / (1.0 - discount)
-
-
-def leaf_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool) -> float:
-    """The raw return of the path ending at ``leaf``: its value, held to ``horizon_depth``
-    unless the step failed or the leaf is a dead end."""
-    tail_value = 0.0 if (leaf.outcome.failure or dead_end) else leaf.value
-    return leaf.value + discount * tail_value * discounted_weight(horizon_depth - leaf.depth, discount)
-
-
-def refresh_best_return(node: TreeNode, discount: float) -> None:
-    """R*(n) = v_n + gamma max over the children of R*(child) (``node`` has children)."""
-    node.best_return = node.value + discount * max(c.best_return for c in node.children)
-
-
-def backpropagate_horizon_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False) -> None:
-    """Alternative backup: U(n) <- U(n) + normalised discounted return of the path below n.
-
-    The return of node n at depth k along the path to the leaf at depth D is
-    sum_{j=k..D} gamma^(j-k) v_j, plus the leaf's value held until ``horizon_depth``
-    (0 after a failure or at a dead end), divided by the total weight sum_{j=k..H} gamma^(j-k) so that it
-    stays in [0, 1]. Every path is thus valued over the same horizon, which removes the
-    paper backup's preference for shallow subtrees. m(n) <- m(n) + 1 as in the paper.
-    """
-    raw = leaf_return(leaf, discount, horizon_depth, dead_end)
-    node: TreeNode | None = leaf
-    while node is not None:
-        if node.parent is not None:
-            node.accumulated += raw / discounted_weight(horizon_depth - node.depth + 1, discount)
-        node.visits += 1
-        parent = node.parent
-        if parent is not None and parent.parent is not None:
-            raw = parent.value + discount * raw
-        node = parent
-
-
-def backpropagate_max_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False) -> None:
-    """Alternative backup for deterministic predictions: the value of the best path.
-
-    Q*(n) = (v_n + gamma max_child R*(child)) / W_n, where a leaf's R* is its value held
-    to ``horizon_depth`` (0 after a failure or at a dead end) and W_n normalises to
-    [0, 1] as in :func:`backpropagate_horizon_return`. The paper's node statistics are
-    kept: m(n) <- m(n) + 1 and U(n) = m(n) Q*(n), so U/m is Q* and argmax U prefers
-    well-visited, high-value children. It is :func:`backpropagate_mixed_return` with
-    w = 1 (the same arithmetic, exactly: the mean's share is 0).
-    """
-    backpropagate_mixed_return(leaf, discount, horizon_depth, 1.0, dead_end)
-
-
-def backpropagate_mixed_return(leaf: TreeNode, discount: float, horizon_depth: int, max_weight: float,
-                               dead_end: bool = False) -> None:
-    """Alternative backup: U/m = (1 - w) mean path return + w best path return.
-
-    The mean (``return_sum / m``, what :func:`backpropagate_horizon_return` keeps) is
-    robust where the forecast is wrong; the best path (:func:`backpropagate_max_return`)
-    keeps continuations that were tried and found bad from dragging a good state down.
-    ``max_weight`` = w in [0, 1]: 0 is horizon_return, 1 is max_return.
-    """
-    raw = leaf_return(leaf, discount, horizon_depth, dead_end)
-    if dead_end or not leaf.children:
-        leaf.best_return = raw
-    node: TreeNode | None = leaf
-    while node is not None:
-        node.visits += 1
-        parent = node.parent
-        if parent is not None:
-            weight = discounted_weight(horizon_depth - node.depth + 1, discount)
-            node.return_sum += raw / weight
-            if node is not leaf and node.children:
-                refresh_best_return(node, discount)
-            node.accumulated = ((1.0 - max_weight) * node.return_sum
-                                + max_weight * node.visits * node.best_return / weight)
-            if parent.parent is not None:
-                raw = parent.value + discount * raw
-        node = parent
-
-
-def draw_maneuver(untried: list[Maneuver], after_lane_change: bool, keep_lane_bias: float,
-                  rng: np.random.Generator) -> Maneuver:
-    """Draw (and remove) one untried maneuver: uniform, keep-lane favoured after a lane change."""
-    if after_lane_change:
-        weights = [keep_lane_bias if m in KEEP_LANE_MANEUVERS else 1.0 for m in untried]
-    else:
-        weights = [1.0] * len(untried)
-    threshold = rng.random() * sum(weights)
-    acc = 0.0
-    for index, weight in enumerate(weights):
-        acc += weight
-        if threshold < acc:
-            return untried.pop(index)
-    return untried.pop()
 
 
 @dataclass
@@ -287,13 +101,17 @@ class CorMctsPlanner:
     """The COR-MCTS planner. ``plan`` is deterministic for a given seed, scene and config.
 
     With ``reuse.enabled`` it is deterministic for a given sequence of (scene, time) inputs
-    and executed maneuvers (see :mod:`.tree_reuse`).
+    and executed maneuvers (see :mod:`.reuse`).
     """
 
-    def __init__(self, config: PlannerConfig, clock: Clock = time.perf_counter) -> None:
+    def __init__(self, config: PlannerConfig, clock: Clock = time.perf_counter, compiled_loop: bool = True) -> None:
         self.config = config
         self.clock = clock
+        self.kernels = kernels_for(config.search.backend)
         self.name = "cor_mcts" if config.search.pruning else "cor_mcts_no_pruning"
+        self.uses_compiled_loop = (compiled_loop and self.kernels.search_loop is not None and clock is time.perf_counter
+                                   and array_tree.implements(config))
+        self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
         self.last_root: TreeNode | None = None  # the tree of the last plan, for tree_to_dict
         self._bounds = ValueBounds()
         self._anchor: ReuseAnchor | None = None  # the kept tree (reuse enabled)
@@ -352,17 +170,17 @@ class CorMctsPlanner:
         sc = self.config.search
         self._rng = np.random.default_rng(sc.seed)
         self._bounds = ValueBounds()
-        evaluator = StepEvaluator(scene, self.config)
-        root = TreeNode(None, None, evaluator.root_state(), 0.0, None, Outcome.RUNNING)
-        root_feasible = self._feasibility(root, evaluator)
+        model = StepModel(scene, self.config, self.kernels, self._road_tables)
+        root = TreeNode(None, None, model.root_state(), 0.0, None, Outcome.RUNNING)
+        root_feasible = self._feasibility(root, model)
         root.untried = [m for m in ALL_MANEUVERS if root_feasible[m] or not sc.pruning]
-        stats = self._search_fresh(root, evaluator, deadline)
+        stats = self._search_fresh(root, model, deadline)
         self.last_root = root
         decision = self._decide(root, root_feasible, stats, self.clock() - start)
         reuse = self.config.reuse
         if reuse.enabled:
             rebuilt_because = self._drop_reason
-            self._anchor_on(decision, root, evaluator, now_s)
+            self._anchor_on(decision, root, model, now_s)
             self._last_output = decision.maneuver
             decision = _with_reuse_info(decision, "rebuilt", rebuilt_because, 0)
         return decision
@@ -371,7 +189,7 @@ class CorMctsPlanner:
         """Mid-step: keep executing the running maneuver, grow the plan beyond its end."""
         anchor = self._anchor
         assert anchor is not None
-        command = continuation_maneuver(anchor.evaluator, anchor.start_state, anchor.maneuver, elapsed_s)
+        command = continuation_maneuver(anchor.model, anchor.start_state, anchor.maneuver, elapsed_s)
         carried = anchor.tree_nodes
         stats = self._grow_pending(anchor, deadline)
         root = anchor.pending_root
@@ -398,14 +216,14 @@ class CorMctsPlanner:
         if self._is_leaf_state(root) or root.outcome.terminal:
             return None
         carried = anchor.tree_nodes
-        root_feasible = self._feasibility(root, anchor.evaluator)
+        root_feasible = self._feasibility(root, anchor.model)
         stats = self._grow_pending(anchor, deadline)
         decision = self._decide(root, root_feasible, stats, self.clock() - start)
         if decision.fallback:
             return None
         self.last_root = root
         step_s = self.config.maneuver.step_duration_s
-        self._anchor_on(decision, root, anchor.evaluator, anchor.start_time_s + step_s)
+        self._anchor_on(decision, root, anchor.model, anchor.start_time_s + step_s)
         self._last_output = decision.maneuver
         return _with_reuse_info(decision, "advanced", "at the step boundary", carried)
 
@@ -413,13 +231,13 @@ class CorMctsPlanner:
         """Run the search loop on the kept tree: up to ``node_budget - 1`` new nodes."""
         sc = self.config.search
         limit = min(anchor.tree_nodes + sc.node_budget - 1, self.config.reuse.max_tree_nodes)
-        stats = self._search(anchor.pending_root, anchor.evaluator, deadline, anchor.tree_nodes,
+        stats = self._search(anchor.pending_root, anchor.model, deadline, anchor.tree_nodes,
                              max(limit, anchor.tree_nodes))
         anchor.tree_nodes = stats.nodes
         anchor.max_depth = max(anchor.max_depth, stats.max_depth)
         return dataclasses.replace(stats, max_depth=anchor.max_depth)
 
-    def _anchor_on(self, decision: Decision, root: TreeNode, evaluator: StepEvaluator, now_s: float | None) -> None:
+    def _anchor_on(self, decision: Decision, root: TreeNode, model: StepModel, now_s: float | None) -> None:
         """Keep the subtree under the chosen maneuver for the next cycles (reuse enabled)."""
         chosen = next((c for c in root.children if c.maneuver is decision.maneuver), None)
         if now_s is None or decision.fallback or chosen is None:
@@ -442,7 +260,7 @@ class CorMctsPlanner:
         for node in nodes:
             if node is not chosen:
                 self._bounds.include(node.mean)
-        self._anchor = ReuseAnchor(evaluator, root.state, decision.maneuver, now_s, chosen, decision, len(nodes),
+        self._anchor = ReuseAnchor(model, root.state, decision.maneuver, now_s, chosen, decision, len(nodes),
                                    max(node.depth for node in nodes))
 
     def _expandable_after_reroot(self, node: TreeNode) -> bool:
@@ -451,22 +269,22 @@ class CorMctsPlanner:
             return not self._is_leaf_state(node)
         return not node.outcome.terminal and node.depth < self.config.search.max_depth
 
-    def _feasibility(self, root: TreeNode, evaluator: StepEvaluator) -> dict[Maneuver, bool]:
-        feasible = evaluator.feasible_maneuvers(root.state, self.config.maneuver.samples_per_step)
+    def _feasibility(self, root: TreeNode, model: StepModel) -> dict[Maneuver, bool]:
+        feasible = model.feasible_maneuvers(root.state, self.config.maneuver.samples_per_step)
         return {m: m in feasible for m in ALL_MANEUVERS}
 
-    def _search_fresh(self, root: TreeNode, evaluator: StepEvaluator, deadline: float) -> SearchStats:
-        """:meth:`_search` from a new root: compiled (:mod:`.compiled_search`, the same search
-        to the last bit) when it supports the configuration and the clock, else in Python."""
+    def _search_fresh(self, root: TreeNode, model: StepModel, deadline: float) -> SearchStats:
+        """:meth:`_search` from a new root: one compiled call when :attr:`uses_compiled_loop`
+        (the same search to the last bit), else in Python."""
         sc = self.config.search
-        if not compiled_search.supports(self.config, self.clock):
-            return self._search(root, evaluator, deadline, 1, sc.node_budget)
-        nodes, iterations, max_depth, stop_reason, self._bounds.low, self._bounds.high = compiled_search.run_search(
-            root, evaluator, deadline, sc.node_budget, self._rng, UNSAFE_SAFETY_LEVEL,
+        if not self.uses_compiled_loop:
+            return self._search(root, model, deadline, 1, sc.node_budget)
+        nodes, iterations, max_depth, stop_reason, self._bounds.low, self._bounds.high = array_tree.run_search(
+            self.kernels.search_loop, root, model, deadline, sc.node_budget, self._rng,
             MAX_ITERATIONS_PER_NODE * sc.node_budget)
         return SearchStats(nodes, iterations, max_depth, stop_reason)
 
-    def _search(self, root: TreeNode, evaluator: StepEvaluator, deadline: float, nodes: int,
+    def _search(self, root: TreeNode, model: StepModel, deadline: float, nodes: int,
                 node_limit: int) -> SearchStats:
         """Iterate select / expand / simulate / backpropagate until a budget is used up."""
         sc = self.config.search
@@ -483,14 +301,14 @@ class CorMctsPlanner:
             if iterations >= MAX_ITERATIONS_PER_NODE * sc.node_budget:
                 stop_reason = "iteration_cap"
                 break
-            leaf = self._select(root, evaluator, samples)
+            leaf = self._select(root, model, samples)
             if leaf is None:
                 break
             iterations += 1
             if not leaf.untried:  # without pruning: a terminal leaf was selected; nothing to add
                 self._backup(leaf, dead_end=False)
                 continue
-            child = self._expand(leaf, evaluator, samples, self._rng)
+            child = self._expand(leaf, model, samples, self._rng)
             nodes += 1
             if sc.pruning and child.outcome.failure:
                 self._prune(leaf, child, root)
@@ -503,13 +321,13 @@ class CorMctsPlanner:
 
     # --- the four steps -----------------------------------------------------------------
 
-    def _select(self, root: TreeNode, evaluator: StepEvaluator, samples: int) -> TreeNode | None:
+    def _select(self, root: TreeNode, model: StepModel, samples: int) -> TreeNode | None:
         """Descend by UCB to a node with untried maneuvers; None when the tree is exhausted."""
         c = self.config.search.exploration_c
         node = root
         while True:
             if node.untried is None:
-                node.untried = self._maneuvers_to_try(node, evaluator, samples)
+                node.untried = self._maneuvers_to_try(node, model, samples)
             if node.untried or (not node.children and not self.config.search.pruning):
                 return node
             best = select_child(node, c, self._bounds if self.config.search.normalize_ucb else None)
@@ -524,7 +342,7 @@ class CorMctsPlanner:
                 continue
             node = best
 
-    def _maneuvers_to_try(self, node: TreeNode, evaluator: StepEvaluator, samples: int) -> list[Maneuver]:
+    def _maneuvers_to_try(self, node: TreeNode, model: StepModel, samples: int) -> list[Maneuver]:
         sc = self.config.search
         if node.depth >= sc.max_depth or node.outcome.terminal:
             return []  # the paper: terminal states are never expanded
@@ -532,19 +350,18 @@ class CorMctsPlanner:
             return list(ALL_MANEUVERS)
         if self._is_leaf_state(node):
             return []
-        return evaluator.feasible_maneuvers(node.state, samples)
+        return model.feasible_maneuvers(node.state, samples)
 
     def _is_leaf_state(self, node: TreeNode) -> bool:
         """With pruning: terminal, unsafe and maximum-depth states are not expanded."""
-        return (node.outcome.terminal or node.depth >= self.config.search.max_depth
-                or (node.levels is not None and node.levels.safety < UNSAFE_SAFETY_LEVEL))
+        return is_leaf_node(node, self.config.search.max_depth)
 
-    def _expand(self, leaf: TreeNode, evaluator: StepEvaluator, samples: int, rng: np.random.Generator) -> TreeNode:
+    def _expand(self, leaf: TreeNode, model: StepModel, samples: int, rng: np.random.Generator) -> TreeNode:
         sc = self.config.search
         assert leaf.untried
         after_lane_change = leaf.maneuver is not None and leaf.maneuver.is_lane_change
         maneuver = draw_maneuver(leaf.untried, after_lane_change, sc.keep_lane_bias, rng)
-        result: StepResult = evaluator.step(leaf.state, maneuver, samples)
+        result: StepResult = model.step(leaf.state, maneuver, samples)
         child = TreeNode(maneuver, leaf, result.state, result.value, result.levels, result.outcome)
         leaf.children.append(child)
         if sc.pruning and self._is_leaf_state(child):
@@ -701,26 +518,4 @@ def non_finite_ego_decision(planner: str, scene: Scene, horizon_s: float) -> Dec
 
 def fallback_maneuver(speed_mps: float) -> Maneuver:
     """The safe default when nothing is feasible: brake to a stop, or stand still."""
-    return Maneuver.STOP if speed_mps >= 0.1 else Maneuver.KEEP_LANE_SAME_SPEED
-
-
-def tree_to_dict(node: TreeNode, max_depth: int = 100, depth: int = 0) -> dict:
-    """The (sub)tree as plain data for offline inspection (JSON-serialisable); ``depth``
-    counts from ``node`` (a reused tree's nodes keep depths relative to its own root)."""
-    out = {
-        "maneuver": node.maneuver.name if node.maneuver is not None else "ROOT",
-        "depth": depth,
-        "v": round(node.value, 6),
-        "m": node.visits,
-        "U": round(node.accumulated, 6),
-        "mean": round(node.mean, 6),
-        "outcome": node.outcome.value,
-        "s_m": round(node.state.s_m, 3),
-        "lane": node.state.lane,
-        "speed_mps": round(node.state.speed_mps, 3),
-    }
-    if node.levels is not None:
-        out["resources"] = {k: round(v, 6) for k, v in node.levels.as_dict().items()}
-    if depth < max_depth and node.children:
-        out["children"] = [tree_to_dict(child, max_depth, depth + 1) for child in node.children]
-    return out
+    return Maneuver.STOP if speed_mps >= STANDSTILL_MPS else Maneuver.KEEP_LANE_SAME_SPEED

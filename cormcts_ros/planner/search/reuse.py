@@ -26,10 +26,10 @@ from cormcts_ros.planner.config import ReuseConfig
 from cormcts_ros.planner.decision import Decision
 from cormcts_ros.planner.maneuvers import Maneuver
 from cormcts_ros.planner.scene import Scene
-from cormcts_ros.planner.step_model import EgoNodeState, StepEvaluator
+from cormcts_ros.planner.step_model import EgoNodeState, StepModel
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
-    from cormcts_ros.planner.search.mcts import TreeNode
+    from cormcts_ros.planner.search.tree import TreeNode
 
 
 SPEED_REACHED_MPS = 0.05  # [m/s] a predicted speed this close to its bound has reached it
@@ -49,11 +49,11 @@ class ReuseAnchor:
 
     ``start_state`` is where the running ``maneuver`` began, at ``start_time_s`` on the
     caller's clock; ``pending_root`` is the state at the end of that step, already
-    re-rooted (depth 0), with the subtree planned beyond it. ``evaluator`` is the
+    re-rooted (depth 0), with the subtree planned beyond it. ``model`` is the
     prediction the tree was built with (its sample grid starts at the tree's first root).
     """
 
-    evaluator: StepEvaluator
+    model: StepModel
     start_state: EgoNodeState
     maneuver: Maneuver
     start_time_s: float
@@ -63,26 +63,26 @@ class ReuseAnchor:
     max_depth: int  # deepest level below pending_root
 
 
-def predicted_ego(evaluator: StepEvaluator, start: EgoNodeState, maneuver: Maneuver,
+def predicted_ego(model: StepModel, start: EgoNodeState, maneuver: Maneuver,
                   elapsed_s: float) -> tuple[float, float, float]:
     """(s, d, speed) of the ego ``elapsed_s`` after starting ``maneuver`` at ``start``.
 
-    The same closed-form motion as :meth:`StepEvaluator.step`; past the step's end it
+    The same closed-form motion as :meth:`StepModel.step`; past the step's end it
     simply continues (used a little past a step boundary).
     """
-    motion = evaluator.ego_motion(start, maneuver, np.array([max(elapsed_s, 0.0)]))
+    motion = model.ego_motion(start, maneuver, np.array([max(elapsed_s, 0.0)]))
     return float(motion.s_m[0]), float(motion.d_m[0]), float(motion.speed_mps[0])
 
 
-def forecast_at(evaluator: StepEvaluator, sample_position: float) -> tuple[np.ndarray, np.ndarray]:
+def forecast_at(model: StepModel, sample_position: float) -> tuple[np.ndarray, np.ndarray]:
     """The agents' predicted (s, v) at a fractional sample index (linear interpolation)."""
     first = int(math.floor(sample_position))
     fraction = sample_position - first
-    s, v = evaluator.forecast.window(first, first + 1)
+    s, v = model.forecast.window(first, first + 1)
     return s[0] + fraction * (s[1] - s[0]), v[0] + fraction * (v[1] - v[0])
 
 
-def agents_mismatch(evaluator: StepEvaluator, sample_position: float, scene: Scene, ego_s_m: float,
+def agents_mismatch(model: StepModel, sample_position: float, scene: Scene, ego_s_m: float,
                     config: ReuseConfig) -> str | None:
     """Why the agents near the ego differ from the forecast, or None when they match.
 
@@ -90,8 +90,8 @@ def agents_mismatch(evaluator: StepEvaluator, sample_position: float, scene: Sce
     or predicted. Each near agent must be known to the forecast (same id) and lie within
     the position, lateral and speed tolerances of its prediction.
     """
-    predicted = evaluator.agents
-    pred_s, pred_v = forecast_at(evaluator, sample_position) if len(predicted) else (np.zeros(0), np.zeros(0))
+    predicted = model.agents
+    pred_s, pred_v = forecast_at(model, sample_position) if len(predicted) else (np.zeros(0), np.zeros(0))
     observed = scene.agents
     low, high = ego_s_m - config.agent_range_behind_m, ego_s_m + config.agent_range_ahead_m
     near_observed = np.flatnonzero((observed.s_m >= low) & (observed.s_m <= high))
@@ -116,23 +116,23 @@ def agents_mismatch(evaluator: StepEvaluator, sample_position: float, scene: Sce
 
 def check_reuse(anchor: ReuseAnchor, scene: Scene, now_s: float, config: ReuseConfig) -> tuple[ReuseVerdict, str]:
     """Whether the kept tree still describes ``scene`` at ``now_s``, and why not."""
-    evaluator = anchor.evaluator
-    step_s = evaluator.config.maneuver.step_duration_s
+    model = anchor.model
+    step_s = model.config.maneuver.step_duration_s
     elapsed_s = now_s - anchor.start_time_s
     if not math.isfinite(elapsed_s) or elapsed_s < 0.0:
         return ReuseVerdict.REBUILD, "time went backwards"
     if elapsed_s > step_s + config.boundary_late_s:
         return ReuseVerdict.REBUILD, "step boundary missed"
-    if scene.road != evaluator.road or scene.mission != evaluator.scene.mission:
+    if scene.road != model.road or scene.mission != model.scene.mission:
         return ReuseVerdict.REBUILD, "road or mission changed"
-    s_m, d_m, speed_mps = predicted_ego(evaluator, anchor.start_state, anchor.maneuver, elapsed_s)
+    s_m, d_m, speed_mps = predicted_ego(model, anchor.start_state, anchor.maneuver, elapsed_s)
     ego = scene.ego
     if not (abs(ego.s_m - s_m) <= config.ego_position_tolerance_m
             and abs(ego.d_m - d_m) <= config.ego_lateral_tolerance_m
             and abs(ego.speed_mps - speed_mps) <= config.ego_speed_tolerance_mps):
         return ReuseVerdict.REBUILD, "ego left its predicted motion"
-    sample_position = anchor.start_state.sample + elapsed_s / evaluator.dt_s
-    reason = agents_mismatch(evaluator, sample_position, scene, ego.s_m, config)
+    sample_position = anchor.start_state.sample + elapsed_s / model.dt_s
+    reason = agents_mismatch(model, sample_position, scene, ego.s_m, config)
     if reason is not None:
         return ReuseVerdict.REBUILD, reason
     if elapsed_s >= step_s - config.boundary_early_s:
@@ -140,7 +140,7 @@ def check_reuse(anchor: ReuseAnchor, scene: Scene, now_s: float, config: ReuseCo
     return ReuseVerdict.CONTINUE, f"step running ({elapsed_s:.1f} of {step_s:g} s)"
 
 
-def continuation_maneuver(evaluator: StepEvaluator, start: EgoNodeState, maneuver: Maneuver,
+def continuation_maneuver(model: StepModel, start: EgoNodeState, maneuver: Maneuver,
                           elapsed_s: float) -> Maneuver:
     """What to command ``elapsed_s`` into a running step of ``maneuver`` begun at ``start``.
 
@@ -150,9 +150,9 @@ def continuation_maneuver(evaluator: StepEvaluator, start: EgoNodeState, maneuve
     the same way continues the step instead: accelerate or decelerate while the predicted
     speed has not reached the lane change's speed bound, else keep the speed.
     """
-    if not maneuver.is_lane_change or elapsed_s < evaluator.config.maneuver.lane_change_duration_s:
+    if not maneuver.is_lane_change or elapsed_s < model.config.maneuver.lane_change_duration_s:
         return maneuver
-    motion = evaluator.ego_motion(start, maneuver, np.array([elapsed_s]))
+    motion = model.ego_motion(start, maneuver, np.array([elapsed_s]))
     accel, bound, speed_mps = motion.accel_mps2, motion.bound_mps, float(motion.speed_mps[0])
     if accel > 0.0 and speed_mps < bound - SPEED_REACHED_MPS:
         return Maneuver.KEEP_LANE_ACCELERATE

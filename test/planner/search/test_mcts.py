@@ -7,10 +7,16 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from cormcts_ros.planner import EgoNodeState, Maneuver, Outcome, PlannerConfig, make_planner
-from cormcts_ros.planner import step_model as evaluation_module
+from cormcts_ros.planner import (
+    EgoNodeState,
+    Maneuver,
+    Outcome,
+    PlannerConfig,
+    make_planner,
+    step_model,
+)
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, KEEP_LANE_MANEUVERS
-from cormcts_ros.planner.search.mcts import (
+from cormcts_ros.planner.search.tree import (
     TreeNode,
     ValueBounds,
     backpropagate,
@@ -176,13 +182,13 @@ class StepClock:
 
 def test_deadline_overshoots_by_at_most_one_expansion(monkeypatch):
     clock = StepClock()
-    real_step = evaluation_module.StepEvaluator.step
+    real_step = step_model.StepModel.step
 
     def timed_step(self, *args, **kwargs):
         clock.now_s += 1e-3
         return real_step(self, *args, **kwargs)
 
-    monkeypatch.setattr(evaluation_module.StepEvaluator, "step", timed_step)
+    monkeypatch.setattr(step_model.StepModel, "step", timed_step)
     planner = make_planner("cor_mcts", config(node_budget=10_000, time_budget_s=0.0105), clock=clock)
     decision = planner.plan(scene([lead()]))
     assert decision.stop_reason == "deadline"
@@ -192,8 +198,8 @@ def test_deadline_overshoots_by_at_most_one_expansion(monkeypatch):
 
 def test_time_budget_argument_overrides_config(monkeypatch):
     clock = StepClock()
-    real_step = evaluation_module.StepEvaluator.step
-    monkeypatch.setattr(evaluation_module.StepEvaluator, "step",
+    real_step = step_model.StepModel.step
+    monkeypatch.setattr(step_model.StepModel, "step",
                         lambda self, *a, **k: (setattr(clock, "now_s", clock.now_s + 1e-3), real_step(self, *a, **k))[1])
     decision = make_planner("cor_mcts", config(node_budget=10_000), clock=clock).plan(scene([lead()]), 0.0035)
     assert decision.nodes == 1 + 4

@@ -13,13 +13,13 @@ from cormcts_ros.planner import (
     PlannerConfig,
     make_planner,
 )
-from cormcts_ros.planner.search.mcts import TreeNode
 from cormcts_ros.planner.search.reuse import (
     continuation_maneuver,
     detach_subtree,
     recompute_closed,
 )
-from cormcts_ros.planner.step_model import Outcome, StepEvaluator
+from cormcts_ros.planner.search.tree import TreeNode
+from cormcts_ros.planner.step_model import Outcome, StepModel
 from support.reuse import CYCLE_S, STEP_S, planner, reuse_config, scene_as_predicted
 from support.scenes import lead, nominal_scene, scene
 
@@ -127,15 +127,15 @@ def test_same_inputs_give_the_same_decisions() -> None:
 
 def test_a_finished_lane_change_continues_in_its_new_lane() -> None:
     base = nominal_scene("open_road")  # free left lane: the change accelerates toward the limit
-    evaluator = StepEvaluator(base, PlannerConfig())
-    start = evaluator.root_state()
+    model = StepModel(base, PlannerConfig())
+    start = model.root_state()
     late = ManeuverConfig().lane_change_duration_s + 0.1
-    assert continuation_maneuver(evaluator, start, Maneuver.CHANGE_LANE_LEFT, 0.5) is Maneuver.CHANGE_LANE_LEFT
-    assert continuation_maneuver(evaluator, start, Maneuver.CHANGE_LANE_LEFT, late) is Maneuver.KEEP_LANE_ACCELERATE
+    assert continuation_maneuver(model, start, Maneuver.CHANGE_LANE_LEFT, 0.5) is Maneuver.CHANGE_LANE_LEFT
+    assert continuation_maneuver(model, start, Maneuver.CHANGE_LANE_LEFT, late) is Maneuver.KEEP_LANE_ACCELERATE
     at_limit = dataclasses.replace(start, speed_mps=base.road.speed_limit_mps(1))
-    assert continuation_maneuver(evaluator, at_limit, Maneuver.CHANGE_LANE_LEFT, late) is \
+    assert continuation_maneuver(model, at_limit, Maneuver.CHANGE_LANE_LEFT, late) is \
         Maneuver.KEEP_LANE_SAME_SPEED
-    assert continuation_maneuver(evaluator, start, Maneuver.STOP, late) is Maneuver.STOP
+    assert continuation_maneuver(model, start, Maneuver.STOP, late) is Maneuver.STOP
 
 
 def test_a_step_that_ends_standing_is_not_committed_to() -> None:
@@ -150,7 +150,7 @@ def test_a_step_that_ends_standing_is_not_committed_to() -> None:
 
 def _node(parent: TreeNode | None, maneuver: Maneuver | None, outcome: Outcome = Outcome.RUNNING) -> TreeNode:
     root = nominal_scene("open_road")
-    state = StepEvaluator(root, PlannerConfig()).root_state()
+    state = StepModel(root, PlannerConfig()).root_state()
     node = TreeNode(maneuver, parent, state, 0.5, None, outcome)
     if parent is not None:
         parent.children.append(node)

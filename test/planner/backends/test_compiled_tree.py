@@ -1,9 +1,9 @@
-"""The compiled search loop (compiled_search) grows exactly the tree the Python loop grows.
+"""The compiled tree search (backends.compiled_tree) grows exactly the tree the Python loop grows.
 
-Fresh COR-MCTS plans run the whole search as one numba call when numba is available and
-the configuration is supported (pruning, horizon-, max- or mixed-return backup, normalised UCB);
-the Python loop (``CorMctsPlanner._search``, chosen here by handing the planner another
-callable for the same clock) is the reference. Both are run on the same inputs with a
+With the numba backend, fresh COR-MCTS plans run the whole search as one numba call when
+the loop implements the configuration (pruning, horizon-, max- or mixed-return backup,
+normalised UCB); the Python loop (``CorMctsPlanner._search``, ``compiled_loop=False``,
+with the same compiled steps) is the reference. Both are run on the same inputs with a
 node budget that stops first, and everything a plan produces is compared: the decision
 (maneuver, nodes, iterations, depth, stop reason, best sequence, explanation), the values
 of all six maneuvers, every field of every node of the tree, the value bounds and the
@@ -20,8 +20,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from cormcts_ros.planner import Decision, PlannerConfig, Scene, make_planner
-from cormcts_ros.planner.backends import compiled_search
-from cormcts_ros.planner.search.mcts import CorMctsPlanner, TreeNode, tree_to_dict
+from cormcts_ros.planner.backends import kernels_for
+from cormcts_ros.planner.search import array_tree
+from cormcts_ros.planner.search.mcts import CorMctsPlanner
+from cormcts_ros.planner.search.tree import TreeNode, tree_to_dict
 from cormcts_ros.tools.bench import random_scenes
 from cormcts_ros.worlds.scenario import SCENARIO_NAMES
 from support.scenes import nominal_scene
@@ -32,7 +34,8 @@ TIME_BUDGET_S = 1.0  # [s] generous: the node budget stops both loops
 NODE_BUDGETS = (50, 400, 2000)
 COMPILED_BACKUPS = ("horizon_return", "max_return", "mixed_return")
 
-needs_compiled = pytest.mark.skipif(compiled_search.SEARCH_KERNEL is None, reason="numba not available")
+needs_compiled = pytest.mark.skipif(kernels_for("auto").search_loop is None,
+                                    reason="no compiled tree here (numba missing or disabled, or no CLOCK_MONOTONIC)")
 
 
 def config_for(node_budget: int, seed: int, **search) -> PlannerConfig:
@@ -42,15 +45,15 @@ def config_for(node_budget: int, seed: int, **search) -> PlannerConfig:
 
 
 def python_clock() -> float:
-    """The real clock behind another callable: the planner then runs the Python loop."""
+    """The real clock behind another callable: the planner then reads it in the Python loop."""
     return time.perf_counter()
 
 
 def both_plans(config: PlannerConfig, scene: Scene) -> tuple[tuple[Decision, CorMctsPlanner], ...]:
     """(decision, planner) of the compiled loop and of the Python loop."""
-    compiled = make_planner("cor_mcts", config)
-    reference = make_planner("cor_mcts", config, clock=python_clock)
-    assert compiled_search.supports(config, compiled.clock) and not compiled_search.supports(config, reference.clock)
+    compiled = CorMctsPlanner(config)
+    reference = CorMctsPlanner(config, compiled_loop=False)
+    assert compiled.uses_compiled_loop and not reference.uses_compiled_loop
     return (compiled.plan(scene), compiled), (reference.plan(scene), reference)
 
 
@@ -139,11 +142,13 @@ def test_any_scene_gives_the_same_plan(data, seed: int, node_budget: int, backup
 @needs_compiled
 def test_other_configurations_and_injected_clocks_use_the_python_loop() -> None:
     config = PlannerConfig()
-    assert compiled_search.supports(config, time.perf_counter)
-    assert not compiled_search.supports(config, python_clock)
+    assert CorMctsPlanner(config).uses_compiled_loop
+    assert not CorMctsPlanner(config, clock=python_clock).uses_compiled_loop  # the loop reads the real clock
+    python_backend = dataclasses.replace(config, search=dataclasses.replace(config.search, backend="python"))
+    assert not CorMctsPlanner(python_backend).uses_compiled_loop
     for search in ({"pruning": False}, {"backup": "paper"}, {"normalize_ucb": False}):
         changed = dataclasses.replace(config, search=dataclasses.replace(config.search, **search))
-        assert not compiled_search.supports(changed, time.perf_counter), search
+        assert not array_tree.implements(changed) and not CorMctsPlanner(changed).uses_compiled_loop, search
 
 
 @needs_compiled
@@ -162,15 +167,15 @@ def test_tree_reuse_continues_a_compiled_tree_exactly_as_a_python_tree(name: str
     from support.reuse import CYCLE_S, reuse_config, scene_as_predicted
     base = nominal_scene(name)
 
-    def run(clock) -> tuple[list[tuple], CorMctsPlanner]:
-        p = make_planner("cor_mcts", reuse_config(), clock=clock)
+    def run(compiled_loop: bool) -> tuple[list[tuple], CorMctsPlanner]:
+        p = CorMctsPlanner(reuse_config(), compiled_loop=compiled_loop)
         out = [p.plan(base, now_s=0.0)]
         for k in range(1, 30):
             out.append(p.plan(scene_as_predicted(p, base, k * CYCLE_S), now_s=k * CYCLE_S))
         return [(d.maneuver, d.nodes, d.depth, d.iterations, d.best_sequence, d.reason, d.extra, d.values)
                 for d in out], p
 
-    (fast, fast_planner), (ref, ref_planner) = run(time.perf_counter), run(python_clock)
+    (fast, fast_planner), (ref, ref_planner) = run(True), run(False)
     assert {d[6]["tree_reuse"] for d in fast} >= {"rebuilt", "continued", "advanced"}
     assert fast == ref
     assert_same_nodes(fast_planner.last_root, ref_planner.last_root)
@@ -179,7 +184,7 @@ def test_tree_reuse_continues_a_compiled_tree_exactly_as_a_python_tree(name: str
 @needs_compiled
 def test_the_compiled_loop_reads_the_clock_of_time_perf_counter() -> None:
     """The deadline is computed on time.perf_counter and checked inside the loop: same clock."""
-    from cormcts_ros.planner.backends.compiled_search_loops import perf_counter_s
+    from cormcts_ros.planner.backends.compiled_tree import perf_counter_s
     for _ in range(100):
         before = time.perf_counter()
         inside = perf_counter_s()
