@@ -30,10 +30,11 @@ setup(
     ],
     extras_require={
         "test": ["pytest>=9.0,<10", "hypothesis>=6.170,<7", "pytest-timeout>=2.4,<3"],
-        "eval": ["matplotlib>=3.11,<4", "tqdm>=4.70,<5"],
+        "eval": ["matplotlib>=3.11,<4", "tqdm>=4.70,<5", "pyarrow>=26,<27"],
         "sumo": ["eclipse-sumo==1.28.0", "libsumo==1.28.0", "sumolib==1.28.0"],
         "bag": ["rosbags>=0.11,<0.12", "mcap-ros2-support>=0.6,<0.7"],
-        "fast": ["numba==0.68.1"],  # compiled hot-path kernel; pure numpy without it
+        "fast": ["numba==0.68.1"],  # the compiled backend (search.backend); the Python backend without it
+        "sweep": ["ray==2.60.0"],  # eval --executor ray
     },
     zip_safe=True,
     maintainer="cormcts_ros maintainers",
@@ -45,8 +46,8 @@ setup(
             "fake_perception = cormcts_ros.ros.fake_perception:main",
             "cormcts_bench = cormcts_ros.tools.bench:main",
             "cormcts_bench_ros = cormcts_ros.tools.bench_ros:main",
-            "cormcts_eval = cormcts_ros.tools.evaluate.own_world:main",
-            "cormcts_sumo_eval = cormcts_ros.tools.evaluate.sumo_world:main",
+            "cormcts_eval = cormcts_ros.tools.evaluate.cli:main",
+            "cormcts_sumo_eval = cormcts_ros.tools.evaluate.cli:sumo_main",
             "sumo_bridge = cormcts_ros.ros.sumo_bridge:main",
             "cormcts_bag = cormcts_ros.tools.bags:main",
             "cormcts_soak_ros = cormcts_ros.tools.soak_ros:main",

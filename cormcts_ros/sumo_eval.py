@@ -1,8 +1,8 @@
-"""``python -m cormcts_ros.sumo_eval``: the documented entry point of :mod:`cormcts_ros.tools.evaluate.sumo_world`."""
+"""``python -m cormcts_ros.sumo_eval``: the evaluation runner with ``--world sumo`` (an alias)."""
 
 import sys
 
-from cormcts_ros.tools.evaluate.sumo_world import main
+from cormcts_ros.tools.evaluate.cli import sumo_main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(sumo_main())

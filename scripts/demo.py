@@ -26,11 +26,6 @@ SHORT = {"CHANGE_LANE_LEFT": "left", "CHANGE_LANE_RIGHT": "right", "KEEP_LANE_AC
 EXTRA_TIME_S = 60.0  # [s] allowed beyond the scenario's own duration (start-up, discovery)
 
 
-def _executable(name: str, module: str) -> list[str]:
-    script = Path(sys.executable).parent / name
-    return [str(script)] if script.exists() else [sys.executable, "-m", module]
-
-
 def _decision_line(v: dict[str, Any], t0: float) -> str:
     ego = v.get("ego") or {}
     where = (f"s={ego['s_m']:6.1f} m lane {ego['lane']} {ego['speed_mps'] * KPH_PER_MPS:5.1f} km/h"
@@ -62,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, module in (("fake_perception", "cormcts_ros.ros.fake_perception"),
                          ("planner_node", "cormcts_ros.ros.planner_node")):
         with open(logs / f"{name}.log", "wb") as log:
-            processes.append(subprocess.Popen(_executable(name, module) + extra, env=env, stdout=log,
+            processes.append(subprocess.Popen(ros_env.node_command(name, module) + extra, env=env, stdout=log,
                                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))
     print(f"demo: planner_node + fake_perception on ROS domain {domain_id} (LOCALHOST), scenario "
           f"{args.scenario or 'lane_end (default)'}; node logs in {logs}")

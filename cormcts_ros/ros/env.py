@@ -28,6 +28,12 @@ LOCK_DIR_NAME = "cormcts_ros_domains"
 _held: dict[int, IO[str]] = {}
 
 
+def node_command(executable: str, module: str) -> list[str]:
+    """The command that starts a node: its console script next to this Python, else ``python -m module``."""
+    script = Path(sys.executable).parent / executable
+    return [str(script)] if script.exists() else [sys.executable, "-m", module]
+
+
 def _lock_dir() -> Path:
     path = Path(tempfile.gettempdir()) / LOCK_DIR_NAME
     path.mkdir(parents=True, exist_ok=True)

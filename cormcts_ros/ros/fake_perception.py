@@ -15,16 +15,10 @@ with no arguments it runs the nominal lane_end scenario, the planner node's defa
 
 from __future__ import annotations
 
-import json
 import sys
 from typing import Any
 
-from nav_msgs.msg import Odometry
-from rclpy.node import Node
-from std_msgs.msg import String
-from visualization_msgs.msg import MarkerArray
-
-from cormcts_ros.planner import ConfigError
+from cormcts_ros.planner import ConfigError, Maneuver
 from cormcts_ros.ros import topics
 from cormcts_ros.ros.node_main import run_node
 from cormcts_ros.ros.params import (
@@ -34,20 +28,18 @@ from cormcts_ros.ros.params import (
     declare_specs,
     road_frame_from_values,
 )
-from cormcts_ros.worlds.fake_world import FakeWorld, WorldConfig
+from cormcts_ros.ros.world_bridge import WorldBridgeNode
+from cormcts_ros.worlds.fake_world import FakeWorld, FakeWorldConfig
 from cormcts_ros.worlds.scenario import DEFAULT_SCENARIO, load_scenario, sample_instance
-from msg_adapters import AdapterError, ego_to_odometry, encode_objects, maneuver_from_msg
 
 NODE_NAME = "fake_perception"
-OUTCOME_PERIOD_S = 0.5  # [s] the outcome is republished this often (and on every change)
-WARN_THROTTLE_S = 2.0  # [s]
 ON_FINISH_CHOICES = ("hold", "loop")
 TRAFFIC_MODELS = ("idm", "constant_speed")
 
 
 def fake_perception_specs() -> list[ParamSpec]:
     """Parameters of the fake perception node (all read-only: set them at startup)."""
-    d = WorldConfig()
+    d = FakeWorldConfig()
     ro = {"read_only": True}
     return [
         ParamSpec("scenario", DEFAULT_SCENARIO, "Scenario to run: a shipped name or a scenario file path.", **ro),
@@ -76,11 +68,11 @@ def fake_perception_specs() -> list[ParamSpec]:
     ]
 
 
-class FakePerceptionNode(Node):
+class FakePerceptionNode(WorldBridgeNode):
     """Publishes a scenario's ego and objects; drives the ego by the planner's maneuvers."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(NODE_NAME, **kwargs)
+        super().__init__(NODE_NAME, topics.OUTCOME_TOPIC, **kwargs)
         values = declare_specs(self, fake_perception_specs())
         check_no_unknown_parameters(self)
         self._frame = road_frame_from_values(values)
@@ -89,7 +81,7 @@ class FakePerceptionNode(Node):
             scenario = load_scenario(str(values["scenario"]))
             seed = int(values["seed"])
             instance = scenario.nominal() if seed < 0 else sample_instance(scenario, seed)
-            config = WorldConfig(dt_s=1.0 / rate_hz, traffic_model=str(values["traffic_model"]),
+            config = FakeWorldConfig(dt_s=1.0 / rate_hz, traffic_model=str(values["traffic_model"]),
                                  lane_change_duration_s=float(values["lane_change_duration_s"]),
                                  accel_mps2=float(values["accel_mps2"]), decel_mps2=float(values["decel_mps2"]),
                                  stop_decel_mps2=float(values["stop_decel_mps2"]),
@@ -100,28 +92,18 @@ class FakePerceptionNode(Node):
         self._world = FakeWorld(instance, config)
         self._loop = values["on_finish"] == "loop"
         self._episode = 1
-        self._ego_pub = self.create_publisher(Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS)
-        self._objects_pub = self.create_publisher(MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS)
-        self._outcome_pub = self.create_publisher(String, topics.OUTCOME_TOPIC, topics.OUTCOME_QOS)
-        self.create_subscription(String, topics.MANEUVER_TOPIC, self._on_maneuver, topics.DECISION_QOS)
         self.create_timer(config.dt_s, self._on_tick)
-        self.create_timer(OUTCOME_PERIOD_S, self._publish_outcome)
         self.get_logger().info(f"running {instance.name} ({scenario.source}) at {rate_hz:g} Hz with "
                                f"{len(self._world.vehicles)} vehicles; frame {self._frame.frame_id!r}")
 
-    def _on_maneuver(self, msg: String) -> None:
-        try:
-            self._world.command(maneuver_from_msg(msg))
-        except AdapterError as exc:
-            self.get_logger().warning(str(exc), throttle_duration_sec=WARN_THROTTLE_S)
+    def on_maneuver(self, maneuver: Maneuver) -> None:
+        self._world.command(maneuver)
 
     def _on_tick(self) -> None:
         was_finished = self._world.outcome.finished
         self._world.step()
-        stamp = self.get_clock().now().to_msg()
-        self._ego_pub.publish(ego_to_odometry(self._world.ego_state(), self._frame, stamp,
-                                              lateral_speed_mps=self._world.ego_lateral_mps))
-        self._objects_pub.publish(encode_objects(self._world.agents(), self._frame, stamp))
+        self.publish_perception(self._world.ego_state(), self._world.agents(), self._frame,
+                                self._world.ego_lateral_mps)
         if self._world.outcome.finished and not was_finished:
             self._report_final()
 
@@ -129,7 +111,7 @@ class FakePerceptionNode(Node):
         outcome = self._world.outcome
         log = self.get_logger().info if outcome.status == "success" else self.get_logger().warning
         log(f"episode {self._episode} {outcome.status}: {outcome.message}")
-        self._publish_outcome()
+        self.publish_outcome()
         if self._loop:
             self._world.reset()
             self._episode += 1
@@ -137,15 +119,12 @@ class FakePerceptionNode(Node):
     def outcome_dict(self) -> dict[str, Any]:
         """The outcome payload (also used by tests and the demo)."""
         w, o = self._world, self._world.outcome
-        return {"status": o.status, "message": o.message, "episode": self._episode, "t_s": round(w.time_s, 2),
+        return {"status": o.status, "outcome": o.outcome.value, "message": o.message, "episode": self._episode, "t_s": round(w.time_s, 2),
                 "scenario": w.instance.name, "events": list(o.events), "lane_ends_passed": list(o.lane_ends_passed),
                 "ego": {"s_m": round(w.ego_s_m, 2), "d_m": round(w.ego_d_m, 3), "lane": w.ego_lane,
                         "speed_mps": round(w.ego_speed_mps, 3)},
                 "maneuver": w.maneuver.name, "lane_changes": w.lane_changes,
                 "refused_lane_changes": w.refused_lane_changes, "vehicles": len(w.vehicles)}
-
-    def _publish_outcome(self) -> None:
-        self._outcome_pub.publish(String(data=json.dumps(self.outcome_dict(), separators=(",", ":"))))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -27,17 +27,10 @@ and its own ROS_DOMAIN_ID)::
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 from typing import Any
 
-from nav_msgs.msg import Odometry
-from rclpy.node import Node
-from std_msgs.msg import String
-from visualization_msgs.msg import MarkerArray
-
 from cormcts_ros.planner import ConfigError, Maneuver
-from cormcts_ros.ros import topics
 from cormcts_ros.ros.node_main import run_node
 from cormcts_ros.ros.params import (
     ParamsError,
@@ -45,12 +38,10 @@ from cormcts_ros.ros.params import (
     check_no_unknown_parameters,
     declare_specs,
 )
-from msg_adapters import AdapterError, ego_to_odometry, encode_objects, maneuver_from_msg
+from cormcts_ros.ros.world_bridge import WorldBridgeNode
 
 NODE_NAME = "sumo_bridge"
 OUTCOME_TOPIC = "sumo_bridge/outcome"
-OUTCOME_PERIOD_S = 0.5  # [s] the outcome/state is republished this often
-WARN_THROTTLE_S = 2.0  # [s]
 ON_FINISH_CHOICES = ("hold", "exit")
 
 
@@ -80,11 +71,11 @@ def bridge_specs() -> list[ParamSpec]:
     ]
 
 
-class SumoBridgeNode(Node):
+class SumoBridgeNode(WorldBridgeNode):
     """Steps SUMO, publishes the ego and the objects, applies the planner's maneuvers."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(NODE_NAME, **kwargs)
+        super().__init__(NODE_NAME, OUTCOME_TOPIC, **kwargs)
         values = declare_specs(self, bridge_specs())
         check_no_unknown_parameters(self)
         self._episode = _start_episode(values)
@@ -98,12 +89,7 @@ class SumoBridgeNode(Node):
         self._last_d_m = self._episode.reading.d_m
         self._result: dict[str, Any] | None = None
         step_s = self._episode.config.step_length_s
-        self._ego_pub = self.create_publisher(Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS)
-        self._objects_pub = self.create_publisher(MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS)
-        self._outcome_pub = self.create_publisher(String, OUTCOME_TOPIC, topics.OUTCOME_QOS)
-        self.create_subscription(String, topics.MANEUVER_TOPIC, self._on_maneuver, topics.DECISION_QOS)
         self._timer = self.create_timer(step_s / float(values["real_time_factor"]), self._on_tick)
-        self.create_timer(OUTCOME_PERIOD_S, self._publish_outcome)
         self.get_logger().info(
             f"SUMO {network.name} (feature at {network.params.feature_s_m:g} m, seed {self._episode.spec.seed}), "
             f"ego in lane {self._episode.spec.ego_lane}, mission {network.mission.kind.value}, "
@@ -111,35 +97,31 @@ class SumoBridgeNode(Node):
 
     # --- callbacks ----------------------------------------------------------------------
 
-    def _on_maneuver(self, msg: String) -> None:
-        try:
-            self._pending = maneuver_from_msg(msg)
-            self._received += 1
-        except AdapterError as exc:
-            self.get_logger().warning(str(exc), throttle_duration_sec=WARN_THROTTLE_S)
+    def on_maneuver(self, maneuver: Maneuver) -> None:
+        self._pending = maneuver
+        self._received += 1
 
     def _on_tick(self) -> None:
         episode = self._episode
         if self._result is not None:
             return
         if self._pending is not None:
-            if episode.command(self._pending):
+            if episode.accepts_decisions:
+                episode.command(self._pending)
                 self._applied += 1
             self._pending = None
         if self._applied or self._received or not self._wait:
-            if episode.step() is not None:
+            if episode.step().terminal:
                 self._finish()
                 return
         self._publish_perception()
 
     def _publish_perception(self) -> None:
         episode = self._episode
-        stamp = self.get_clock().now().to_msg()
         ego = episode.ego_state()
         lateral_mps = (ego.d_m - self._last_d_m) / episode.config.step_length_s
         self._last_d_m = ego.d_m
-        self._ego_pub.publish(ego_to_odometry(ego, self._frame, stamp, lateral_speed_mps=lateral_mps))
-        self._objects_pub.publish(encode_objects(episode.scene().agents.to_agents(), self._frame, stamp))
+        self.publish_perception(ego, episode.scene().agents.to_agents(), self._frame, lateral_mps)
 
     def _finish(self) -> None:
         result = self._episode.result("planner_node")
@@ -149,7 +131,7 @@ class SumoBridgeNode(Node):
         log = self.get_logger().info if result.success else self.get_logger().warning
         log(f"episode {result.outcome}: {result.detail} (t={result.sim_time_s:.1f} s, "
             f"{result.mean_speed_mps:.2f} m/s, {self._applied} maneuvers applied)")
-        self._publish_outcome()
+        self.publish_outcome()
         if self._exit_on_finish:
             raise SystemExit(0)
 
@@ -163,9 +145,6 @@ class SumoBridgeNode(Node):
                 "ego": {"s_m": round(r.s_m, 2), "d_m": round(r.d_m, 3), "edge": r.edge_id,
                         "speed_mps": round(r.speed_mps, 3)},
                 "maneuvers_received": self._received, "maneuvers_applied": self._applied}
-
-    def _publish_outcome(self) -> None:
-        self._outcome_pub.publish(String(data=json.dumps(self.outcome_dict(), separators=(",", ":"))))
 
     def destroy_node(self) -> None:
         self._episode.close()

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from cormcts_ros.ros import env as ros_env
+from cormcts_ros.ros.env import node_command
 
 LATE_TICK_FRACTION = 0.5  # [-] a tick later than this fraction of the period counts as an overrun
 DISCOVERY_DEADLINE_S = 30.0  # [s]
@@ -52,11 +53,6 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--perception-hz", type=float, default=20.0, help="perception rate (default 20)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     return parser.parse_args(argv)
-
-
-def _executable(name: str, module: str) -> list[str]:
-    script = Path(sys.executable).parent / name
-    return [str(script)] if script.exists() else [sys.executable, "-m", module]
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -118,7 +114,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     for name, module, extra in (("fake_perception", "cormcts_ros.ros.fake_perception", perception_args),
                                 ("planner_node", "cormcts_ros.ros.planner_node", planner_args)):
         log = open(logs / f"{name}.log", "wb")  # noqa: SIM115 - closed right after start
-        processes.append(subprocess.Popen(_executable(name, module) + extra, env=env, stdout=log,
+        processes.append(subprocess.Popen(node_command(name, module) + extra, env=env, stdout=log,
                                           stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))
         log.close()
     context = rclpy.Context()

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from cormcts_ros.ros import env as ros_env
+from cormcts_ros.ros.env import node_command
 
 DISCOVERY_DEADLINE_S = 30.0  # [s] for the first decision
 WARMUP_CYCLES = 50  # planned cycles before the start RSS is taken (imports, DDS pools, caches settle)
@@ -45,11 +46,6 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--scenario", default="lane_end")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     return parser.parse_args(argv)
-
-
-def _executable(name: str, module: str) -> list[str]:
-    script = Path(sys.executable).parent / name
-    return [str(script)] if script.exists() else [sys.executable, "-m", module]
 
 
 def rss_kib(pid: int) -> int | None:
@@ -162,10 +158,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     domain_id = ros_env.claim_domain_id()
     env = ros_env.ros_child_env(domain_id)
     logs = Path(tempfile.mkdtemp(prefix="cormcts_soak_ros_"))
-    perception = NodeProc("fake_perception", _executable("fake_perception", "cormcts_ros.ros.fake_perception") + [
+    perception = NodeProc("fake_perception", node_command("fake_perception", "cormcts_ros.ros.fake_perception") + [
         "--ros-args", "-p", f"scenario:={args.scenario}", "-p", "publish_rate_hz:=20.0", "-p", "on_finish:=loop",
         "-p", f"extra_vehicles:={max(0, args.objects - 1)}"], env, logs)
-    planner = NodeProc("planner_node", _executable("planner_node", "cormcts_ros.ros.planner_node") + [
+    planner = NodeProc("planner_node", node_command("planner_node", "cormcts_ros.ros.planner_node") + [
         "--ros-args", "-p", f"scenario:={args.scenario}", "-p", f"planning_rate_hz:={args.rate_hz}",
         "-p", f"core.search.time_budget_s:={args.budget_s}", "-p", "stale_timeout_s:=0.3",
         "-p", "log_decisions:=false"], env, logs)

@@ -9,12 +9,15 @@ It runs a scenario instance (:mod:`cormcts_ros.worlds.scenario`) at a fixed step
   lane's limit while it is the newest maneuver) and is always completed once started; a
   lane change into a lane that does not exist at the ego's station is refused (counted);
 - the other vehicles keep their lane and follow the vehicle (or ego) ahead with IDM
-  toward their initial speed, or keep a constant speed; a vehicle that reaches the end of
-  its lane leaves the world;
-- the outcome is checked every step: collision, running off the end of a lane, stuck
-  (standing for ``stuck_time_s``), mission done / failed, goal reached, timeout.
+  (:func:`cormcts_ros.worlds.sim.idm.idm_accel_scalar`, :data:`FAKE_TRAFFIC_IDM`) toward
+  their initial speed, or keep a constant speed; a vehicle that reaches the end of its
+  lane leaves the world;
+- the outcome (:class:`~cormcts_ros.worlds.outcome.EpisodeOutcome`) is checked every
+  step: collision, running off the end of a lane, stuck (standing for ``stuck_time_s``),
+  mission done / failed, goal reached, timeout.
 
-This is a stand-in perception for demos and topic-level tests, not the evaluation world.
+This is a stand-in perception for demos and topic-level tests, not the evaluation world
+(it is a :class:`~cormcts_ros.worlds.protocol.World` all the same).
 """
 
 from __future__ import annotations
@@ -22,27 +25,26 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from cormcts_ros.planner import Agent, EgoState, Maneuver, ManeuverConfig, MissionKind
+from cormcts_ros.planner import Agent, EgoState, Maneuver, ManeuverConfig, MissionKind, Scene
+from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.scenario import ScenarioInstance, VehicleSpec
+from cormcts_ros.worlds.sim.config import IdmParams
+from cormcts_ros.worlds.sim.idm import idm_accel_scalar
 
 _M = ManeuverConfig()
-IDM_TIME_HEADWAY_S = 1.5  # [s]
-IDM_MIN_GAP_M = 2.0  # [m]
-IDM_MAX_ACCEL_MPS2 = 1.0  # [m/s^2]
-IDM_COMFORT_DECEL_MPS2 = 2.0  # [m/s^2]
-IDM_DELTA = 4.0  # [-]
-IDM_MAX_DECEL_MPS2 = 8.0  # [m/s^2] physical braking limit of the traffic
+FAKE_TRAFFIC_IDM = IdmParams(time_headway_s=1.5, min_gap_m=2.0, max_accel_mps2=1.0, comfort_decel_mps2=2.0,
+                             delta=4.0, max_decel_mps2=8.0)  # calm traffic, the core's prediction defaults
 NEAR_LANE_END_M = 30.0  # [m] a stop this close to a lane end is "stuck at the lane end"
 EXTRA_VEHICLE_SPACING_M = 25.0  # [m] spacing of the extra vehicles along the road
 EXTRA_VEHICLE_FIRST_GAP_M = 45.0  # [m] first extra vehicle this far ahead of the ego
 EXTRA_VEHICLE_SPEED_FACTOR = 0.8  # [-] extra vehicles drive at this fraction of the limit
 EXTRA_VEHICLE_ID_BASE = 1000  # ids of extra vehicles start here
 
-RUNNING, SUCCESS, FAILURE, TIMEOUT = "running", "success", "failure", "timeout"
+RUNNING, SUCCESS, FAILURE, TIMEOUT = "running", "success", "failure", "timeout"  # WorldOutcome.status
 
 
 @dataclass(frozen=True)
-class WorldConfig:
+class FakeWorldConfig:
     """Kinematics and outcome thresholds of the fake world (defaults = the core's maneuvers)."""
 
     dt_s: float = 0.1  # [s] world step
@@ -80,22 +82,34 @@ class _LaneChange:
 
 @dataclass
 class WorldOutcome:
-    """Where the episode stands; ``events`` lists what happened so far, in order."""
+    """Where the episode stands; ``events`` lists what happened so far, in order.
 
-    status: str = RUNNING
+    ``status`` is the summary the fake perception node publishes: running, success,
+    failure or timeout.
+    """
+
+    outcome: EpisodeOutcome = EpisodeOutcome.RUNNING
     message: str = ""
     events: list[str] = field(default_factory=list)
     lane_ends_passed: list[dict[str, float]] = field(default_factory=list)
 
     @property
     def finished(self) -> bool:
-        return self.status != RUNNING
+        return self.outcome.terminal
+
+    @property
+    def status(self) -> str:
+        if not self.outcome.terminal:
+            return RUNNING
+        if self.outcome.success:
+            return SUCCESS
+        return TIMEOUT if self.outcome is EpisodeOutcome.TIMEOUT else FAILURE
 
 
 class FakeWorld:
     """A scenario instance stepped at ``config.dt_s`` with the ego following maneuvers."""
 
-    def __init__(self, instance: ScenarioInstance, config: WorldConfig) -> None:
+    def __init__(self, instance: ScenarioInstance, config: FakeWorldConfig) -> None:
         self.instance = instance
         self.config = config
         self.road = instance.road
@@ -151,24 +165,40 @@ class FakeWorld:
     def agents(self) -> list[Agent]:
         return [Agent(v.vehicle_id, v.s_m, v.d_m, v.speed_mps, v.length_m, v.width_m) for v in self.vehicles]
 
+    @property
+    def accepts_decisions(self) -> bool:
+        """The ego is always the planner's to drive."""
+        return True
+
+    def scene(self) -> Scene:
+        """The planner's input now (the fake perception node publishes the same)."""
+        inst = self.instance
+        return Scene.build(self.ego_state(), self.agents(), self.road, inst.mission)
+
     # --- commands ---------------------------------------------------------------------
 
-    def command(self, maneuver: Maneuver) -> None:
-        """The planner's newest maneuver (a lane change starts at most once per command)."""
+    def command(self, maneuver: Maneuver) -> bool:
+        """The planner's newest maneuver (a lane change starts at most once per command, at the next
+        step); True when it asks for a lane change that can start."""
         self.maneuver = Maneuver(maneuver)
         self._command_seq += 1
+        if self._lane_change is not None or not self.maneuver.is_lane_change:
+            return False
+        target = self.ego_lane + self.maneuver.lane_offset
+        return 0 <= target < self.road.lane_count and self.road.lane_exists(target, self.ego_s_m)
 
     # --- stepping ---------------------------------------------------------------------
 
-    def step(self) -> None:
+    def step(self) -> EpisodeOutcome:
         """Advance the world by one step (frozen once the outcome is decided)."""
         if self.outcome.finished:
-            return
+            return self.outcome.outcome
         dt = self.config.dt_s
         self._step_ego(dt)
         self._step_traffic(dt)
         self.time_s += dt
         self._check_outcome(dt)
+        return self.outcome.outcome
 
     def _step_ego(self, dt: float) -> None:
         if self._lane_change is None and self.maneuver.is_lane_change and self._command_seq > self._lane_change_seq:
@@ -223,7 +253,8 @@ class FakeWorld:
                 accels.append(0.0)
                 continue
             gap, leader_speed = self._leader_gap(i, lanes, ego_lane)
-            accels.append(idm_accel_mps2(vehicle.speed_mps, vehicle.desired_mps, gap, leader_speed))
+            accels.append(idm_accel_scalar(vehicle.speed_mps, vehicle.desired_mps, gap, leader_speed,
+                                           FAKE_TRAFFIC_IDM))
         kept = []
         for vehicle, accel, lane in zip(self.vehicles, accels, lanes):
             speed = max(0.0, vehicle.speed_mps + accel * dt)
@@ -250,8 +281,8 @@ class FakeWorld:
 
     # --- outcome ----------------------------------------------------------------------
 
-    def _finish(self, status: str, message: str) -> None:
-        self.outcome.status = status
+    def _finish(self, outcome: EpisodeOutcome, message: str) -> None:
+        self.outcome.outcome = outcome
         self.outcome.message = message
         self.outcome.events.append(f"t={self.time_s:.1f} s: {message}")
 
@@ -262,30 +293,30 @@ class FakeWorld:
         for vehicle in self.vehicles:
             if (abs(vehicle.s_m - self.ego_s_m) < 0.5 * (vehicle.length_m + cfg.ego_length_m)
                     and abs(vehicle.d_m - self.ego_d_m) < 0.5 * (vehicle.width_m + cfg.ego_width_m)):
-                return self._finish(FAILURE, f"collision with vehicle {vehicle.vehicle_id} in lane {lane}")
+                return self._finish(EpisodeOutcome.COLLISION, f"collision with vehicle {vehicle.vehicle_id} in lane {lane}")
         self._record_lane_ends(lane)
         mission = inst.mission
         if mission.kind is not MissionKind.DRIVE_ON and mission.target_lane is not None:
             if lane == mission.target_lane and mission.open_s_m <= self.ego_s_m <= mission.close_s_m:
                 what = "took the exit" if mission.kind is MissionKind.TAKE_EXIT else "reached the left-turn lane"
-                return self._finish(SUCCESS, f"ego {what} in lane {lane}, not stuck")
+                return self._finish(EpisodeOutcome.mission_done(mission.kind), f"ego {what} in lane {lane}, not stuck")
             if lane != mission.target_lane and self.ego_s_m > mission.close_s_m:
                 what = "missed the exit" if mission.kind is MissionKind.TAKE_EXIT else "missed the left turn"
-                return self._finish(FAILURE, f"ego {what} (in lane {lane})")
+                return self._finish(EpisodeOutcome.mission_missed(mission.kind), f"ego {what} (in lane {lane})")
         if front_m > road.lane_end_s_m(lane) and self._lane_change is None:
-            return self._finish(FAILURE, f"ego ran off the end of lane {lane} at s={road.lane_end_s_m(lane):.0f} m "
+            return self._finish(EpisodeOutcome.OFF_ROAD, f"ego ran off the end of lane {lane} at s={road.lane_end_s_m(lane):.0f} m "
                                          f"(stuck in the ending lane)")
         self._standing_s = self._standing_s + dt if self.ego_speed_mps < cfg.stuck_speed_mps else 0.0
         if self._standing_s >= cfg.stuck_time_s:
             near_end = road.lane_end_s_m(lane) - front_m < NEAR_LANE_END_M
             where = f"at the end of lane {lane}" if near_end else f"in lane {lane} at s={self.ego_s_m:.0f} m"
-            return self._finish(FAILURE, f"ego stuck {where} (standing for {self._standing_s:.0f} s)")
+            return self._finish(EpisodeOutcome.STUCK, f"ego stuck {where} (standing for {self._standing_s:.0f} s)")
         if mission.kind is MissionKind.DRIVE_ON and self.ego_s_m >= inst.goal_s_m:
             passed = "; ".join(f"passed the lane end in lane {int(e['ego_lane'])}" for e in self.outcome.lane_ends_passed)
             prefix = f"ego {passed}, not stuck; " if passed else "ego "
-            return self._finish(SUCCESS, f"{prefix}reached s={inst.goal_s_m:.0f} m in lane {lane}")
+            return self._finish(EpisodeOutcome.GOAL_REACHED, f"{prefix}reached s={inst.goal_s_m:.0f} m in lane {lane}")
         if self.time_s >= inst.duration_s:
-            return self._finish(TIMEOUT, f"timeout after {inst.duration_s:.0f} s at s={self.ego_s_m:.0f} m")
+            return self._finish(EpisodeOutcome.TIMEOUT, f"timeout after {inst.duration_s:.0f} s at s={self.ego_s_m:.0f} m")
         return None
 
     def _record_lane_ends(self, lane: int) -> None:
@@ -298,14 +329,3 @@ class FakeWorld:
                                                       "t_s": round(self.time_s, 2)})
                 self.outcome.events.append(f"t={self.time_s:.1f} s: passed the end of lane {index} "
                                            f"(s={spec.end_s_m:.0f} m) in lane {lane}")
-
-
-def idm_accel_mps2(speed_mps: float, desired_mps: float, gap_m: float, leader_speed_mps: float) -> float:
-    """Intelligent Driver Model acceleration (Treiber et al.), bounded by IDM_MAX_DECEL_MPS2."""
-    free = 1.0 - (speed_mps / max(desired_mps, 0.1)) ** IDM_DELTA
-    if not math.isfinite(gap_m):
-        return IDM_MAX_ACCEL_MPS2 * free
-    s_star = IDM_MIN_GAP_M + max(0.0, speed_mps * IDM_TIME_HEADWAY_S + speed_mps * (speed_mps - leader_speed_mps)
-                                 / (2.0 * math.sqrt(IDM_MAX_ACCEL_MPS2 * IDM_COMFORT_DECEL_MPS2)))
-    accel = IDM_MAX_ACCEL_MPS2 * (free - (s_star / max(gap_m, 0.1)) ** 2)
-    return max(accel, -IDM_MAX_DECEL_MPS2)

@@ -72,7 +72,7 @@ def test_planner_node_takes_the_exit_in_sumo_over_dds(session: SumoSession, tmp_
 
     assert spin_until(session.executor, finished, EPISODE_DEADLINE_S), session.logs()
     result = session.bridge_outcomes[-1]
-    assert result["outcome"] == "success" and result["final_edge"] == "ramp", (result, session.logs())
+    assert result["outcome"] == "exit_taken" and result["final_edge"] == "ramp", (result, session.logs())
     assert result["lane_changes"] >= 1, "the ego started in lane 1: it must have changed right"
     assert result["maneuvers_applied"] >= 5 and "CHANGE_LANE_RIGHT" in session.recorder.maneuvers
     assert result["ego_collisions"] == 0

@@ -6,13 +6,13 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
 from cormcts_ros.ros import env as ros_env
+from cormcts_ros.ros.env import node_command
 
 DISCOVERY_DEADLINE_S = 20.0  # [s] DDS discovery takes up to ~3 s here; deadlines stay generous
 STOP_TIMEOUT_S = 10.0  # [s] a node must exit this soon after SIGINT/SIGTERM
@@ -33,12 +33,6 @@ def child_env(domain_id: int, extra_prefixes: list[str] | None = None, **extra: 
     env = ros_env.ros_child_env(domain_id, extra_prefixes)
     env.update(extra)
     return env
-
-
-def executable(name: str, module: str) -> list[str]:
-    """The console script ``name`` next to this Python, else ``python -m module``."""
-    script = Path(sys.executable).parent / name
-    return [str(script)] if script.exists() else [sys.executable, "-m", module]
 
 
 @dataclass
@@ -133,7 +127,7 @@ class Session:
         self.executor.add_node(self.recorder)
 
     def start(self, name: str, module: str, *ros_args: str) -> NodeProcess:
-        argv = executable(name, module) + (["--ros-args", *ros_args] if ros_args else [])
+        argv = node_command(name, module) + (["--ros-args", *ros_args] if ros_args else [])
         return self.start_argv(name, argv)
 
     def start_argv(self, label: str, argv: list[str]) -> NodeProcess:

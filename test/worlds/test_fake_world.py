@@ -7,12 +7,12 @@ import dataclasses
 import pytest
 
 from cormcts_ros.planner import Maneuver
-from cormcts_ros.worlds.fake_world import FAILURE, RUNNING, SUCCESS, FakeWorld, WorldConfig
+from cormcts_ros.worlds.fake_world import FAILURE, RUNNING, SUCCESS, FakeWorld, FakeWorldConfig
 from cormcts_ros.worlds.scenario import load_scenario
 
 
 def _world(name: str = "lane_end", **config: object) -> FakeWorld:
-    return FakeWorld(load_scenario(name).nominal(), WorldConfig(**config))  # type: ignore[arg-type]
+    return FakeWorld(load_scenario(name).nominal(), FakeWorldConfig(**config))  # type: ignore[arg-type]
 
 
 def _run(world: FakeWorld, seconds: float) -> None:

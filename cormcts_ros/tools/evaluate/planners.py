@@ -1,25 +1,39 @@
-"""The planners the evaluation compares, by name: the three core planners and idm_mobil."""
+"""The planners an evaluation compares, by name, in any world.
+
+- our core planners (``cor_mp``, ``cor_mcts``, ``cor_mcts_no_pruning``: :func:`make_planner`);
+- ``idm_mobil``: the IDM + MOBIL reference driver (:mod:`cormcts_ros.worlds.sim.idm_mobil_planner`);
+- the scripted test policies (:data:`cormcts_ros.worlds.policies.SCRIPTED_RULES`);
+- ``sumo_driver`` (SUMO only): no planner, SUMO's own Krauss + LC2013 model drives the ego
+  on the mission's route (the "human" reference).
+"""
 
 from __future__ import annotations
 
 from cormcts_ros.planner.config import ConfigError, PlannerConfig
 from cormcts_ros.planner.registry import PLANNER_NAMES, Planner, make_planner
+from cormcts_ros.worlds.policies import SCRIPTED_RULES, ScriptedPolicy
 from cormcts_ros.worlds.sim.idm_mobil_planner import NAME as IDM_MOBIL
 from cormcts_ros.worlds.sim.idm_mobil_planner import IdmMobilConfig, IdmMobilPlanner
 
-EVAL_PLANNER_NAMES: tuple[str, ...] = ("cor_mp", "cor_mcts", "cor_mcts_no_pruning", IDM_MOBIL)
+SUMO_DRIVER = "sumo_driver"
+EVAL_PLANNER_NAMES: tuple[str, ...] = PLANNER_NAMES + (IDM_MOBIL, SUMO_DRIVER) + tuple(SCRIPTED_RULES)
+SUPERVISABLE: frozenset[str] = frozenset(PLANNER_NAMES + (IDM_MOBIL,))  # --supervisor applies to these
 
 
-def make_eval_planner(name: str, config: PlannerConfig | None = None) -> Planner:
-    """A core planner (``cor_mp``, ``cor_mcts``, ``cor_mcts_no_pruning``) or the ``idm_mobil`` driver.
+def make_eval_planner(name: str, config: PlannerConfig | None = None) -> Planner | None:
+    """The planner called ``name`` (None for ``sumo_driver``: the world drives).
 
     ``config`` configures the core planners; the rule-based driver uses its own defaults
     (its ego footprint taken from ``config.vehicle``).
     """
     config = config or PlannerConfig()
+    if name in PLANNER_NAMES:
+        return make_planner(name, config)
     if name == IDM_MOBIL:
         return IdmMobilPlanner(IdmMobilConfig(ego_length_m=config.vehicle.length_m,
                                               ego_width_m=config.vehicle.width_m))
-    if name in PLANNER_NAMES:
-        return make_planner(name, config)
+    if name in SCRIPTED_RULES:
+        return ScriptedPolicy(SCRIPTED_RULES[name], name)
+    if name == SUMO_DRIVER:
+        return None
     raise ConfigError(f"planner: unknown planner {name!r} (known: {', '.join(EVAL_PLANNER_NAMES)})")

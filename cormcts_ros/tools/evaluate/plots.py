@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 
 from cormcts_ros.planner.road import Road  # noqa: E402
-from cormcts_ros.tools.evaluate.report_sim import pooled_plan_times_ms  # noqa: E402
+from cormcts_ros.tools.evaluate.report import pooled_plan_times_ms  # noqa: E402
 from cormcts_ros.worlds.scenario import Scenario  # noqa: E402
 
 PLANNER_COLORS = {"cor_mp": "tab:green", "cor_mcts": "black", "cor_mcts_no_pruning": "tab:orange",

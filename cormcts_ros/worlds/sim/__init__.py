@@ -14,30 +14,25 @@ Typical use::
     print(run.outcome)
 """
 
+from cormcts_ros.worlds.episode import PlanRecord
+from cormcts_ros.worlds.outcome import EpisodeOutcome
+from cormcts_ros.worlds.policies import ScriptedPolicy, constant_policy, rule_decision
 from cormcts_ros.worlds.sim.config import ControllerConfig, IdmParams, MobilParams, WorldConfig
 from cormcts_ros.worlds.sim.controller import EgoController, PathObstacle
-from cormcts_ros.worlds.sim.episode import (
-    EpisodeConfig,
-    EpisodeRun,
-    PlanRecord,
-    Trace,
-    run_episode,
-)
+from cormcts_ros.worlds.sim.episode import EpisodeConfig, EpisodeRun, Trace, run_episode
 from cormcts_ros.worlds.sim.idm_mobil_planner import IdmMobilConfig, IdmMobilPlanner
 from cormcts_ros.worlds.sim.metrics import (
-    ROW_KEYS,
     aggregate,
     count_reversals,
     decision_changes,
     episode_record,
 )
-from cormcts_ros.worlds.sim.policies import ScriptedPolicy, constant_policy, rule_decision
 from cormcts_ros.worlds.sim.traffic import Body, Traffic
-from cormcts_ros.worlds.sim.world import EpisodeOutcome, World
+from cormcts_ros.worlds.sim.world import World
 
 __all__ = [
     "Body", "ControllerConfig", "EgoController", "EpisodeConfig", "EpisodeOutcome",
     "EpisodeRun", "IdmMobilConfig", "IdmMobilPlanner", "IdmParams", "MobilParams", "PathObstacle", "PlanRecord",
-    "ROW_KEYS", "ScriptedPolicy", "Trace", "Traffic", "World", "WorldConfig", "aggregate", "constant_policy",
+    "ScriptedPolicy", "Trace", "Traffic", "World", "WorldConfig", "aggregate", "constant_policy",
     "count_reversals", "decision_changes", "episode_record", "rule_decision", "run_episode",
 ]

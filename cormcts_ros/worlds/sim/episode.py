@@ -1,16 +1,10 @@
-"""Run one closed-loop episode: a world and a planner, replanning at a fixed rate.
+"""Run one closed-loop episode in the own world: a world and a planner, replanning at a fixed rate.
 
-Every ``1 / replan_rate_hz`` seconds of world time the planner gets the scene built from
-the world (``World.scene``: the core's ``Scene.build``) and its decision goes to the
-ego's controller; between replans the controller keeps executing the last decision.
-Planning takes no world time (the world waits for the planner; its wall-clock time is
-measured and reported separately).
-
-With ``EpisodeConfig.supervisor`` the planner's decision first goes through the core's
-:class:`TacticalSupervisor` (lane-change commitment / abort, safety gate, hold time,
-hysteresis, stuck recovery), and the supervised maneuver is what the controller executes
-and what the plan records (and so the decision-stability metrics) contain; the rule
-that decided each cycle is recorded as well.
+The loop is :func:`cormcts_ros.worlds.episode.drive` (the same in every world): every
+``1 / replan_rate_hz`` seconds of world time the planner gets the scene built from the
+world (``World.scene``: the core's ``Scene.build``), optionally supervised, and its
+decision goes to the ego's controller. This module adds the own world's configuration
+and its trace of the ego at every step.
 """
 
 from __future__ import annotations
@@ -21,11 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cormcts_ros.planner.config import ConfigError
-from cormcts_ros.planner.registry import Planner, note_executed
+from cormcts_ros.planner.registry import Planner
 from cormcts_ros.planner.supervisor import SupervisorConfig, TacticalSupervisor
+from cormcts_ros.worlds.episode import PlanRecord, drive
+from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.scenario import ScenarioInstance
 from cormcts_ros.worlds.sim.config import WorldConfig
-from cormcts_ros.worlds.sim.world import EpisodeOutcome, World
+from cormcts_ros.worlds.sim.world import World
 
 
 @dataclass(frozen=True)
@@ -94,22 +90,6 @@ class Trace:
         return {name: clean(getattr(self, name)) for name in self.__dataclass_fields__}
 
 
-@dataclass(frozen=True)
-class PlanRecord:
-    """One planner call (``maneuver``: the one executed, after the supervisor if any)."""
-
-    time_s: float
-    maneuver: int
-    elapsed_ms: float
-    nodes: int
-    depth: int
-    fallback: bool
-    lane_change_started: bool
-    planner_maneuver: int = -1  # the planner's own choice (= maneuver without a supervisor)
-    rule: str = "planner"  # the supervisor rule that decided (SupervisedDecision.rule)
-    tree_reuse: str = ""  # COR-MCTS with tree reuse: "rebuilt", "continued" or "advanced"
-
-
 @dataclass
 class EpisodeRun:
     """Everything an episode produced."""
@@ -136,33 +116,10 @@ def run_episode(instance: ScenarioInstance, planner: Planner, episode: EpisodeCo
     every = episode.replan_every_steps(world.config.dt_s)
     supervisor = TacticalSupervisor(episode.supervisor_config, world.config.ego_length_m) \
         if episode.supervisor else None
-    trace, plans = Trace(), []
-    step = 0
-    while True:
-        if step % every == 0:
-            plans.append(_plan_once(world, planner, episode, supervisor))
-        trace.record(world)
-        outcome = world.step()
-        step += 1
-        if outcome.terminal:
-            trace.record(world)
-            break
+    trace = Trace()
+    outcome, plans = drive(world, planner, every, supervisor, episode.time_budget_s, trace.record)
+    trace.record(world)
     e = world.ego
     return EpisodeRun(instance, getattr(planner, "name", type(planner).__name__), outcome, trace, plans,
                       e.lane_changes_started, e.aeb_interventions, e.aeb_time_s, world.traffic.traffic_collisions,
                       world.time_s, e.lane_change_aborts, supervisor is not None)
-
-
-def _plan_once(world: World, planner: Planner, episode: EpisodeConfig,
-               supervisor: TacticalSupervisor | None) -> PlanRecord:
-    scene = world.scene()
-    decision = planner.plan(scene, episode.time_budget_s, now_s=world.time_s)
-    executed, rule = decision.maneuver, "planner"
-    if supervisor is not None:
-        supervised = supervisor.step(scene, decision, world.time_s)
-        executed, rule = supervised.maneuver, supervised.rule
-        note_executed(planner, executed)
-    started = world.command(executed)
-    return PlanRecord(world.time_s, int(executed), 1000.0 * decision.elapsed_s, decision.nodes,
-                      decision.depth, decision.fallback, started, int(decision.maneuver), rule,
-                      str(decision.extra.get("tree_reuse", "")))

@@ -29,6 +29,7 @@ import numpy as np
 from cormcts_ros.planner.decision import Decision
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
 from cormcts_ros.planner.scene import MissionKind, Scene
+from cormcts_ros.worlds.policies import rule_decision
 from cormcts_ros.worlds.sim.config import IdmParams, MobilParams
 from cormcts_ros.worlds.sim.idm import idm_accel_scalar
 from cormcts_ros.worlds.sim.mobil import (
@@ -37,7 +38,6 @@ from cormcts_ros.worlds.sim.mobil import (
     mobil_incentive_mps2,
     mobil_safe,
 )
-from cormcts_ros.worlds.sim.policies import rule_decision
 from cormcts_ros.worlds.sim.traffic import box_lane_occupancy
 
 NAME = "idm_mobil"

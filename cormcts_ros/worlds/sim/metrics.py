@@ -29,15 +29,10 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from cormcts_ros.worlds.episode import decision_digest
 from cormcts_ros.worlds.sim.episode import EpisodeRun
 
 REVERSAL_WINDOW_S = 2.0  # [s] B must not last longer than this for A -> B -> A to count
-ROW_KEYS: tuple[str, ...] = (
-    "scenario", "planner", "nominal", "episodes", "success_rate", "collisions", "stuck", "missed", "off_road",
-    "timeouts", "mean_speed_mps", "time_to_complete_s", "lane_changes_per_km", "max_abs_accel_mps2",
-    "max_abs_jerk_mps3", "min_ttc_s", "plan_time_median_ms", "plan_time_p95_ms", "plan_time_max_ms",
-    "decision_changes_per_min", "reversals", "aeb_interventions", "traffic_collisions", "plans",
-    "supervisor", "lane_change_aborts", "supervisor_rules", "plan_nodes_median", "tree_reuse_share")
 SUPERVISOR_RULES: tuple[str, ...] = ("gate", "abort", "hold", "hysteresis", "recovery", "commit")
 
 
@@ -108,6 +103,7 @@ def episode_record(run: EpisodeRun, dt_s: float, nominal: bool, episode: int = 0
         "plan_times_ms": [round(float(x), 3) for x in plan_ms],
         "plan_nodes": [p.nodes for p in run.plans],
         "tree_reuse": [p.tree_reuse for p in run.plans],
+        "decision_digest": decision_digest(run.plans),
     }
 
 
@@ -123,42 +119,26 @@ def _mean(values: Iterable[float | None]) -> float | None:
 
 
 def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """One result row from the records of one scenario x planner x nominal/family."""
+    """The own world's aggregates of the records of one scenario x planner x nominal/family.
+
+    (Success, outcomes, speed and planning times, common to every world, are
+    :func:`cormcts_ros.tools.evaluate.results.common_row`.)
+    """
     if not records:
         raise ValueError("aggregate: no episode records")
-    first = records[0]
-    outcomes = [r["outcome"] for r in records]
-    plan_ms = np.concatenate([np.asarray(r["plan_times_ms"], dtype=float) for r in records])
     nodes = np.concatenate([np.asarray(r.get("plan_nodes", []), dtype=float) for r in records])
-    distance_km = sum(r["distance_m"] for r in records) / 1000.0
     ttcs = [r["min_ttc_s"] for r in records if r["min_ttc_s"] is not None]
     return {
-        "scenario": first["scenario"], "planner": first["planner"], "nominal": first["nominal"],
-        "episodes": len(records),
-        "success_rate": sum(1 for r in records if r["success"]) / len(records),
-        "collisions": outcomes.count("collision"),
-        "stuck": outcomes.count("stuck"),
-        "missed": outcomes.count("missed_exit") + outcomes.count("missed_turn"),
-        "off_road": outcomes.count("off_road"),
-        "timeouts": outcomes.count("timeout"),
-        "mean_speed_mps": _mean(r["mean_speed_mps"] for r in records),
-        "time_to_complete_s": _mean(r["time_to_complete_s"] for r in records),
-        "lane_changes_per_km": sum(r["lane_changes"] for r in records) / distance_km if distance_km > 0 else 0.0,
         "max_abs_accel_mps2": max(r["max_abs_accel_mps2"] for r in records),
         "max_abs_jerk_mps3": max(r["max_abs_jerk_mps3"] for r in records),
         "min_ttc_s": min(ttcs) if ttcs else None,
-        "plan_time_median_ms": float(np.median(plan_ms)) if plan_ms.size else None,
-        "plan_time_p95_ms": float(np.percentile(plan_ms, 95)) if plan_ms.size else None,
-        "plan_time_max_ms": float(np.max(plan_ms)) if plan_ms.size else None,
         "decision_changes_per_min": _mean(r["decision_changes_per_min"] for r in records),
         "reversals": sum(r["reversals"] for r in records),
-        "supervisor": first.get("supervisor", False),
         "lane_change_aborts": sum(r.get("lane_change_aborts", 0) for r in records),
         "supervisor_rules": {name: sum(r.get("supervisor_rules", {}).get(name, 0) for r in records)
                              for name in SUPERVISOR_RULES},
         "aeb_interventions": sum(r["aeb_interventions"] for r in records),
         "traffic_collisions": sum(r["traffic_collisions"] for r in records),
-        "plans": int(plan_ms.size),
         "plan_nodes_median": float(np.median(nodes)) if nodes.size else None,
         "tree_reuse_share": tree_reuse_share([m for r in records for m in r.get("tree_reuse", [])]),
     }

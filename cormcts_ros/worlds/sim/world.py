@@ -21,44 +21,17 @@ Episode-ending rules, checked after every step in this order:
 
 from __future__ import annotations
 
-import enum
 import math
 
 import numpy as np
 
 from cormcts_ros.planner.maneuvers import Maneuver
 from cormcts_ros.planner.scene import Agent, EgoState, MissionKind, Scene
+from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.scenario import ScenarioInstance
 from cormcts_ros.worlds.sim.config import WorldConfig
 from cormcts_ros.worlds.sim.controller import EgoController, PathObstacle
 from cormcts_ros.worlds.sim.traffic import Body, Traffic
-
-
-class EpisodeOutcome(str, enum.Enum):
-    """How an episode ended (``running`` while it has not)."""
-
-    RUNNING = "running"
-    GOAL_REACHED = "goal_reached"
-    EXIT_TAKEN = "exit_taken"
-    TURN_MADE = "turn_made"
-    COLLISION = "collision"
-    OFF_ROAD = "off_road"
-    STUCK = "stuck"
-    MISSED_EXIT = "missed_exit"
-    MISSED_TURN = "missed_turn"
-    TIMEOUT = "timeout"
-
-    @property
-    def success(self) -> bool:
-        return self in (EpisodeOutcome.GOAL_REACHED, EpisodeOutcome.EXIT_TAKEN, EpisodeOutcome.TURN_MADE)
-
-    @property
-    def terminal(self) -> bool:
-        return self is not EpisodeOutcome.RUNNING
-
-    @property
-    def missed(self) -> bool:
-        return self in (EpisodeOutcome.MISSED_EXIT, EpisodeOutcome.MISSED_TURN)
 
 
 class World:
@@ -99,6 +72,11 @@ class World:
         keep = np.flatnonzero((ds <= c.sensing_ahead_m) & (ds >= -c.sensing_behind_m))
         return [Agent(int(t.ids[i]), float(t.s_m[i]), float(t.d_m[i]), float(t.speed_mps[i]),
                       float(t.length_m[i]), float(t.width_m[i])) for i in keep]
+
+    @property
+    def accepts_decisions(self) -> bool:
+        """The ego is always the planner's to drive."""
+        return True
 
     def scene(self) -> Scene:
         """The planner's input for the current state (core API: Scene.build)."""

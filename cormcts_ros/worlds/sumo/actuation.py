@@ -44,7 +44,7 @@ LANE_CHANGE_MODE_PLANNER = 256  # no own lane changes; TraCI requests unless the
 SPEED_MODE_PLANNER = 6  # max accel + max decel respected; no safe speed: safety is the planner's
 SPEED_MODE_SUMO = 31  # SUMO default: all speed checks
 LANE_CHANGE_MODE_SUMO = 1621  # SUMO default: strategic, cooperative, speed gain, keep right
-LANE_CENTRE_TOLERANCE_M = 0.2  # [m] farther than this from a lane centre = a lane change is running
+LANE_CHANGE_RUNNING_M = 0.2  # [m] farther than this from a lane centre = a lane change is running
 
 
 class ManeuverActuator:
@@ -83,24 +83,25 @@ class ManeuverActuator:
     def lane_change_running(self, ego: EgoState) -> bool:
         """True while the ego is between lane centres."""
         lane = self.road.lane_at_d(ego.d_m)
-        return abs(ego.d_m - self.road.lane_center_d_m(lane)) > LANE_CENTRE_TOLERANCE_M
+        return abs(ego.d_m - self.road.lane_center_d_m(lane)) > LANE_CHANGE_RUNNING_M
 
-    def command(self, maneuver: Maneuver, ego: EgoState) -> None:
-        """Apply a new decision (called once per decision period)."""
+    def command(self, maneuver: Maneuver, ego: EgoState) -> bool:
+        """Apply a new decision (called once per decision period); True when it requested a lane change."""
         self.maneuver = maneuver
         self.hold_speed_mps = ego.speed_mps
         lane = self.road.lane_at_d(ego.d_m)
         self.target_lane = lane
         if not maneuver.is_lane_change:
-            return
+            return False
         target = lane + maneuver.lane_offset
         if not 0 <= target < self.road.lane_count:
-            return  # no lane there: the ego keeps its lane (the speed command still applies)
+            return False  # no lane there: the ego keeps its lane (the speed command still applies)
         self.target_lane = target
         if self.lane_change_running(ego):
-            return
+            return False
         self.sim.vehicle.changeLane(self.ego_id, target, self.request_hold_s)
         self.lane_change_requests += 1
+        return True
 
     def speed_command_mps(self, speed_mps: float, dt_s: float) -> float:
         """The speed to command for the next step under the current maneuver."""

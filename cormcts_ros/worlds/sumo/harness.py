@@ -1,10 +1,12 @@
 """Run one SUMO episode in-process (libsumo) and judge it from SUMO's own state.
 
-One episode (:class:`SumoEpisode`): generate (or reuse) the network, start SUMO with
-honest settings and insert the vehicles (:mod:`.world`), then step at ``step_length_s``.
-Every ``decision_period_s`` the policy gets a scene from :mod:`.perception` and its
-maneuver goes through :mod:`.actuation`; ``sumo_driver`` leaves the ego to SUMO's own
-model on the mission route. Outcomes are judged after every step (:mod:`.outcomes`).
+One episode (:class:`SumoEpisode`, a :class:`~cormcts_ros.worlds.protocol.World`):
+generate (or reuse) the network, start SUMO with honest settings and insert the vehicles
+(:mod:`.episode_setup`), then step at ``step_length_s``. Every ``decision_period_s`` the
+planner gets a scene from :mod:`.perception` and its maneuver goes through
+:mod:`.actuation` (the closed loop is :func:`cormcts_ros.worlds.episode.drive`, as in
+every world); without a planner (``sumo_driver``) SUMO's own model drives the ego on the
+mission route. Outcomes are judged after every step (:mod:`.outcomes`).
 
 The route of a planner-driven ego follows the lane it is in at the decision point (lane 0
 -> ramp, lane 1 -> main road; lane 1 -> left turn, lane 0 -> straight on): a fixed route to
@@ -19,6 +21,11 @@ import time
 from dataclasses import dataclass, field
 
 from cormcts_ros.planner import Maneuver
+from cormcts_ros.planner.registry import Planner
+from cormcts_ros.planner.scene import Scene
+from cormcts_ros.planner.supervisor import TacticalSupervisor
+from cormcts_ros.worlds.episode import PlanRecord, decision_digest, drive
+from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.sumo.actuation import ManeuverActuator
 from cormcts_ros.worlds.sumo.episode_setup import (
     EGO_ID,
@@ -31,12 +38,11 @@ from cormcts_ros.worlds.sumo.episode_setup import (
     sumo_command,
 )
 from cormcts_ros.worlds.sumo.networks import SumoNetwork, build_network
-from cormcts_ros.worlds.sumo.outcomes import EpisodeResult, Outcome, OutcomeMonitor
+from cormcts_ros.worlds.sumo.outcomes import EpisodeResult, OutcomeMonitor
 from cormcts_ros.worlds.sumo.perception import SumoPerception, VehicleReading
-from cormcts_ros.worlds.sumo.policies import Policy, make_policy
 from cormcts_ros.worlds.sumo.scenarios import EpisodeSpec
 
-__all__ = ["EGO_ID", "LEAD_ID", "EpisodeResult", "HarnessConfig", "Outcome", "SumoEpisode", "decision_over",
+__all__ = ["EGO_ID", "LEAD_ID", "EpisodeResult", "HarnessConfig", "SumoEpisode", "decision_over",
            "run_episode", "sumo_command"]
 
 
@@ -48,7 +54,6 @@ class _Trace:
     lane: int
     lane_changes: int = 0
     min_accel_mps2: float = 0.0
-    plan_times_ms: list = field(default_factory=list)
     maneuvers: dict = field(default_factory=dict)
 
 
@@ -69,11 +74,11 @@ class SumoEpisode:
 
     Per step: :meth:`command` a maneuver when a decision is due (or arrives), then
     :meth:`step`; :attr:`outcome` is set by the first step that ends the episode.
-    ``ego_driver="policy"`` puts the ego under :mod:`.actuation` control; ``"sumo"``
-    leaves it to SUMO's own model on the mission route (``sumo_driver``).
+    ``planner_drives_ego`` puts the ego under :mod:`.actuation` control; without it SUMO's
+    own model drives it on the mission route (``sumo_driver``).
     """
 
-    def __init__(self, spec: EpisodeSpec, config: HarnessConfig | None = None, policy_drives_ego: bool = True) -> None:
+    def __init__(self, spec: EpisodeSpec, config: HarnessConfig | None = None, planner_drives_ego: bool = True) -> None:
         import libsumo  # deferred: the SUMO extra is optional; one simulation per process
 
         self.sim = libsumo
@@ -84,17 +89,17 @@ class SumoEpisode:
         self.sim.start(sumo_command(self.network, spec.seed, self.config))
         self._open = True
         try:
-            self._set_up(policy_drives_ego)
+            self._set_up(planner_drives_ego)
         except Exception:
             self.close()
             raise
 
-    def _set_up(self, policy_drives_ego: bool) -> None:
+    def _set_up(self, planner_drives_ego: bool) -> None:
         sim, spec, network, config = self.sim, self.spec, self.network, self.config
         routes = define_routes(sim, network)
-        define_types(sim, spec, ego_sigma=0.0 if policy_drives_ego else spec.sigma)
+        define_types(sim, spec, ego_sigma=0.0 if planner_drives_ego else spec.sigma)
         lane_routes = network.plain.lane_routes
-        follow_lane = policy_drives_ego and bool(lane_routes)
+        follow_lane = planner_drives_ego and bool(lane_routes)
         ego_lane_route = min(spec.ego_lane, len(lane_routes) - 1) if lane_routes else 0
         insert_vehicles(sim, spec, network, f"lane{ego_lane_route}" if follow_lane else routes["mission"], routes)
         sim.simulationStep()
@@ -105,7 +110,7 @@ class SumoEpisode:
         self.actuator = ManeuverActuator(sim, EGO_ID, network.road, config.planner.maneuver,
                                          config.decision_period_s)
         self.reading = self.perception.ego_reading()
-        if policy_drives_ego:
+        if planner_drives_ego:
             self.actuator.engage(self.reading.speed_mps)
         self._route = list(lane_routes[ego_lane_route]) if follow_lane else list(network.plain.mission_route)
         self.start_time_s = sim.simulation.getTime()
@@ -114,48 +119,48 @@ class SumoEpisode:
                                       self.start_time_s)
         self.trace = _Trace(self.reading.s_m, network.road.lane_at_d(self.reading.d_m))
         self.steps = 0
-        self.outcome: tuple[Outcome, str] | None = None
+        self.outcome = EpisodeOutcome.RUNNING
+        self.outcome_detail = ""
 
     # --- the loop -------------------------------------------------------------------
 
     @property
-    def controlled(self) -> bool:
-        """True while maneuvers are applied (a policy drives, the decision is not over)."""
+    def accepts_decisions(self) -> bool:
+        """True while maneuvers are applied (a planner drives, the tactical decision is not over)."""
         return self.actuator.engaged
 
-    def decision_due(self) -> bool:
-        """True on the steps where run_episode asks the policy (every decision period)."""
-        per = int(round(self.config.decision_period_s / self.config.step_length_s))
-        return self.controlled and self.steps % per == 0
+    @property
+    def decision_every_steps(self) -> int:
+        """SUMO steps per decision period."""
+        return int(round(self.config.decision_period_s / self.config.step_length_s))
 
     @property
     def time_s(self) -> float:
         """Simulation time since the episode started [s]."""
         return float(self.sim.simulation.getTime()) - self.start_time_s
 
-    def scene(self):
+    def scene(self) -> Scene:
         """The planner's input now (road coordinates)."""
         return self.perception.scene(self.reading)
 
     def ego_state(self):
         return self.perception.ego_state(self.reading)
 
-    def command(self, maneuver: Maneuver, plan_time_s: float = 0.0) -> bool:
-        """Apply a decision; False (ignored) once the tactical decision is over."""
-        if not self.controlled:
+    def command(self, maneuver: Maneuver) -> bool:
+        """Apply a decision (ignored once the tactical decision is over); True when it
+        requested a lane change."""
+        if not self.accepts_decisions:
             return False
-        self.actuator.command(maneuver, self.ego_state())
-        self.trace.plan_times_ms.append(1000.0 * plan_time_s)
         self.trace.maneuvers[maneuver.name] = self.trace.maneuvers.get(maneuver.name, 0) + 1
-        return True
+        return self.actuator.command(maneuver, self.ego_state())
 
-    def step(self) -> tuple[Outcome, str] | None:
-        """Advance SUMO by one step and judge it; returns the outcome once there is one."""
-        if self.outcome is not None:
+    def step(self) -> EpisodeOutcome:
+        """Advance SUMO by one step and judge it; RUNNING until the episode ends."""
+        if self.outcome.terminal:
             return self.outcome
         sim, network, reading = self.sim, self.network, self.reading
         previous_s_m = reading.s_m
-        if self.controlled:
+        if self.accepts_decisions:
             self.actuator.step(reading.speed_mps, self.config.step_length_s)
             self._follow_lane_route(reading)
         sim.simulationStep()
@@ -165,10 +170,12 @@ class SumoEpisode:
             previous_speed = reading.raw_speed_mps
             self.reading = reading = self.perception.ego_reading()
             _update_trace(self.trace, network, reading, previous_speed, self.config.step_length_s)
-            if self.controlled and decision_over(network, self.perception, reading):
+            if self.accepts_decisions and decision_over(network, self.perception, reading):
                 self.actuator.release()  # SUMO drives the last metres through the junction
-        self.outcome = self.monitor.check(sim, sim.simulation.getTime(), present, reading.edge_id, reading.s_m,
-                                          network.road.lane_at_d(reading.d_m), reading.speed_mps, previous_s_m)
+        judged = self.monitor.check(sim, sim.simulation.getTime(), present, reading.edge_id, reading.s_m,
+                                    network.road.lane_at_d(reading.d_m), reading.speed_mps, previous_s_m)
+        if judged is not None:
+            self.outcome, self.outcome_detail = judged
         return self.outcome
 
     def _follow_lane_route(self, reading: VehicleReading) -> None:
@@ -183,29 +190,32 @@ class SumoEpisode:
 
     # --- the result -----------------------------------------------------------------
 
-    def result(self, planner_name: str) -> EpisodeResult:
-        """The judged result (call after the outcome is set)."""
-        if self.outcome is None:
+    def result(self, planner_name: str, plans: list[PlanRecord] | None = None) -> EpisodeResult:
+        """The judged result (call after the outcome is set); ``plans``: the decisions of
+        :func:`~cormcts_ros.worlds.episode.drive` (their planning times are reported)."""
+        if not self.outcome.terminal:
             raise RuntimeError("episode: no outcome yet")
         spec, trace, monitor, reading = self.spec, self.trace, self.monitor, self.reading
-        detail = self.outcome[1]
-        if self.outcome[0] is Outcome.STUCK:
+        detail = self.outcome_detail
+        if self.outcome is EpisodeOutcome.STUCK:
             detail = monitor.note_hard_stop(detail, trace.min_accel_mps2)
+        plan_times_ms = [p.elapsed_ms for p in plans or ()]
         sim_time_s = self.sim.simulation.getTime() - self.start_time_s
         distance = reading.s_m - trace.start_s_m
         return EpisodeResult(
             scenario=spec.scenario, planner=planner_name, seed=spec.seed, nominal=spec.nominal,
-            outcome=self.outcome[0].value, detail=detail, sim_time_s=round(sim_time_s, 3),
+            outcome=self.outcome.value, detail=detail, sim_time_s=round(sim_time_s, 3),
             distance_m=round(distance, 3),
             mean_speed_mps=round(distance / sim_time_s, 4) if sim_time_s > 0 else 0.0,
-            lane_changes=trace.lane_changes, decisions=len(trace.plan_times_ms),
-            plan_times_ms=tuple(round(t, 4) for t in trace.plan_times_ms), ego_collisions=monitor.ego_collisions,
+            lane_changes=trace.lane_changes, decisions=len(plan_times_ms),
+            plan_times_ms=tuple(round(t, 4) for t in plan_times_ms), ego_collisions=monitor.ego_collisions,
             background_collisions=len(monitor.background_collisions),
             background_teleports=len(monitor.background_teleports), insertion_failures=self.insertion_failures,
             min_accel_mps2=round(trace.min_accel_mps2, 3), final_edge=reading.edge_id,
             final_s_m=round(reading.s_m, 3), final_lane=self.network.road.lane_at_d(reading.d_m),
             feature_s_m=spec.network.feature_s_m, wall_time_s=round(time.perf_counter() - self.wall_start_s, 3),
-            maneuvers=dict(trace.maneuvers), lane_change_requests=self.actuator.lane_change_requests)
+            maneuvers=dict(trace.maneuvers), lane_change_requests=self.actuator.lane_change_requests,
+            decision_digest=decision_digest(plans or []))
 
     def close(self) -> None:
         """Close SUMO (idempotent)."""
@@ -230,15 +240,13 @@ def _update_trace(trace: _Trace, network: SumoNetwork, reading: VehicleReading, 
     trace.min_accel_mps2 = min(trace.min_accel_mps2, (reading.raw_speed_mps - previous_speed_mps) / dt_s)
 
 
-def run_episode(spec: EpisodeSpec, policy: Policy | str, config: HarnessConfig | None = None) -> EpisodeResult:
-    """Run one episode in this process with libsumo and return its judged result."""
+def run_episode(spec: EpisodeSpec, planner: Planner | None, config: HarnessConfig | None = None,
+                supervisor: TacticalSupervisor | None = None, name: str | None = None) -> EpisodeResult:
+    """Run one episode in this process with libsumo and return its judged result.
+
+    ``planner`` None: SUMO's own model drives the ego (``sumo_driver``).
+    """
     config = config or HarnessConfig()
-    if isinstance(policy, str):
-        policy = make_policy(policy, spec.seed, config.planner)
-    with SumoEpisode(spec, config, policy.drives_ego) as episode:
-        while episode.outcome is None:
-            if episode.decision_due():
-                maneuver, plan_s = policy.decide(episode.scene(), episode.time_s)
-                episode.command(maneuver, plan_s)
-            episode.step()
-        return episode.result(policy.name)
+    with SumoEpisode(spec, config, planner is not None) as episode:
+        _, plans = drive(episode, planner, episode.decision_every_steps, supervisor)
+        return episode.result(name or getattr(planner, "name", "sumo_driver"), plans)

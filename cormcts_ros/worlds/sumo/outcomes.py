@@ -7,10 +7,11 @@ Checked after every step, first one wins (docs/sumo.md, "Outcomes"):
   counts only physical contact, junctions are checked too);
 - ``teleport``: SUMO teleports the ego (it was jammed for ``--time-to-teleport``), or the
   ego left the simulation without reaching a decision;
-- ``missed``: the ego reached an edge that fails the mission (the main road past the
-  exit, straight on / right at the intersection);
-- ``success``: the ego reached the mission edge (the ramp, the left-turn edge), or on a
-  drive-on road it passed the goal station (50 m past the lane end; 500 m on open roads);
+- ``missed_exit`` / ``missed_turn``: the ego reached an edge that fails the mission (the
+  main road past the exit, straight on / right at the intersection);
+- ``exit_taken`` / ``turn_made``: the ego reached the mission edge (the ramp, the
+  left-turn edge); ``goal_reached``: on a drive-on road it passed the goal station (50 m
+  past the lane end; 500 m on open roads);
 - ``stuck``: the ego made less than ``stuck_speed_mps * stuck_time_s`` of progress in the
   last ``stuck_time_s`` (our own detection; SUMO would only teleport it much later);
 - ``timeout``: the time limit passed (open roads: a planner that never passes the lead).
@@ -19,11 +20,11 @@ Checked after every step, first one wins (docs/sumo.md, "Outcomes"):
 from __future__ import annotations
 
 import collections
-import enum
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.sumo.networks import SumoNetwork
 from cormcts_ros.worlds.sumo.scenarios import (
     EGO_PLACEMENT_ID,
@@ -32,17 +33,9 @@ from cormcts_ros.worlds.sumo.scenarios import (
 )
 
 EGO_ID = EGO_PLACEMENT_ID
+ERROR_OUTCOME = "error"  # the outcome of an episode that raised (reported, never hidden)
 
 
-class Outcome(str, enum.Enum):
-    """How a SUMO episode ended."""
-
-    SUCCESS = "success"
-    COLLISION = "collision"
-    STUCK = "stuck"
-    MISSED = "missed"
-    TELEPORT = "teleport"
-    TIMEOUT = "timeout"
 
 
 @dataclass(frozen=True)
@@ -72,11 +65,12 @@ class EpisodeResult:
     feature_s_m: float  # [m] requested lane end / diverge start / stop line
     wall_time_s: float
     maneuvers: dict[str, int] = field(default_factory=dict)
+    decision_digest: str = ""  # sha256 (16 hex) of the decisions: (time, executed, planner's, rule)
     lane_change_requests: int = 0  # changeLane requests sent; more than lane_changes = SUMO waited for gaps
 
     @property
     def success(self) -> bool:
-        return self.outcome == Outcome.SUCCESS.value
+        return self.outcome != ERROR_OUTCOME and EpisodeOutcome(self.outcome).success
 
 
 @dataclass
@@ -95,30 +89,30 @@ class OutcomeMonitor:
     last_edge: str = ""
 
     def check(self, sim: Any, now_s: float, ego_present: bool, edge: str, s_m: float, lane: int,
-              speed_mps: float, previous_s_m: float) -> tuple[Outcome, str] | None:
+              speed_mps: float, previous_s_m: float) -> tuple[EpisodeOutcome, str] | None:
         """The outcome after this step, or None; ``previous_s_m`` is the ego's station before it."""
         collision = self._collisions(sim)
         if collision:
-            return Outcome.COLLISION, collision
+            return EpisodeOutcome.COLLISION, collision
         teleports = set(sim.simulation.getStartingTeleportIDList())
         if EGO_ID in teleports:
-            return Outcome.TELEPORT, f"SUMO teleported the ego from s={previous_s_m:.1f} m (jammed too long)"
+            return EpisodeOutcome.TELEPORT, f"SUMO teleported the ego from s={previous_s_m:.1f} m (jammed too long)"
         self.background_teleports |= teleports
         if not ego_present:
             return self._vanished()
         self.last_edge = edge
         plain = self.network.plain
         if edge in plain.mission_edges:
-            return Outcome.SUCCESS, f"reached {edge}"
+            return self._done, f"reached {edge}"
         if edge in plain.miss_edges:
-            return Outcome.MISSED, f"reached {edge} instead of {'/'.join(plain.mission_edges)} (lane {lane})"
+            return self._missed, f"reached {edge} instead of {'/'.join(plain.mission_edges)} (lane {lane})"
         if not self.network.has_decision_point and s_m >= self.network.goal_s_m:
-            return Outcome.SUCCESS, f"passed the goal s={self.network.goal_s_m:.0f} m in lane {lane}"
+            return EpisodeOutcome.GOAL_REACHED, f"passed the goal s={self.network.goal_s_m:.0f} m in lane {lane}"
         stuck = self._stuck(now_s, s_m, lane, speed_mps)
         if stuck:
-            return Outcome.STUCK, stuck
+            return EpisodeOutcome.STUCK, stuck
         if now_s - self.start_time_s >= self.duration_s - 1e-9:
-            return Outcome.TIMEOUT, f"time limit {self.duration_s:.0f} s at s={s_m:.1f} m"
+            return EpisodeOutcome.TIMEOUT, f"time limit {self.duration_s:.0f} s at s={s_m:.1f} m"
         return None
 
     def _collisions(self, sim: Any) -> str:
@@ -131,13 +125,21 @@ class OutcomeMonitor:
             self.background_collisions.add(tuple(sorted((c.collider, c.victim))))
         return ""
 
-    def _vanished(self) -> tuple[Outcome, str]:
+    @property
+    def _done(self) -> EpisodeOutcome:
+        return EpisodeOutcome.mission_done(self.network.mission.kind)
+
+    @property
+    def _missed(self) -> EpisodeOutcome:
+        return EpisodeOutcome.mission_missed(self.network.mission.kind)
+
+    def _vanished(self) -> tuple[EpisodeOutcome, str]:
         plain = self.network.plain
         if self.last_edge in plain.mission_edges:
-            return Outcome.SUCCESS, f"arrived via {self.last_edge}"
+            return self._done, f"arrived via {self.last_edge}"
         if self.last_edge in plain.miss_edges:
-            return Outcome.MISSED, f"arrived via {self.last_edge}"
-        return Outcome.TELEPORT, f"the ego left the simulation on {self.last_edge!r} without an outcome"
+            return self._missed, f"arrived via {self.last_edge}"
+        return EpisodeOutcome.TELEPORT, f"the ego left the simulation on {self.last_edge!r} without an outcome"
 
     def _stuck(self, now_s: float, s_m: float, lane: int, speed_mps: float) -> str:
         """Stuck: less than ``stuck_speed_mps * stuck_time_s`` of progress in the last ``stuck_time_s``.

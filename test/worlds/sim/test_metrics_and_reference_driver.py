@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from cormcts_ros.planner import Decision, Maneuver
+from cormcts_ros.tools.evaluate import results
 from cormcts_ros.tools.evaluate.planners import make_eval_planner
 from cormcts_ros.worlds.scenario import VehicleSpec, load_scenario
 from cormcts_ros.worlds.sim import (
@@ -35,12 +36,16 @@ def test_episode_record_and_row_keys() -> None:
     record = episode_record(run, 0.1, nominal=True)
     assert record["outcome"] == "exit_taken" and record["success"]
     assert record["plans"] == len(record["plan_times_ms"]) > 0
-    row = aggregate([record, dict(record, outcome="collision", success=False)])
+    record["world"] = "sim"
+    crashed = dict(record, outcome="collision", success=False, aeb_interventions=1)
+    own = aggregate([record, crashed])
+    assert own["aeb_interventions"] == record["aeb_interventions"] + 1 and own["reversals"] == 2 * record["reversals"]
+    (row,) = results.aggregate([record, crashed])
     assert row["episodes"] == 2 and row["success_rate"] == 0.5 and row["collisions"] == 1
     for key in ("scenario", "planner", "nominal", "episodes", "success_rate", "collisions", "stuck", "missed",
                 "mean_speed_mps", "time_to_complete_s", "lane_changes_per_km", "max_abs_accel_mps2",
                 "max_abs_jerk_mps3", "min_ttc_s", "plan_time_median_ms", "plan_time_p95_ms", "plan_time_max_ms",
-                "decision_changes_per_min", "reversals"):
+                "decision_changes_per_min", "reversals", "success_ci95"):
         assert key in row
 
 

@@ -16,15 +16,14 @@ from support.sumo import require_sumo
 require_sumo()
 pytestmark = pytest.mark.sumo
 
-from cormcts_ros.planner import Maneuver  # noqa: E402
-from cormcts_ros.worlds.sumo.harness import (  # noqa: E402
-    EGO_ID,
-    HarnessConfig,
-    Outcome,
-    SumoEpisode,
-    run_episode,
+from cormcts_ros.planner import (
+    ConfigError,  # noqa: E402
+    Maneuver,  # noqa: E402
 )
-from cormcts_ros.worlds.sumo.policies import ScriptedPolicy, make_policy  # noqa: E402
+from cormcts_ros.tools.evaluate.planners import make_eval_planner  # noqa: E402
+from cormcts_ros.worlds.outcome import EpisodeOutcome as Outcome  # noqa: E402
+from cormcts_ros.worlds.sumo import harness  # noqa: E402
+from cormcts_ros.worlds.sumo.harness import EGO_ID, HarnessConfig, SumoEpisode  # noqa: E402
 from cormcts_ros.worlds.sumo.scenarios import episode_spec  # noqa: E402
 
 SEED = 7
@@ -32,6 +31,10 @@ SEED = 7
 
 def nominal(name: str):
     return episode_spec(name, SEED, nominal=True)
+
+
+def run_episode(spec, planner: str, config: HarnessConfig | None = None):
+    return harness.run_episode(spec, make_eval_planner(planner), config, name=planner)
 
 
 def test_collision_is_detected_when_the_ego_rams_the_lead() -> None:
@@ -54,12 +57,12 @@ def test_stuck_at_the_lane_end_is_detected() -> None:
 
 def test_missed_exit_is_detected_by_the_edge_reached() -> None:
     result = run_episode(nominal("exit"), "scripted_always_left")
-    assert result.outcome == Outcome.MISSED.value and result.final_edge == "main"
+    assert result.outcome == Outcome.MISSED_EXIT.value and result.final_edge == "main"
 
 
 def test_missed_turn_is_detected_by_the_edge_reached() -> None:
     result = run_episode(nominal("intersection_left_turn"), "scripted_always_right")
-    assert result.outcome == Outcome.MISSED.value and result.final_edge == "straight"
+    assert result.outcome == Outcome.MISSED_TURN.value and result.final_edge == "straight"
 
 
 def test_ego_teleport_is_a_failure() -> None:
@@ -78,13 +81,13 @@ def test_timeout_when_never_passing_the_slow_lead_on_the_open_road() -> None:
                                              ("intersection_left_turn", "left")])
 def test_a_sensible_driver_succeeds(name: str, edge: str) -> None:
     result = run_episode(nominal(name), "scripted_keep_lane")
-    assert result.outcome == Outcome.SUCCESS.value, result.detail
+    assert Outcome(result.outcome).success, result.detail
     assert result.final_edge == edge and result.ego_collisions == 0 and result.lane_changes == 0
 
 
 def test_sumo_driver_takes_the_exit_on_its_route() -> None:
     result = run_episode(nominal("exit"), "sumo_driver")
-    assert result.outcome == Outcome.SUCCESS.value and result.final_edge == "ramp" and result.decisions == 0
+    assert result.outcome == Outcome.EXIT_TAKEN.value and result.final_edge == "ramp" and result.decisions == 0
 
 
 def test_our_planner_runs_closed_loop_and_is_judged() -> None:
@@ -105,7 +108,6 @@ def test_episodes_are_deterministic_with_background_traffic() -> None:
 def test_planner_lane_change_requests_wait_while_the_lane_is_taken() -> None:
     """SUMO refuses a TraCI lane change into a vehicle alongside (lane-change mode 256)."""
     spec = episode_spec("open_road", SEED, nominal=True)
-    policy = ScriptedPolicy("left", lambda scene: Maneuver.CHANGE_LANE_LEFT)
     with SumoEpisode(spec) as episode:
         ego_front_m = episode.sim.vehicle.getLanePosition(EGO_ID)
         episode.sim.vehicle.add("blocker", "mission", typeID="bg", depart="now", departLane="1",
@@ -115,13 +117,13 @@ def test_planner_lane_change_requests_wait_while_the_lane_is_taken() -> None:
         episode.sim.vehicle.setSpeedMode("blocker", 0)
         for _ in range(20):  # 2 s: the blocker drives beside the ego at the ego's speed
             episode.sim.vehicle.setSpeed("blocker", episode.sim.vehicle.getSpeed(EGO_ID))
-            episode.command(*policy.decide(episode.scene()))
+            episode.command(Maneuver.CHANGE_LANE_LEFT)
             episode.step()
         assert episode.sim.vehicle.getLaneIndex(EGO_ID) == 0, "the change must wait while the lane is taken"
         assert episode.actuator.lane_change_requests >= 1
         episode.sim.vehicle.remove("blocker")
         for _ in range(40):  # the same requests, with the lane free: the change happens
-            episode.command(*policy.decide(episode.scene()))
+            episode.command(Maneuver.CHANGE_LANE_LEFT)
             episode.step()
         assert episode.sim.vehicle.getLaneIndex(EGO_ID) == 1
 
@@ -136,7 +138,6 @@ def test_lane_change_safety_is_judged_by_the_planner_not_by_sumo() -> None:
     collision shows in the outcome instead of being prevented.
     """
     spec = episode_spec("open_road", SEED, nominal=True)
-    policy = ScriptedPolicy("left", lambda scene: Maneuver.CHANGE_LANE_LEFT)
     with SumoEpisode(spec) as episode:
         vehicle = episode.sim.vehicle
         ego_rear_m = vehicle.getLanePosition(EGO_ID) - vehicle.getLength(EGO_ID)
@@ -147,11 +148,11 @@ def test_lane_change_safety_is_judged_by_the_planner_not_by_sumo() -> None:
         vehicle.setLaneChangeMode("follower", 0)
         for _ in range(25):  # 2.5 s of the same request; the follower does not slow down for it
             vehicle.setSpeed("follower", spec.ego_speed_mps)
-            episode.command(*policy.decide(episode.scene()))
+            episode.command(Maneuver.CHANGE_LANE_LEFT)
             episode.step()
         assert vehicle.getLaneIndex(EGO_ID) == 1, "the planner's request must not wait for SUMO's secure gap"
 
 
 def test_unknown_policy_is_a_clear_error() -> None:
-    with pytest.raises(ValueError, match="unknown policy 'banana'"):
-        make_policy("banana")
+    with pytest.raises(ConfigError, match="unknown planner 'banana'"):
+        make_eval_planner("banana")

@@ -1,0 +1,82 @@
+"""The closed loop of an episode, the same for every world: plan, command, step.
+
+Every ``decision_every_steps`` world steps the planner gets the world's scene and plans;
+with a supervisor the decision first goes through the core's :class:`TacticalSupervisor`
+(lane-change commitment / abort, safety gate, hold time, hysteresis, stuck recovery),
+and the supervised maneuver is what the world's executor gets and what the plan record
+holds. Planning takes no world time (the world waits for the planner; its wall-clock time
+is recorded). Between decisions the executor keeps executing the last one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+from cormcts_ros.planner.registry import Planner, note_executed
+from cormcts_ros.planner.supervisor import TacticalSupervisor
+from cormcts_ros.worlds.outcome import EpisodeOutcome
+from cormcts_ros.worlds.protocol import World
+
+
+@dataclass(frozen=True)
+class PlanRecord:
+    """One planner call (``maneuver``: the one executed, after the supervisor if any)."""
+
+    time_s: float
+    maneuver: int
+    elapsed_ms: float
+    nodes: int
+    depth: int
+    fallback: bool
+    lane_change_started: bool
+    planner_maneuver: int = -1  # the planner's own choice (= maneuver without a supervisor)
+    rule: str = "planner"  # the supervisor rule that decided (SupervisedDecision.rule)
+    tree_reuse: str = ""  # COR-MCTS with tree reuse: "rebuilt", "continued" or "advanced"
+
+
+def decision_digest(plans: Sequence[PlanRecord]) -> str:
+    """A fingerprint of an episode's decisions (time, executed and planner's maneuver, rule):
+    equal digests mean the same decisions at the same times (timings aside)."""
+    rows = [[round(p.time_s, 3), p.maneuver, p.planner_maneuver, p.rule] for p in plans]
+    return hashlib.sha256(json.dumps(rows).encode()).hexdigest()[:16]
+
+
+def plan_once(world: World, planner: Planner, supervisor: TacticalSupervisor | None,
+              time_budget_s: float | None = None) -> PlanRecord:
+    """Plan on the world's scene now, supervise, command; the record of it."""
+    scene = world.scene()
+    now_s = world.time_s
+    decision = planner.plan(scene, time_budget_s, now_s=now_s)
+    executed, rule = decision.maneuver, "planner"
+    if supervisor is not None:
+        supervised = supervisor.step(scene, decision, now_s)
+        executed, rule = supervised.maneuver, supervised.rule
+        note_executed(planner, executed)
+    started = world.command(executed)
+    return PlanRecord(now_s, int(executed), 1000.0 * decision.elapsed_s, decision.nodes, decision.depth,
+                      decision.fallback, started, int(decision.maneuver), rule,
+                      str(decision.extra.get("tree_reuse", "")))
+
+
+def drive(world: World, planner: Planner | None, decision_every_steps: int,
+          supervisor: TacticalSupervisor | None = None, time_budget_s: float | None = None,
+          before_step: Callable[[World], None] | None = None) -> tuple[EpisodeOutcome, list[PlanRecord]]:
+    """Run the episode until the world reports an outcome; returns it and the plan records.
+
+    ``planner`` None: the world's own driver drives (no decisions). ``before_step`` is
+    called with the world before every step (a trace recorder).
+    """
+    plans: list[PlanRecord] = []
+    step = 0
+    while True:
+        if planner is not None and step % decision_every_steps == 0 and world.accepts_decisions:
+            plans.append(plan_once(world, planner, supervisor, time_budget_s))
+        if before_step is not None:
+            before_step(world)
+        outcome = world.step()
+        step += 1
+        if outcome.terminal:
+            return outcome, plans
