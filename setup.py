@@ -13,7 +13,7 @@ PACKAGE = "cormcts_ros"
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version="0.2.0",
     description="COR-MCTS tactical maneuver planner for ROS 2 Jazzy",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "msg_adapters", "msg_adapters.*"]),
     data_files=[
@@ -30,10 +30,13 @@ setup(
     ],
     extras_require={
         "test": ["pytest>=9.0,<10", "hypothesis>=6.170,<7", "pytest-timeout>=2.4,<3"],
-        "eval": ["matplotlib>=3.11,<4", "tqdm>=4.70,<5", "pyarrow>=26,<27"],
+        # pyarrow 23: the libarrow libsumo 1.28 is built against (libsumo warns about any other)
+        "eval": ["matplotlib>=3.11,<4", "tqdm>=4.70,<5", "pyarrow==23.0.1"],
         "sumo": ["eclipse-sumo==1.28.0", "libsumo==1.28.0", "sumolib==1.28.0"],
         "bag": ["rosbags>=0.11,<0.12", "mcap-ros2-support>=0.6,<0.7"],
-        "fast": ["numba==0.68.1"],  # the compiled backend (search.backend); the Python backend without it
+        "fast": [
+            "numba==0.68.1"
+        ],  # the compiled backend (search.backend); the Python backend without it
         "sweep": ["ray==2.60.0"],  # eval --executor ray
     },
     zip_safe=True,
@@ -51,6 +54,7 @@ setup(
             "sumo_bridge = cormcts_ros.ros.sumo_bridge:main",
             "cormcts_bag = cormcts_ros.tools.bags:main",
             "cormcts_soak_ros = cormcts_ros.tools.soak_ros:main",
+            "cormcts = cormcts_ros.tools.cli:main",
         ],
     },
 )

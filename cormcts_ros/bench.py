@@ -1,4 +1,5 @@
-"""``python -m cormcts_ros.bench``: the documented entry point of :mod:`cormcts_ros.tools.bench`."""
+"""``python -m cormcts_ros.bench``: the documented entry point of
+:mod:`cormcts_ros.tools.bench`."""
 
 import sys
 

@@ -1,4 +1,5 @@
-"""``python -m cormcts_ros.bench_ros``: the documented entry point of :mod:`cormcts_ros.tools.bench_ros`."""
+"""``python -m cormcts_ros.bench_ros``: the documented entry point of
+:mod:`cormcts_ros.tools.bench_ros`."""
 
 import sys
 

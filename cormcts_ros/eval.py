@@ -1,4 +1,5 @@
-"""``python -m cormcts_ros.eval``: the evaluation runner (:mod:`cormcts_ros.tools.evaluate.cli`)."""
+"""``python -m cormcts_ros.eval``: the evaluation runner
+(:mod:`cormcts_ros.tools.evaluate.cli`)."""
 
 import sys
 

@@ -20,18 +20,43 @@ from launch import LaunchDescription
 
 def generate_launch_description() -> LaunchDescription:
     config_dir = PathJoinSubstitution([FindPackageShare("cormcts_ros"), "config"])
-    profile_file = PythonExpression(["'planner_vehicle.yaml' if '", LaunchConfiguration("profile"),
-                                     "' == 'vehicle' else 'planner.yaml'"])
+    profile_file = PythonExpression(
+        [
+            "'planner_vehicle.yaml' if '",
+            LaunchConfiguration("profile"),
+            "' == 'vehicle' else 'planner.yaml'",
+        ]
+    )
     default_params = PathJoinSubstitution([config_dir, profile_file])
-    return LaunchDescription([
-        DeclareLaunchArgument("profile", default_value="paper", description="paper (default) or vehicle"),
-        DeclareLaunchArgument("params_file", default_value=default_params,
-                              description="planner parameters file (overrides profile)"),
-        DeclareLaunchArgument("fake_perception", default_value="true",
-                              description="also start the fake perception (lane_end scenario)"),
-        Node(package="cormcts_ros", executable="planner_node", name="cormcts_planner", output="screen",
-             parameters=[LaunchConfiguration("params_file")]),
-        Node(package="cormcts_ros", executable="fake_perception", name="fake_perception", output="screen",
-             parameters=[PathJoinSubstitution([config_dir, "fake_perception.yaml"])],
-             condition=IfCondition(LaunchConfiguration("fake_perception"))),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                "profile", default_value="paper", description="paper (default) or vehicle"
+            ),
+            DeclareLaunchArgument(
+                "params_file",
+                default_value=default_params,
+                description="planner parameters file (overrides profile)",
+            ),
+            DeclareLaunchArgument(
+                "fake_perception",
+                default_value="true",
+                description="also start the fake perception (lane_end scenario)",
+            ),
+            Node(
+                package="cormcts_ros",
+                executable="planner_node",
+                name="cormcts_planner",
+                output="screen",
+                parameters=[LaunchConfiguration("params_file")],
+            ),
+            Node(
+                package="cormcts_ros",
+                executable="fake_perception",
+                name="fake_perception",
+                output="screen",
+                parameters=[PathJoinSubstitution([config_dir, "fake_perception.yaml"])],
+                condition=IfCondition(LaunchConfiguration("fake_perception")),
+            ),
+        ]
+    )

@@ -34,14 +34,22 @@ def gate_dict(gate: GateResult | None) -> dict[str, Any] | None:
     """The RSS gate result as plain data (inf gaps = no vehicle there = null)."""
     if gate is None:
         return None
-    return {"safe": bool(gate.safe), "target_lane": int(gate.target_lane),
-            "leader_gap_m": _finite(gate.leader_gap_m), "leader_required_m": _finite(gate.leader_required_m),
-            "follower_gap_m": _finite(gate.follower_gap_m), "follower_required_m": _finite(gate.follower_required_m),
-            "reason": gate.reason}
+    return {
+        "safe": bool(gate.safe),
+        "target_lane": int(gate.target_lane),
+        "leader_gap_m": _finite(gate.leader_gap_m),
+        "leader_required_m": _finite(gate.leader_required_m),
+        "follower_gap_m": _finite(gate.follower_gap_m),
+        "follower_required_m": _finite(gate.follower_required_m),
+        "reason": gate.reason,
+    }
 
 
-def debug_dict(supervised: SupervisedDecision, cycle: Mapping[str, Any] | None = None,
-               tree: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def debug_dict(
+    supervised: SupervisedDecision,
+    cycle: Mapping[str, Any] | None = None,
+    tree: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """The debug payload of one cycle."""
     d = supervised.decision
     payload: dict[str, Any] = {
@@ -56,7 +64,9 @@ def debug_dict(supervised: SupervisedDecision, cycle: Mapping[str, Any] | None =
         "lane_change_active": bool(supervised.lane_change_active),
         "stuck": bool(supervised.stuck),
         "planner": d.planner,
-        "nodes": int(d.nodes), "depth": int(d.depth), "iterations": int(d.iterations),
+        "nodes": int(d.nodes),
+        "depth": int(d.depth),
+        "iterations": int(d.iterations),
         "stop_reason": d.stop_reason,
         "planning_time_ms": _finite(1000.0 * d.elapsed_s),
         "best_sequence": [m.name for m in d.best_sequence],
@@ -67,11 +77,20 @@ def debug_dict(supervised: SupervisedDecision, cycle: Mapping[str, Any] | None =
     return payload
 
 
-def debug_to_msg(supervised: SupervisedDecision, cycle: Mapping[str, Any] | None = None,
-                 tree: Mapping[str, Any] | None = None) -> String:
+def debug_to_msg(
+    supervised: SupervisedDecision,
+    cycle: Mapping[str, Any] | None = None,
+    tree: Mapping[str, Any] | None = None,
+) -> String:
     """The ``planner/debug`` message."""
-    return String(data=json.dumps(debug_dict(supervised, cycle, tree), separators=(",", ":"), allow_nan=False,
-                                  default=_non_json))
+    return String(
+        data=json.dumps(
+            debug_dict(supervised, cycle, tree),
+            separators=(",", ":"),
+            allow_nan=False,
+            default=_non_json,
+        )
+    )
 
 
 def _non_json(value: Any) -> Any:

@@ -24,10 +24,20 @@ from cormcts_ros.planner import Decision, Maneuver, ManeuverValue
 from msg_adapters.errors import AdapterError
 
 VALUES_SCHEMA = "cormcts_ros/maneuver_values/1"
-REUSE_FIELDS: tuple[str, ...] = ("tree_reuse", "tree_reuse_reason", "reused_nodes")  # Decision.extra keys
+REUSE_FIELDS: tuple[str, ...] = (
+    "tree_reuse",
+    "tree_reuse_reason",
+    "reused_nodes",
+)  # Decision.extra keys
 MANEUVER_NAMES: tuple[str, ...] = tuple(m.name for m in Maneuver)
-VALUE_FIELDS: tuple[str, ...] = ("feasible", "immediate_value", "mean_value", "accumulated_value", "visits",
-                                 "terminal")
+VALUE_FIELDS: tuple[str, ...] = (
+    "feasible",
+    "immediate_value",
+    "mean_value",
+    "accumulated_value",
+    "visits",
+    "terminal",
+)
 
 
 def maneuver_to_msg(maneuver: Maneuver) -> String:
@@ -39,7 +49,9 @@ def maneuver_from_msg(msg: String) -> Maneuver:
     """The maneuver named by a message; :class:`AdapterError` for unknown names."""
     name = msg.data.strip()
     if name not in MANEUVER_NAMES:
-        raise AdapterError(f"maneuver: unknown maneuver {name!r} (known: {', '.join(MANEUVER_NAMES)})")
+        raise AdapterError(
+            f"maneuver: unknown maneuver {name!r} (known: {', '.join(MANEUVER_NAMES)})"
+        )
     return Maneuver[name]
 
 
@@ -50,14 +62,22 @@ def _finite(x: float) -> float | None:
 
 def maneuver_value_dict(value: ManeuverValue) -> dict[str, Any]:
     """One labelled entry of the ``maneuvers`` list."""
-    return {"maneuver": value.maneuver.name, "feasible": bool(value.feasible),
-            "immediate_value": _finite(value.immediate_value), "mean_value": _finite(value.mean_value),
-            "accumulated_value": _finite(value.accumulated_value), "visits": int(value.visits),
-            "terminal": bool(value.terminal)}
+    return {
+        "maneuver": value.maneuver.name,
+        "feasible": bool(value.feasible),
+        "immediate_value": _finite(value.immediate_value),
+        "mean_value": _finite(value.mean_value),
+        "accumulated_value": _finite(value.accumulated_value),
+        "visits": int(value.visits),
+        "terminal": bool(value.terminal),
+    }
 
 
-def decision_to_values_dict(decision: Decision, cycle: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The values payload of a decision; ``cycle`` adds node-side fields (stamps, latency, inputs)."""
+def decision_to_values_dict(
+    decision: Decision, cycle: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """The values payload of a decision; ``cycle`` adds node-side fields (stamps, latency,
+    inputs)."""
     payload: dict[str, Any] = {
         "schema": VALUES_SCHEMA,
         "chosen": decision.maneuver.name,
@@ -100,7 +120,9 @@ def values_from_msg(msg: String) -> dict[str, Any]:
     """Parse and check a values message; :class:`AdapterError` when it is not one."""
     payload = json_payload(msg, "maneuver_values", VALUES_SCHEMA)
     entries = payload.get("maneuvers")
-    if not isinstance(entries, list) or [e.get("maneuver") for e in entries] != list(MANEUVER_NAMES):
+    if not isinstance(entries, list) or [e.get("maneuver") for e in entries] != list(
+        MANEUVER_NAMES
+    ):
         raise AdapterError("maneuver_values: 'maneuvers' must list all six maneuvers in order")
     for entry in entries:
         missing = [f for f in VALUE_FIELDS if f not in entry]

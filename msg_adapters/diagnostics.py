@@ -26,10 +26,18 @@ def _text(value: Any) -> str:
     return str(value)
 
 
-def status_msg(name: str, hardware_id: str, level: Level, message: str, values: Mapping[str, Any]) -> DiagnosticStatus:
-    """One DiagnosticStatus; ``values`` become KeyValue pairs (floats with 6 significant digits)."""
-    return DiagnosticStatus(level=bytes([int(level)]), name=name, message=message, hardware_id=hardware_id,
-                            values=[KeyValue(key=str(k), value=_text(v)) for k, v in values.items()])
+def status_msg(
+    name: str, hardware_id: str, level: Level, message: str, values: Mapping[str, Any]
+) -> DiagnosticStatus:
+    """One DiagnosticStatus; ``values`` become KeyValue pairs (floats with 6 significant
+    digits)."""
+    return DiagnosticStatus(
+        level=bytes([int(level)]),
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=str(k), value=_text(v)) for k, v in values.items()],
+    )
 
 
 def diagnostics_msg(stamp: Time, statuses: list[DiagnosticStatus]) -> DiagnosticArray:

@@ -21,9 +21,12 @@ DEFAULT_CHILD_FRAME_ID = "base_link"
 
 
 def odometry_to_ego(msg: Odometry, frame: RoadFrame, accel_mps2: float = 0.0) -> EgoState:
-    """The ego in road coordinates; raises :class:`AdapterError` on a wrong frame or non-finite data."""
+    """The ego in road coordinates; raises :class:`AdapterError` on a wrong frame or non-finite
+    data."""
     if msg.header.frame_id != frame.frame_id:
-        raise AdapterError(f"ego odometry: frame {msg.header.frame_id!r} is not the road frame {frame.frame_id!r}")
+        raise AdapterError(
+            f"ego odometry: frame {msg.header.frame_id!r} is not the road frame {frame.frame_id!r}"
+        )
     p = msg.pose.pose.position
     q = msg.pose.pose.orientation
     v = msg.twist.twist.linear
@@ -37,8 +40,13 @@ def odometry_to_ego(msg: Odometry, frame: RoadFrame, accel_mps2: float = 0.0) ->
     return EgoState(s_m, d_m, speed_mps, accel_mps2, heading_rad)
 
 
-def ego_to_odometry(ego: EgoState, frame: RoadFrame, stamp: Time, lateral_speed_mps: float = 0.0,
-                    child_frame_id: str = DEFAULT_CHILD_FRAME_ID) -> Odometry:
+def ego_to_odometry(
+    ego: EgoState,
+    frame: RoadFrame,
+    stamp: Time,
+    lateral_speed_mps: float = 0.0,
+    child_frame_id: str = DEFAULT_CHILD_FRAME_ID,
+) -> Odometry:
     """Odometry of the ego (inverse of :func:`odometry_to_ego`).
 
     ``lateral_speed_mps`` is the road-frame d rate (e.g. during a lane change); it is
@@ -55,6 +63,10 @@ def ego_to_odometry(ego: EgoState, frame: RoadFrame, stamp: Time, lateral_speed_
     qx, qy, qz, qw = quaternion_from_yaw(road_yaw_rad + rel)
     msg.pose.pose.orientation.x, msg.pose.pose.orientation.y = qx, qy
     msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = qz, qw
-    msg.twist.twist.linear.x = float(ego.speed_mps * math.cos(rel) + lateral_speed_mps * math.sin(rel))
-    msg.twist.twist.linear.y = float(-ego.speed_mps * math.sin(rel) + lateral_speed_mps * math.cos(rel))
+    msg.twist.twist.linear.x = float(
+        ego.speed_mps * math.cos(rel) + lateral_speed_mps * math.sin(rel)
+    )
+    msg.twist.twist.linear.y = float(
+        -ego.speed_mps * math.sin(rel) + lateral_speed_mps * math.cos(rel)
+    )
     return msg

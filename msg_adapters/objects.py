@@ -49,9 +49,13 @@ class DecodedObjects:
     ignored_markers: int  # markers of other namespaces / types / actions
 
 
-def encode_objects(agents: Sequence[Agent], frame: RoadFrame, stamp: Time,
-                   height_m: float = DEFAULT_OBJECT_HEIGHT_M,
-                   namespace: str = OBJECTS_NAMESPACE) -> MarkerArray:
+def encode_objects(
+    agents: Sequence[Agent],
+    frame: RoadFrame,
+    stamp: Time,
+    height_m: float = DEFAULT_OBJECT_HEIGHT_M,
+    namespace: str = OBJECTS_NAMESPACE,
+) -> MarkerArray:
     """The MarkerArray encoding of ``agents`` (road coordinates, moving along the road)."""
     clear = Marker(ns=namespace, id=0, action=Marker.DELETEALL)
     clear.header.stamp = stamp
@@ -62,7 +66,9 @@ def encode_objects(agents: Sequence[Agent], frame: RoadFrame, stamp: Time,
     return MarkerArray(markers=markers)
 
 
-def _agent_marker(agent: Agent, frame: RoadFrame, stamp: Time, height_m: float, namespace: str) -> Marker:
+def _agent_marker(
+    agent: Agent, frame: RoadFrame, stamp: Time, height_m: float, namespace: str
+) -> Marker:
     x_m, y_m, yaw_rad = frame.to_world(agent.s_m, agent.d_m)
     marker = Marker(ns=namespace, id=int(agent.agent_id), type=Marker.CUBE, action=Marker.ADD)
     marker.header.stamp = stamp
@@ -72,14 +78,25 @@ def _agent_marker(agent: Agent, frame: RoadFrame, stamp: Time, height_m: float, 
     qx, qy, qz, qw = quaternion_from_yaw(yaw_rad)
     marker.pose.orientation.x, marker.pose.orientation.y = qx, qy
     marker.pose.orientation.z, marker.pose.orientation.w = qz, qw
-    marker.scale.x, marker.scale.y, marker.scale.z = float(agent.length_m), float(agent.width_m), float(height_m)
+    marker.scale.x, marker.scale.y, marker.scale.z = (
+        float(agent.length_m),
+        float(agent.width_m),
+        float(height_m),
+    )
     marker.color.r, marker.color.g, marker.color.b, marker.color.a = OBJECT_COLOR_RGBA
-    marker.points = [Point(x=float(agent.speed_mps * math.cos(yaw_rad)),
-                           y=float(agent.speed_mps * math.sin(yaw_rad)), z=0.0)]
+    marker.points = [
+        Point(
+            x=float(agent.speed_mps * math.cos(yaw_rad)),
+            y=float(agent.speed_mps * math.sin(yaw_rad)),
+            z=0.0,
+        )
+    ]
     return marker
 
 
-def decode_objects(msg: MarkerArray, frame: RoadFrame, namespace: str = OBJECTS_NAMESPACE) -> DecodedObjects:
+def decode_objects(
+    msg: MarkerArray, frame: RoadFrame, namespace: str = OBJECTS_NAMESPACE
+) -> DecodedObjects:
     """The agents of an objects message; raises :class:`AdapterError` when it cannot be trusted.
 
     ``namespace`` selects the object markers; ``""`` accepts every namespace.
@@ -94,8 +111,10 @@ def decode_objects(msg: MarkerArray, frame: RoadFrame, namespace: str = OBJECTS_
             ignored += 1
             continue
         if marker.header.frame_id != frame.frame_id:
-            raise AdapterError(f"objects: marker {marker.id} is in frame {marker.header.frame_id!r}, "
-                               f"not the road frame {frame.frame_id!r}")
+            raise AdapterError(
+                f"objects: marker {marker.id} is in frame {marker.header.frame_id!r}, "
+                f"not the road frame {frame.frame_id!r}"
+            )
         frame_id, stamp = marker.header.frame_id, stamp or marker.header.stamp
         if marker.action != Marker.ADD or marker.type != Marker.CUBE:
             ignored += 1

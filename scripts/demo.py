@@ -21,25 +21,38 @@ from typing import Any
 from cormcts_ros.ros import env as ros_env
 from cormcts_ros.worlds.scenario import KPH_PER_MPS, load_scenario
 
-SHORT = {"CHANGE_LANE_LEFT": "left", "CHANGE_LANE_RIGHT": "right", "KEEP_LANE_ACCELERATE": "accel",
-         "KEEP_LANE_SAME_SPEED": "same", "KEEP_LANE_DECELERATE": "decel", "STOP": "stop"}
+SHORT = {
+    "CHANGE_LANE_LEFT": "left",
+    "CHANGE_LANE_RIGHT": "right",
+    "KEEP_LANE_ACCELERATE": "accel",
+    "KEEP_LANE_SAME_SPEED": "same",
+    "KEEP_LANE_DECELERATE": "decel",
+    "STOP": "stop",
+}
 EXTRA_TIME_S = 60.0  # [s] allowed beyond the scenario's own duration (start-up, discovery)
 
 
 def _decision_line(v: dict[str, Any], t0: float) -> str:
     ego = v.get("ego") or {}
-    where = (f"s={ego['s_m']:6.1f} m lane {ego['lane']} {ego['speed_mps'] * KPH_PER_MPS:5.1f} km/h"
-             if ego else "ego unknown")
+    where = (
+        f"s={ego['s_m']:6.1f} m lane {ego['lane']} {ego['speed_mps'] * KPH_PER_MPS:5.1f} km/h"
+        if ego
+        else "ego unknown"
+    )
     values = "  ".join(
-        f"{SHORT[e['maneuver']]}:{'--' if not e['feasible'] else format(e['accumulated_value'], '.2f')}"
-        for e in v["maneuvers"])
+        f"{SHORT[e['maneuver']]}:"
+        + ("--" if not e["feasible"] else format(e["accumulated_value"], ".2f"))
+        for e in v["maneuvers"]
+    )
     tag = " FALLBACK" if v["fallback"] else f" {v['nodes']} nodes {v['planning_time_ms']:.1f} ms"
     return f"t={time.monotonic() - t0:5.1f} s  {where}  -> {v['chosen']:<21}| U: {values} |{tag}"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="", help="scenario for both nodes (default: their default, lane_end)")
+    parser.add_argument(
+        "--scenario", default="", help="scenario for both nodes (default: their default, lane_end)"
+    )
     args = parser.parse_args(argv)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -54,14 +67,27 @@ def main(argv: list[str] | None = None) -> int:
     logs = Path(tempfile.mkdtemp(prefix="cormcts_demo_"))
     extra = ["--ros-args", "-p", f"scenario:={args.scenario}"] if args.scenario else []
     processes = []
-    for name, module in (("fake_perception", "cormcts_ros.ros.fake_perception"),
-                         ("planner_node", "cormcts_ros.ros.planner_node")):
+    for name, module in (
+        ("fake_perception", "cormcts_ros.ros.fake_perception"),
+        ("planner_node", "cormcts_ros.ros.planner_node"),
+    ):
         with open(logs / f"{name}.log", "wb") as log:
-            processes.append(subprocess.Popen(ros_env.node_command(name, module) + extra, env=env, stdout=log,
-                                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))
-    print(f"demo: planner_node + fake_perception on ROS domain {domain_id} (LOCALHOST), scenario "
-          f"{args.scenario or 'lane_end (default)'}; node logs in {logs}")
-    print("U = accumulated value of each maneuver (paper eq. 3: the largest wins; -- = infeasible)")
+            processes.append(
+                subprocess.Popen(
+                    ros_env.node_command(name, module) + extra,
+                    env=env,
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    stdin=subprocess.DEVNULL,
+                )
+            )
+    print(
+        f"demo: planner_node + fake_perception on ROS domain {domain_id} (LOCALHOST), scenario "
+        f"{args.scenario or 'lane_end (default)'}; node logs in {logs}"
+    )
+    print(
+        "U = accumulated value of each maneuver (paper eq. 3: the largest wins; -- = infeasible)"
+    )
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = Node("cormcts_demo", context=context)
@@ -100,8 +126,10 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     for event in outcome["events"]:
         print(f"event: {event}")
-    print(f"OUTCOME ({outcome['scenario']}): {outcome['status'].upper()} - {outcome['message']} "
-          f"(simulated t={outcome['t_s']:.1f} s, {outcome['lane_changes']} lane changes)")
+    print(
+        f"OUTCOME ({outcome['scenario']}): {outcome['status'].upper()} - {outcome['message']} "
+        f"(simulated t={outcome['t_s']:.1f} s, {outcome['lane_changes']} lane changes)"
+    )
     return 0 if outcome["status"] == "success" else 1
 
 

@@ -30,7 +30,9 @@ class CorMpPlanner:
         self.kernels = kernels_for(config.search.backend)
         self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
+    def plan(
+        self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None
+    ) -> Decision:
         """Score every feasible maneuver over the fixed horizon; ``time_budget_s`` is unused."""
         start = self.clock()
         m = self.config.maneuver
@@ -48,13 +50,34 @@ class CorMpPlanner:
                 continue
             result = model.step(root, maneuver, samples)
             results[maneuver] = result
-            values.append(ManeuverValue(maneuver, True, result.value, result.value, result.value, 1,
-                                        result.outcome.terminal))
+            values.append(
+                ManeuverValue(
+                    maneuver,
+                    True,
+                    result.value,
+                    result.value,
+                    result.value,
+                    1,
+                    result.outcome.terminal,
+                )
+            )
         elapsed = self.clock() - start
         if not results:
             chosen = fallback_maneuver(root.speed_mps)
-            return Decision(chosen, tuple(values), self.name, 1, 0, 0, elapsed, (chosen,), "single_step",
-                            m.baseline_horizon_s, fallback=True, reason="no feasible maneuver: fallback")
+            return Decision(
+                chosen,
+                tuple(values),
+                self.name,
+                1,
+                0,
+                0,
+                elapsed,
+                (chosen,),
+                "single_step",
+                m.baseline_horizon_s,
+                fallback=True,
+                reason="no feasible maneuver: fallback",
+            )
         best = max(results, key=lambda k: (results[k].value, -int(k)))
         reason = f"{best.name}: only candidate"
         others = [k for k in results if k is not best]
@@ -63,6 +86,20 @@ class CorMpPlanner:
             chosen_u = weighted_utilities(results[best].levels, self.config.profit)
             other_u = weighted_utilities(results[runner].levels, self.config.profit)
             name = max(chosen_u, key=lambda k: chosen_u[k] - other_u[k])
-            reason = f"{best.name} over {runner.name}: {name} (+{chosen_u[name] - other_u[name]:.3f} weighted utility)"
-        return Decision(best, tuple(values), self.name, 1 + len(results), 1, len(results), elapsed, (best,),
-                        "single_step", m.baseline_horizon_s, reason=reason)
+            reason = (
+                f"{best.name} over {runner.name}: {name} (+{chosen_u[name] - other_u[name]:.3f} "
+                f"weighted utility)"
+            )
+        return Decision(
+            best,
+            tuple(values),
+            self.name,
+            1 + len(results),
+            1,
+            len(results),
+            elapsed,
+            (best,),
+            "single_step",
+            m.baseline_horizon_s,
+            reason=reason,
+        )

@@ -28,15 +28,21 @@ def _require(condition: bool, key: str, message: str) -> None:
 
 
 def _positive(value: float, key: str) -> None:
-    _require(math.isfinite(value) and value > 0.0, key, f"must be a finite number > 0, got {value!r}")
+    _require(
+        math.isfinite(value) and value > 0.0, key, f"must be a finite number > 0, got {value!r}"
+    )
 
 
 def _non_negative(value: float, key: str) -> None:
-    _require(math.isfinite(value) and value >= 0.0, key, f"must be a finite number >= 0, got {value!r}")
+    _require(
+        math.isfinite(value) and value >= 0.0, key, f"must be a finite number >= 0, got {value!r}"
+    )
 
 
 def _unit_interval(value: float, key: str) -> None:
-    _require(math.isfinite(value) and 0.0 <= value <= 1.0, key, f"must be in [0, 1], got {value!r}")
+    _require(
+        math.isfinite(value) and 0.0 <= value <= 1.0, key, f"must be in [0, 1], got {value!r}"
+    )
 
 
 @dataclass(frozen=True)
@@ -55,28 +61,48 @@ class VehicleConfig:
 class ManeuverConfig:
     """Kinematics of the six maneuvers (see docs/planner.md, "Maneuvers")."""
 
-    step_duration_s: float = 5.0  # [s] one tree level = one maneuver (= the COR-MP horizon, so level 1 sees what COR-MP sees)
+    # [s] one tree level = one maneuver (= the COR-MP horizon, so level 1 sees what COR-MP sees)
+    step_duration_s: float = 5.0
     lane_change_duration_s: float = 3.0  # [s] lateral move from lane centre to lane centre
     sample_dt_s: float = 0.25  # [s] time step at which trajectories are checked
     accel_mps2: float = 1.0  # [m/s^2] KEEP_LANE_ACCELERATE, until the speed limit
     decel_mps2: float = 1.5  # [m/s^2] KEEP_LANE_DECELERATE, until standstill
     stop_decel_mps2: float = 3.0  # [m/s^2] STOP: firm braking to standstill
-    lane_change_accel_mps2: float = 1.0  # [m/s^2] speed adaptation during a lane change (overtaking)
+    # [m/s^2] speed adaptation during a lane change (overtaking)
+    lane_change_accel_mps2: float = 1.0
     baseline_horizon_s: float = 5.0  # [s] the fixed horizon of the COR-MP baseline (paper)
 
     def __post_init__(self) -> None:
-        for name in ("step_duration_s", "lane_change_duration_s", "sample_dt_s",
-                     "accel_mps2", "decel_mps2", "stop_decel_mps2", "baseline_horizon_s"):
+        for name in (
+            "step_duration_s",
+            "lane_change_duration_s",
+            "sample_dt_s",
+            "accel_mps2",
+            "decel_mps2",
+            "stop_decel_mps2",
+            "baseline_horizon_s",
+        ):
             _positive(getattr(self, name), f"maneuver.{name}")
         _non_negative(self.lane_change_accel_mps2, "maneuver.lane_change_accel_mps2")
-        _require(self.lane_change_duration_s <= self.step_duration_s, "maneuver.lane_change_duration_s",
-                 "must not exceed step_duration_s (a lane change completes within one step)")
-        _require(self.lane_change_duration_s <= self.baseline_horizon_s, "maneuver.lane_change_duration_s",
-                 "must not exceed baseline_horizon_s")
+        _require(
+            self.lane_change_duration_s <= self.step_duration_s,
+            "maneuver.lane_change_duration_s",
+            "must not exceed step_duration_s (a lane change completes within one step)",
+        )
+        _require(
+            self.lane_change_duration_s <= self.baseline_horizon_s,
+            "maneuver.lane_change_duration_s",
+            "must not exceed baseline_horizon_s",
+        )
         steps = self.step_duration_s / self.sample_dt_s
-        _require(abs(steps - round(steps)) < 1e-6, "maneuver.sample_dt_s",
-                 "must divide step_duration_s into a whole number of samples")
-        _require(round(steps) <= 200, "maneuver.sample_dt_s", "gives more than 200 samples per step")
+        _require(
+            abs(steps - round(steps)) < 1e-6,
+            "maneuver.sample_dt_s",
+            "must divide step_duration_s into a whole number of samples",
+        )
+        _require(
+            round(steps) <= 200, "maneuver.sample_dt_s", "gives more than 200 samples per step"
+        )
 
     @property
     def samples_per_step(self) -> int:
@@ -101,17 +127,30 @@ class PredictionConfig:
     idm_comfort_decel_mps2: float = 2.0  # [m/s^2] IDM b
     idm_delta: float = 4.0  # [-] IDM acceleration exponent
     idm_desired_speed_factor: float = 1.0  # [-] desired speed = factor x current speed
-    # A cut-in under way (prediction.with_cut_in_copies); 0 = off, the paper's reading:
-    # agents keep their lateral position.
-    cut_in_offset_m: float = 0.0  # [m] an agent next to the ego's lane this far off its centre toward it is predicted in it too
+    # [m] an agent next to the ego's lane this far off its centre toward it is predicted in it too
+    # (prediction.with_cut_in_copies; 0 = off, the paper's reading: agents keep their lane)
+    cut_in_offset_m: float = 0.0
 
     def __post_init__(self) -> None:
-        _require(self.model in PREDICTION_MODELS, "prediction.model",
-                 f"must be one of {PREDICTION_MODELS}, got {self.model!r}")
-        _require(isinstance(self.max_agents, int) and 0 <= self.max_agents <= 10_000,
-                 "prediction.max_agents", f"must be an integer in [0, 10000], got {self.max_agents!r}")
-        for name in ("range_ahead_m", "range_behind_m", "idm_time_headway_s", "idm_max_accel_mps2",
-                     "idm_comfort_decel_mps2", "idm_delta", "idm_desired_speed_factor"):
+        _require(
+            self.model in PREDICTION_MODELS,
+            "prediction.model",
+            f"must be one of {PREDICTION_MODELS}, got {self.model!r}",
+        )
+        _require(
+            isinstance(self.max_agents, int) and 0 <= self.max_agents <= 10_000,
+            "prediction.max_agents",
+            f"must be an integer in [0, 10000], got {self.max_agents!r}",
+        )
+        for name in (
+            "range_ahead_m",
+            "range_behind_m",
+            "idm_time_headway_s",
+            "idm_max_accel_mps2",
+            "idm_comfort_decel_mps2",
+            "idm_delta",
+            "idm_desired_speed_factor",
+        ):
             _positive(getattr(self, name), f"prediction.{name}")
         _non_negative(self.idm_min_gap_m, "prediction.idm_min_gap_m")
         _non_negative(self.cut_in_offset_m, "prediction.cut_in_offset_m")
@@ -175,25 +214,49 @@ class ProfitConfig:
     objective_margin_m: float = 20.0  # [m] spare distance over the need for a full resource
     objective_buffer_m: float = 10.0  # [m] added to each lane change's distance
     objective_min_speed_mps: float = 3.0  # [m/s] speed floor when estimating lane-change distance
-    objective_counts_blockers: bool = True  # add the distance to pass / yield to a blocking vehicle
+    # add the distance to pass / yield to a blocking vehicle
+    objective_counts_blockers: bool = True
     # a-priori lane
     apriori_lookahead_m: float = 600.0  # [m] within this of a mission point, its lane is preferred
     # energy
     energy_roll_coeff: float = 0.012  # [-] rolling resistance coefficient
     energy_aero_per_mass: float = 2.6e-4  # [1/m] 0.5 rho Cd A / m for a compact car
-    energy_ref_power_w_per_kg: float = 20.0  # [W/kg] specific traction power that empties the resource
+    # [W/kg] specific traction power that empties the resource
+    energy_ref_power_w_per_kg: float = 20.0
 
     def __post_init__(self) -> None:
-        _require(math.isfinite(self.loss_aversion) and self.loss_aversion >= 1.0,
-                 "profit.loss_aversion", f"must be >= 1 (losses weigh at least as much as gains), got {self.loss_aversion!r}")
-        for name in ("safety_time_headway_s", "safety_ttc_ref_s", "cut_in_safe_decel_mps2", "speed_lookahead_m", "comfort_long_accel_ref_mps2",
-                     "comfort_lat_accel_ref_mps2", "objective_margin_m", "objective_min_speed_mps",
-                     "apriori_lookahead_m", "energy_ref_power_w_per_kg"):
+        _require(
+            math.isfinite(self.loss_aversion) and self.loss_aversion >= 1.0,
+            "profit.loss_aversion",
+            f"must be >= 1 (losses weigh at least as much as gains), got {self.loss_aversion!r}",
+        )
+        for name in (
+            "safety_time_headway_s",
+            "safety_ttc_ref_s",
+            "cut_in_safe_decel_mps2",
+            "speed_lookahead_m",
+            "comfort_long_accel_ref_mps2",
+            "comfort_lat_accel_ref_mps2",
+            "objective_margin_m",
+            "objective_min_speed_mps",
+            "apriori_lookahead_m",
+            "energy_ref_power_w_per_kg",
+        ):
             _positive(getattr(self, name), f"profit.{name}")
-        _require(isinstance(self.objective_counts_blockers, bool), "profit.objective_counts_blockers",
-                 "must be a boolean")
-        for name in ("safety_min_gap_m", "rear_time_headway_s", "lateral_margin_m", "overspeed_tolerance",
-                     "objective_buffer_m", "energy_roll_coeff", "energy_aero_per_mass"):
+        _require(
+            isinstance(self.objective_counts_blockers, bool),
+            "profit.objective_counts_blockers",
+            "must be a boolean",
+        )
+        for name in (
+            "safety_min_gap_m",
+            "rear_time_headway_s",
+            "lateral_margin_m",
+            "overspeed_tolerance",
+            "objective_buffer_m",
+            "energy_roll_coeff",
+            "energy_aero_per_mass",
+        ):
             _non_negative(getattr(self, name), f"profit.{name}")
 
 
@@ -213,35 +276,66 @@ class SearchConfig:
     keep_lane_bias: float = 2.0  # [-] sampling weight of keep-lane actions after a lane change
     decision_rule: str = "max_accumulated"  # paper eq. 3: argmax U; or "max_mean": argmax U/m
     pruning: bool = True  # drop infeasible actions; do not expand unsafe / terminal states
-    backup: str = "horizon_return"  # "paper" (eq. 2), "horizon_return", "max_return", "mixed_return": docs/planner.md
+    # "paper" (eq. 2), "horizon_return", "max_return", "mixed_return": docs/planner.md
+    backup: str = "horizon_return"
     normalize_ucb: bool = True  # min-max normalise U/m over siblings before adding the UCB bonus
-    mixed_max_weight: float = 0.5  # [-] "mixed_return": U/m = (1 - w) mean path return + w best path return
+    # [-] "mixed_return": U/m = (1 - w) mean path return + w best path return
+    mixed_max_weight: float = 0.5
     max_depth: int = 12  # [-] tree levels below the root (bounds the prediction horizon)
     seed: int = 0  # seed of the expansion RNG; same seed and input give the same decision
-    backend: str = "auto"  # "numba" (compiled), "python" (no numba needed, slow) or "auto": numba when available
+    # "numba" (compiled), "python" (no numba needed, slow) or "auto": numba when available
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
-        _require(isinstance(self.node_budget, int) and 2 <= self.node_budget <= 1_000_000,
-                 "search.node_budget", f"must be an integer in [2, 1000000], got {self.node_budget!r}")
-        _require(math.isfinite(self.time_budget_s) and 0.0 < self.time_budget_s <= 1.0,
-                 "search.time_budget_s", f"must be in (0, 1] s, got {self.time_budget_s!r}")
+        _require(
+            isinstance(self.node_budget, int) and 2 <= self.node_budget <= 1_000_000,
+            "search.node_budget",
+            f"must be an integer in [2, 1000000], got {self.node_budget!r}",
+        )
+        _require(
+            math.isfinite(self.time_budget_s) and 0.0 < self.time_budget_s <= 1.0,
+            "search.time_budget_s",
+            f"must be in (0, 1] s, got {self.time_budget_s!r}",
+        )
         _non_negative(self.exploration_c, "search.exploration_c")
-        _require(math.isfinite(self.discount) and 0.0 < self.discount <= 1.0, "search.discount",
-                 f"must be in (0, 1], got {self.discount!r}")
+        _require(
+            math.isfinite(self.discount) and 0.0 < self.discount <= 1.0,
+            "search.discount",
+            f"must be in (0, 1], got {self.discount!r}",
+        )
         _positive(self.keep_lane_bias, "search.keep_lane_bias")
-        _require(self.decision_rule in DECISION_RULES, "search.decision_rule",
-                 f"must be one of {DECISION_RULES}, got {self.decision_rule!r}")
+        _require(
+            self.decision_rule in DECISION_RULES,
+            "search.decision_rule",
+            f"must be one of {DECISION_RULES}, got {self.decision_rule!r}",
+        )
         _require(isinstance(self.pruning, bool), "search.pruning", "must be a boolean")
         _require(isinstance(self.normalize_ucb, bool), "search.normalize_ucb", "must be a boolean")
-        _require(self.backup in BACKUP_RULES, "search.backup",
-                 f"must be one of {BACKUP_RULES}, got {self.backup!r}")
-        _require(math.isfinite(self.mixed_max_weight) and 0.0 <= self.mixed_max_weight <= 1.0,
-                 "search.mixed_max_weight", f"must be in [0, 1], got {self.mixed_max_weight!r}")
-        _require(isinstance(self.max_depth, int) and 1 <= self.max_depth <= 100, "search.max_depth",
-                 f"must be an integer in [1, 100], got {self.max_depth!r}")
-        _require(isinstance(self.seed, int) and self.seed >= 0, "search.seed",
-                 f"must be an integer >= 0, got {self.seed!r}")
-        _require(self.backend in BACKENDS, "search.backend", f"must be one of {BACKENDS}, got {self.backend!r}")
+        _require(
+            self.backup in BACKUP_RULES,
+            "search.backup",
+            f"must be one of {BACKUP_RULES}, got {self.backup!r}",
+        )
+        _require(
+            math.isfinite(self.mixed_max_weight) and 0.0 <= self.mixed_max_weight <= 1.0,
+            "search.mixed_max_weight",
+            f"must be in [0, 1], got {self.mixed_max_weight!r}",
+        )
+        _require(
+            isinstance(self.max_depth, int) and 1 <= self.max_depth <= 100,
+            "search.max_depth",
+            f"must be an integer in [1, 100], got {self.max_depth!r}",
+        )
+        _require(
+            isinstance(self.seed, int) and self.seed >= 0,
+            "search.seed",
+            f"must be an integer >= 0, got {self.seed!r}",
+        )
+        _require(
+            self.backend in BACKENDS,
+            "search.backend",
+            f"must be one of {BACKENDS}, got {self.backend!r}",
+        )
 
 
 @dataclass(frozen=True)
@@ -249,18 +343,28 @@ class RulesConfig:
     """Behaviour rules the search must respect (feasibility), beyond physics."""
 
     lane_end_buffer_m: float = 5.0  # [m] keep-lane maneuvers end this far before a lane end
-    no_lane_change_before_intersection_m: float = 30.0  # [m] no lane changes this close to a stop line
-    min_lane_change_speed_mps: float = 2.0  # [m/s] no lane changes slower than this (no sideways crawl)
-    # (0.25: the level below which the search does not expand a state; 0: abort only when every way on fails)
-    abort_below_safety_level: float = 0.25  # [-] a lane change in progress is reversed only when continuing it is less safe
-    lane_change_rss_gate: bool = False  # [-] at the root, a lane change the RSS gap check refuses is infeasible
+    # [m] no lane changes this close to a stop line
+    no_lane_change_before_intersection_m: float = 30.0
+    # [m/s] no lane changes slower than this (no sideways crawl)
+    min_lane_change_speed_mps: float = 2.0
+    # [-] a lane change in progress is reversed only when continuing it is less safe than this
+    # (0.25: the level below which the search does not expand a state; 0: only when all fail)
+    abort_below_safety_level: float = 0.25
+    # [-] at the root, a lane change the RSS gap check refuses is infeasible
+    lane_change_rss_gate: bool = False
 
     def __post_init__(self) -> None:
         _non_negative(self.min_lane_change_speed_mps, "rules.min_lane_change_speed_mps")
         _unit_interval(self.abort_below_safety_level, "rules.abort_below_safety_level")
-        _require(isinstance(self.lane_change_rss_gate, bool), "rules.lane_change_rss_gate", "must be a boolean")
+        _require(
+            isinstance(self.lane_change_rss_gate, bool),
+            "rules.lane_change_rss_gate",
+            "must be a boolean",
+        )
         _non_negative(self.lane_end_buffer_m, "rules.lane_end_buffer_m")
-        _non_negative(self.no_lane_change_before_intersection_m, "rules.no_lane_change_before_intersection_m")
+        _non_negative(
+            self.no_lane_change_before_intersection_m, "rules.no_lane_change_before_intersection_m"
+        )
 
 
 @dataclass(frozen=True)
@@ -275,31 +379,49 @@ class ReuseConfig:
     executed maneuver rebuilds the tree from the current state.
     """
 
-    enabled: bool = False  # [-] keep the subtree under the running maneuver across cycles (off by default)
+    # [-] keep the subtree under the running maneuver across cycles (off by default)
+    enabled: bool = False
     ego_position_tolerance_m: float = 1.0  # [m] |s| error of the ego against its predicted motion
     ego_lateral_tolerance_m: float = 0.3  # [m] |d| error of the ego
     ego_speed_tolerance_mps: float = 0.5  # [m/s] speed error of the ego
     agent_position_tolerance_m: float = 2.0  # [m] |s| error of a nearby agent against its forecast
-    agent_lateral_tolerance_m: float = 0.5  # [m] |d| error of a nearby agent (a lane change shows here)
+    # [m] |d| error of a nearby agent (a lane change shows here)
+    agent_lateral_tolerance_m: float = 0.5
     agent_speed_tolerance_mps: float = 1.0  # [m/s] speed error of a nearby agent
     agent_range_ahead_m: float = 120.0  # [m] agents this far ahead of the ego are checked
     agent_range_behind_m: float = 60.0  # [m] and this far behind
-    boundary_early_s: float = 0.15  # [s] a cycle this close before the step boundary counts as at it
-    boundary_late_s: float = 0.3  # [s] later than this past the boundary: the step was missed, rebuild
+    # [s] a cycle this close before the step boundary counts as at it
+    boundary_early_s: float = 0.15
+    # [s] later than this past the boundary: the step was missed, rebuild
+    boundary_late_s: float = 0.3
     max_tree_nodes: int = 20_000  # [-] a reused tree never grows beyond this (memory bound)
-    min_commit_visit_share: float = 0.0  # [-] commit only when the chosen child holds this share of the root visits
-    min_commit_speed_mps: float = 1.0  # [m/s] never commit to a step that ends slower (when to leave a stop is the decision)
+    # [-] commit only when the chosen child holds this share of the root visits
+    min_commit_visit_share: float = 0.0
+    # [m/s] never commit to a step that ends slower (when to leave a stop is the decision)
+    min_commit_speed_mps: float = 1.0
 
     def __post_init__(self) -> None:
         _require(isinstance(self.enabled, bool), "reuse.enabled", "must be a boolean")
-        for name in ("ego_position_tolerance_m", "ego_lateral_tolerance_m", "ego_speed_tolerance_mps",
-                     "agent_position_tolerance_m", "agent_lateral_tolerance_m", "agent_speed_tolerance_mps",
-                     "agent_range_ahead_m", "agent_range_behind_m", "boundary_early_s", "boundary_late_s",
-                     "min_commit_speed_mps"):
+        for name in (
+            "ego_position_tolerance_m",
+            "ego_lateral_tolerance_m",
+            "ego_speed_tolerance_mps",
+            "agent_position_tolerance_m",
+            "agent_lateral_tolerance_m",
+            "agent_speed_tolerance_mps",
+            "agent_range_ahead_m",
+            "agent_range_behind_m",
+            "boundary_early_s",
+            "boundary_late_s",
+            "min_commit_speed_mps",
+        ):
             _non_negative(getattr(self, name), f"reuse.{name}")
         _unit_interval(self.min_commit_visit_share, "reuse.min_commit_visit_share")
-        _require(isinstance(self.max_tree_nodes, int) and 2 <= self.max_tree_nodes <= 1_000_000,
-                 "reuse.max_tree_nodes", f"must be an integer in [2, 1000000], got {self.max_tree_nodes!r}")
+        _require(
+            isinstance(self.max_tree_nodes, int) and 2 <= self.max_tree_nodes <= 1_000_000,
+            "reuse.max_tree_nodes",
+            f"must be an integer in [2, 1000000], got {self.max_tree_nodes!r}",
+        )
 
 
 @dataclass(frozen=True)
@@ -318,7 +440,9 @@ class PlannerConfig:
 ConfigT = TypeVar("ConfigT")
 
 
-def config_from_dict(cls: type[ConfigT], data: Mapping[str, Any] | None, prefix: str = "") -> ConfigT:
+def config_from_dict(
+    cls: type[ConfigT], data: Mapping[str, Any] | None, prefix: str = ""
+) -> ConfigT:
     """Build the frozen dataclass ``cls`` from nested mappings.
 
     Unknown keys and values of the wrong type raise :class:`ConfigError` naming the full

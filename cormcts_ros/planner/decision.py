@@ -23,7 +23,8 @@ class ManeuverValue:
     mean_value: float  # U / m
     accumulated_value: float  # U
     visits: int  # m
-    terminal: bool = False  # the maneuver ends the episode (collision, off road, mission failed/done)
+    # the maneuver ends the episode (collision, off road, mission failed/done)
+    terminal: bool = False
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,8 @@ class Decision:
     iterations: int  # search iterations run
     elapsed_s: float  # wall-clock time of the plan call
     best_sequence: tuple[Maneuver, ...]  # most promising maneuver sequence from the root
-    stop_reason: str  # "node_budget", "deadline", "exhausted", "iteration_cap", "single_step", "invalid_input"
+    # "node_budget", "deadline", "exhausted", "iteration_cap", "single_step", "invalid_input"
+    stop_reason: str
     horizon_s: float  # time covered by best_sequence
     fallback: bool = False  # True when no maneuver was feasible and a safe default was returned
     reason: str = ""  # short human-readable explanation (which resource decided)

@@ -51,18 +51,24 @@ class Maneuver(enum.IntEnum):
 
 ALL_MANEUVERS: tuple[Maneuver, ...] = tuple(Maneuver)
 KEEP_LANE_MANEUVERS: frozenset[Maneuver] = frozenset(
-    {Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED, Maneuver.KEEP_LANE_DECELERATE})
+    {Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED, Maneuver.KEEP_LANE_DECELERATE}
+)
 
 
 @jitable
 def holds_speed(v0_mps: float, accel_mps2: float, bound_mps: float) -> bool:
     """Whether :func:`bounded_motion_at` keeps ``v0`` (no acceleration, or the bound reached)."""
-    return accel_mps2 == 0.0 or (accel_mps2 > 0.0 and v0_mps >= bound_mps) or (accel_mps2 < 0.0 and v0_mps <= bound_mps)
+    return (
+        accel_mps2 == 0.0
+        or (accel_mps2 > 0.0 and v0_mps >= bound_mps)
+        or (accel_mps2 < 0.0 and v0_mps <= bound_mps)
+    )
 
 
 @jitable
-def bounded_motion_at(s0_m: float, v0_mps: float, accel_mps2: float, bound_mps: float,
-                      time_s: float) -> tuple[float, float, float]:
+def bounded_motion_at(
+    s0_m: float, v0_mps: float, accel_mps2: float, bound_mps: float, time_s: float
+) -> tuple[float, float, float]:
     """(s, v, a) at ``time_s`` of constant acceleration from (s0, v0) until the speed reaches
     ``bound_mps``, then holding it.
 

@@ -27,7 +27,8 @@ from cormcts_ros.planner.road import Road
 from cormcts_ros.planner.scene import AgentArrays, EgoState
 
 IDM_MIN_GAP_FLOOR_M = 0.1  # [m] keeps the IDM interaction term finite when boxes touch
-MAX_AGENT_SPEED_MPS = 100.0  # [m/s] faster perceived speeds are clamped (a perception error, 360 km/h)
+# [m/s] faster perceived speeds are clamped (a perception error, 360 km/h)
+MAX_AGENT_SPEED_MPS = 100.0
 INITIAL_CAPACITY = 64  # [samples] preallocated rows of the forecast, grown by doubling
 IDM_SAMPLES_PER_STEP = 2  # IDM is integrated every 2 samples (0.5 s at the default 0.25 s)
 
@@ -39,8 +40,13 @@ def select_agents(agents: AgentArrays, ego: EgoState, config: PredictionConfig) 
     """
     if len(agents) == 0:
         return agents
-    finite = (np.isfinite(agents.s_m) & np.isfinite(agents.d_m) & np.isfinite(agents.speed_mps)
-              & np.isfinite(agents.length_m) & np.isfinite(agents.width_m))
+    finite = (
+        np.isfinite(agents.s_m)
+        & np.isfinite(agents.d_m)
+        & np.isfinite(agents.speed_mps)
+        & np.isfinite(agents.length_m)
+        & np.isfinite(agents.width_m)
+    )
     ds = agents.s_m - ego.s_m
     keep = finite & (ds <= config.range_ahead_m) & (ds >= -config.range_behind_m)
     index = np.flatnonzero(keep)
@@ -50,44 +56,71 @@ def select_agents(agents: AgentArrays, ego: EgoState, config: PredictionConfig) 
         index.sort()
     selected = agents.take(index)
     # Sanitise what cannot be predicted: no reversing, no absurd speeds, no degenerate boxes.
-    return AgentArrays(selected.ids, selected.s_m, selected.d_m, np.clip(selected.speed_mps, 0.0, MAX_AGENT_SPEED_MPS),
-                       np.clip(selected.length_m, 0.5, 30.0), np.clip(selected.width_m, 0.3, 5.0))
+    return AgentArrays(
+        selected.ids,
+        selected.s_m,
+        selected.d_m,
+        np.clip(selected.speed_mps, 0.0, MAX_AGENT_SPEED_MPS),
+        np.clip(selected.length_m, 0.5, 30.0),
+        np.clip(selected.width_m, 0.3, 5.0),
+    )
 
 
-def with_cut_in_copies(agents: AgentArrays, road: Road, ego_lane: int, offset_m: float) -> AgentArrays:
+def with_cut_in_copies(
+    agents: AgentArrays, road: Road, ego_lane: int, offset_m: float
+) -> AgentArrays:
     """``agents`` plus a copy, in the ego's lane, of each agent cutting into it.
 
     An agent counts as cutting in when it is in a lane next to ``ego_lane`` and at least
-    ``offset_m`` off that lane's centre toward the ego's lane (where the ego's lane
-    exists). The forecast keeps every agent's lateral position, so without the copy a
-    vehicle half-way into the ego's lane stays out of the ego's corridor for the whole
-    prediction and the ego drives on at speed until it is fully in (SUMO 3->2 lane drop,
-    seed 16: a vehicle pulled out of a standing queue 35 m ahead of the ego at 11 m/s).
-    The copy has the agent's id, s, speed and size, on the ego lane's centre; the original
-    stays where it is, since which way the move ends is not known. ``offset_m`` <= 0: off.
+    ``offset_m`` off that lane's centre toward the ego's lane (where the ego's lane exists). The
+    forecast keeps every agent's lateral position, so without the copy a vehicle half-way into the
+    ego's lane stays out of the ego's corridor for the whole prediction and the ego drives on at
+    speed until it is fully in. The copy has the agent's id, s, speed and size, on the ego lane's
+    centre; the original stays where it is, since which way the move ends is not known.
+    ``offset_m`` <= 0: off.
     """
     if offset_m <= 0.0 or len(agents) == 0 or not 0 <= ego_lane < road.lane_count:
         return agents
     lanes = road.lane_index_array(agents.d_m)
     centres = road.lane_centers_d_m()
     toward_ego_m = (agents.d_m - centres[lanes]) * np.sign(centres[ego_lane] - centres[lanes])
-    ego_lane_there = np.array([road.lane_exists(ego_lane, float(s)) for s in agents.s_m], dtype=bool)
+    ego_lane_there = np.array(
+        [road.lane_exists(ego_lane, float(s)) for s in agents.s_m], dtype=bool
+    )
     cutting_in = (np.abs(lanes - ego_lane) == 1) & (toward_ego_m >= offset_m) & ego_lane_there
     if not cutting_in.any():
         return agents
     index = np.flatnonzero(cutting_in)
     copies = agents.take(index)
-    return AgentArrays(np.concatenate([agents.ids, copies.ids]), np.concatenate([agents.s_m, copies.s_m]),
-                       np.concatenate([agents.d_m, np.full(index.size, centres[ego_lane])]),
-                       np.concatenate([agents.speed_mps, copies.speed_mps]),
-                       np.concatenate([agents.length_m, copies.length_m]),
-                       np.concatenate([agents.width_m, copies.width_m]))
+    return AgentArrays(
+        np.concatenate([agents.ids, copies.ids]),
+        np.concatenate([agents.s_m, copies.s_m]),
+        np.concatenate([agents.d_m, np.full(index.size, centres[ego_lane])]),
+        np.concatenate([agents.speed_mps, copies.speed_mps]),
+        np.concatenate([agents.length_m, copies.length_m]),
+        np.concatenate([agents.width_m, copies.width_m]),
+    )
 
 
 @jitable
-def idm_extend(s, v, first: int, last: int, followers, leaders, half_gap_m, desired_mps, max_accel_mps2: float,
-               min_gap_m: float, time_headway_s: float, delta: float, sqrt_ab: float, gap_floor_m: float,
-               dt_s: float, samples_per_step: int) -> None:
+def idm_extend(
+    s,
+    v,
+    first: int,
+    last: int,
+    followers,
+    leaders,
+    half_gap_m,
+    desired_mps,
+    max_accel_mps2: float,
+    min_gap_m: float,
+    time_headway_s: float,
+    delta: float,
+    sqrt_ab: float,
+    gap_floor_m: float,
+    dt_s: float,
+    samples_per_step: int,
+) -> None:
     """Integrate rows ``first + 1 .. last`` of the IDM forecast (s, v) in place.
 
     Every ``samples_per_step`` samples the followers' speeds move by their IDM
@@ -104,7 +137,9 @@ def idm_extend(s, v, first: int, last: int, followers, leaders, half_gap_m, desi
             f, lead = followers[i], leaders[i]
             v_f = v[k, f]
             gap = max(s[k, lead] - s[k, f] - half_gap_m[i], gap_floor_m)
-            s_star = min_gap_m + max(0.0, v_f * time_headway_s + v_f * (v_f - v[k, lead]) / sqrt_ab)
+            s_star = min_gap_m + max(
+                0.0, v_f * time_headway_s + v_f * (v_f - v[k, lead]) / sqrt_ab
+            )
             free = 1.0 - (v_f / desired_mps[i]) ** delta
             ratio = s_star / gap
             v[k + 2, f] = max(v_f + max_accel_mps2 * (free - ratio * ratio) * step_s, 0.0)
@@ -121,9 +156,16 @@ class AgentForecast:
     :func:`idm_extend` as the planner's backend runs it (plain or compiled).
     """
 
-    def __init__(self, agents: AgentArrays, road: Road, config: PredictionConfig, dt_s: float,
-                 ego: EgoState | None = None, ego_length_m: float = 4.5,
-                 extend: Callable[..., None] = idm_extend) -> None:
+    def __init__(
+        self,
+        agents: AgentArrays,
+        road: Road,
+        config: PredictionConfig,
+        dt_s: float,
+        ego: EgoState | None = None,
+        ego_length_m: float = 4.5,
+        extend: Callable[..., None] = idm_extend,
+    ) -> None:
         self.agents = agents
         self.dt_s = dt_s
         self._config = config
@@ -150,16 +192,21 @@ class AgentForecast:
             self._s[0, n], self._v[0, n] = ego.s_m, max(ego.speed_mps, 0.0)
             all_s, all_d = np.append(agents.s_m, ego.s_m), np.append(agents.d_m, ego.d_m)
             all_half_length = np.append(self.half_length_m, 0.5 * ego_length_m)
-        leader = self._leaders(road, all_s, all_d) if config.model == "idm" else np.full(columns, -1)
+        leader = (
+            self._leaders(road, all_s, all_d) if config.model == "idm" else np.full(columns, -1)
+        )
         if with_ego:
             leader[n] = -1  # the stand-in ego itself moves at constant speed
         # Only followers need integrating: an agent without a leader stays at its desired
         # speed (= its current speed), i.e. moves at constant velocity.
         self._followers = np.flatnonzero(leader >= 0)
         self._follower_leaders = leader[self._followers]
-        self._follower_half_gap_m = all_half_length[self._followers] + all_half_length[self._follower_leaders]
+        self._follower_half_gap_m = (
+            all_half_length[self._followers] + all_half_length[self._follower_leaders]
+        )
         self._follower_desired_mps = np.maximum(
-            self._v[0, self._followers] * config.idm_desired_speed_factor, 0.1)
+            self._v[0, self._followers] * config.idm_desired_speed_factor, 0.1
+        )
         self._sqrt_ab = 2.0 * np.sqrt(config.idm_max_accel_mps2 * config.idm_comfort_decel_mps2)
 
     @staticmethod
@@ -192,10 +239,24 @@ class AgentForecast:
                 grown[: self._filled + 1] = getattr(self, name)[: self._filled + 1]
                 setattr(self, name, grown)
         c = self._config
-        self._extend(self._s, self._v, self._filled, samples, self._followers, self._follower_leaders,
-                     self._follower_half_gap_m, self._follower_desired_mps, c.idm_max_accel_mps2, c.idm_min_gap_m,
-                     c.idm_time_headway_s, c.idm_delta, self._sqrt_ab, IDM_MIN_GAP_FLOOR_M, self.dt_s,
-                     IDM_SAMPLES_PER_STEP)
+        self._extend(
+            self._s,
+            self._v,
+            self._filled,
+            samples,
+            self._followers,
+            self._follower_leaders,
+            self._follower_half_gap_m,
+            self._follower_desired_mps,
+            c.idm_max_accel_mps2,
+            c.idm_min_gap_m,
+            c.idm_time_headway_s,
+            c.idm_delta,
+            self._sqrt_ab,
+            IDM_MIN_GAP_FLOOR_M,
+            self.dt_s,
+            IDM_SAMPLES_PER_STEP,
+        )
         self._filled = samples
 
     @property
@@ -211,4 +272,4 @@ class AgentForecast:
     def window(self, first: int, last: int) -> tuple[np.ndarray, np.ndarray]:
         """(s, v) for samples ``first..last`` inclusive, shape (last - first + 1, agents)."""
         self.ensure(last)
-        return self._s[first: last + 1, : self._n], self._v[first: last + 1, : self._n]
+        return self._s[first : last + 1, : self._n], self._v[first : last + 1, : self._n]

@@ -76,17 +76,23 @@ def utility_sum(levels: tuple, weights: tuple, references: tuple, loss_aversion:
 
 def profit_value(levels: ResourceLevels, config: ProfitConfig) -> float:
     """v of ``levels`` under ``config`` (:func:`utility_sum`)."""
-    return utility_sum(astuple(levels), astuple(config.weights), astuple(config.references), config.loss_aversion)
+    return utility_sum(
+        astuple(levels), astuple(config.weights), astuple(config.references), config.loss_aversion
+    )
 
 
 def weighted_utilities(levels: ResourceLevels, config: ProfitConfig) -> dict[str, float]:
     """w_i u_i(q_i) per resource (their sum is v); used to explain a decision."""
     w, ref, lam = config.weights, config.references, config.loss_aversion
-    return {name: getattr(w, name) * loss_averse_utility(getattr(levels, name), getattr(ref, name), lam)
-            for name in RESOURCE_NAMES}
+    return {
+        name: getattr(w, name)
+        * loss_averse_utility(getattr(levels, name), getattr(ref, name), lam)
+        for name in RESOURCE_NAMES
+    }
 
 
 # --- the six resources -----------------------------------------------------------------
+
 
 @jitable
 def required_gap_m(follower_speed_mps: float, time_headway_s: float, min_gap_m: float) -> float:
@@ -106,8 +112,13 @@ def safety_level(gap_ratio: float) -> float:
 
 
 @jitable
-def pass_or_yield_distance_m(ahead_m: float, behind_m: float, ego_speed_mps: float, other_speed_mps: float,
-                             brake_mps2: float) -> float:
+def pass_or_yield_distance_m(
+    ahead_m: float,
+    behind_m: float,
+    ego_speed_mps: float,
+    other_speed_mps: float,
+    brake_mps2: float,
+) -> float:
     """Distance the ego travels to clear a vehicle that blocks a lane change it still owes.
 
     ``ahead_m`` is how far the ego must gain to be clear ahead of it, ``behind_m`` how
@@ -137,8 +148,9 @@ def sustainable_speed_mps(limit_mps: float, leader_speed_mps: float) -> float:
 
 
 @jitable
-def speed_level(mean_speed_mps: float, sustainable_mps: float, limit_mps: float,
-                overspeed_tolerance: float) -> float:
+def speed_level(
+    mean_speed_mps: float, sustainable_mps: float, limit_mps: float, overspeed_tolerance: float
+) -> float:
     """q_speed = progress toward the limit: min(mean speed, sustainable speed) / limit.
 
     Speed above what the lane sustains is no progress (it ends in braking behind the
@@ -157,7 +169,9 @@ def speed_level(mean_speed_mps: float, sustainable_mps: float, limit_mps: float,
     return level
 
 
-def comfort_level(peak_long_accel_mps2: float, peak_lat_accel_mps2: float, config: ProfitConfig) -> float:
+def comfort_level(
+    peak_long_accel_mps2: float, peak_lat_accel_mps2: float, config: ProfitConfig
+) -> float:
     """q_comfort = 1 - clip(hypot(|a_long| / a_long_ref, a_lat / a_lat_ref), 0, 1).
 
     Tabulated per plan (``step_tables.comfort_table``): the few peaks a step can have
@@ -169,10 +183,17 @@ def comfort_level(peak_long_accel_mps2: float, peak_lat_accel_mps2: float, confi
 
 
 @jitable
-def lane_change_distance_m(lane_changes: int, speed_mps: float, lane_change_duration_s: float,
-                           min_speed_mps: float, buffer_m: float) -> float:
+def lane_change_distance_m(
+    lane_changes: int,
+    speed_mps: float,
+    lane_change_duration_s: float,
+    min_speed_mps: float,
+    buffer_m: float,
+) -> float:
     """Distance needed for ``lane_changes`` lane changes: n (max(v, v_min) T_lc + buffer)."""
-    per_change = (speed_mps if not min_speed_mps > speed_mps else min_speed_mps) * lane_change_duration_s + buffer_m
+    per_change = (
+        speed_mps if not min_speed_mps > speed_mps else min_speed_mps
+    ) * lane_change_duration_s + buffer_m
     return abs(lane_changes) * per_change
 
 
@@ -193,8 +214,9 @@ def apriori_lane_level(lane: int, preferred_lane: int, lane_count: int) -> float
 
 
 @jitable
-def specific_traction_power_w_per_kg(speed_mps: float, accel_mps2: float, rolling_accel_mps2: float,
-                                     aero_per_m: float) -> float:
+def specific_traction_power_w_per_kg(
+    speed_mps: float, accel_mps2: float, rolling_accel_mps2: float, aero_per_m: float
+) -> float:
     """Traction power per vehicle mass: v (a + c_rr g + k_aero v^2), only when positive.
 
     ``rolling_accel_mps2`` is c_rr g, ``aero_per_m`` is 0.5 rho Cd A / m.

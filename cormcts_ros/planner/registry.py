@@ -21,7 +21,9 @@ class Planner(Protocol):
 
     name: str
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
+    def plan(
+        self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None
+    ) -> Decision:
         """Plan once; ``time_budget_s`` overrides the configured wall-clock budget.
 
         ``now_s`` is the time of the scene on the caller's clock [s]; planners that keep
@@ -40,15 +42,21 @@ def note_executed(planner: Planner, maneuver: Maneuver) -> None:
         hook(maneuver)
 
 
-def make_planner(name: str, config: PlannerConfig | None = None, clock: Clock = time.perf_counter) -> Planner:
+def make_planner(
+    name: str, config: PlannerConfig | None = None, clock: Clock = time.perf_counter
+) -> Planner:
     """Build a planner by name: ``cor_mcts``, ``cor_mcts_no_pruning`` or ``cor_mp``."""
     config = config or PlannerConfig()
     if name == "cor_mcts":
-        return CorMctsPlanner(dataclasses.replace(config, search=dataclasses.replace(config.search, pruning=True)),
-                              clock)
+        return CorMctsPlanner(
+            dataclasses.replace(config, search=dataclasses.replace(config.search, pruning=True)),
+            clock,
+        )
     if name == "cor_mcts_no_pruning":
-        return CorMctsPlanner(dataclasses.replace(config, search=dataclasses.replace(config.search, pruning=False)),
-                              clock)
+        return CorMctsPlanner(
+            dataclasses.replace(config, search=dataclasses.replace(config.search, pruning=False)),
+            clock,
+        )
     if name == "cor_mp":
         return CorMpPlanner(config, clock)
     raise ConfigError(f"planner: unknown planner {name!r} (known: {', '.join(PLANNER_NAMES)})")

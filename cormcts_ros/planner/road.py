@@ -37,8 +37,14 @@ class Lane:
             raise ConfigError(f"lane.width_m: must be > 0.5 m, got {self.width_m!r}")
         if not (math.isfinite(self.speed_limit_mps) and self.speed_limit_mps > 0.0):
             raise ConfigError(f"lane.speed_limit_mps: must be > 0, got {self.speed_limit_mps!r}")
-        if math.isnan(self.start_s_m) or math.isnan(self.end_s_m) or self.end_s_m <= self.start_s_m:
-            raise ConfigError(f"lane: end_s_m ({self.end_s_m}) must be after start_s_m ({self.start_s_m})")
+        if (
+            math.isnan(self.start_s_m)
+            or math.isnan(self.end_s_m)
+            or self.end_s_m <= self.start_s_m
+        ):
+            raise ConfigError(
+                f"lane: end_s_m ({self.end_s_m}) must be after start_s_m ({self.start_s_m})"
+            )
 
 
 @dataclass(frozen=True)
@@ -83,8 +89,12 @@ class Road:
         for ramp in self.exits:
             if not 0 <= ramp.from_lane < len(self.lanes):
                 raise ConfigError(f"exit {ramp.name}: from_lane {ramp.from_lane} does not exist")
-        if self.intersection is not None and not 0 <= self.intersection.left_turn_lane < len(self.lanes):
-            raise ConfigError(f"intersection: left_turn_lane {self.intersection.left_turn_lane} does not exist")
+        if self.intersection is not None and not 0 <= self.intersection.left_turn_lane < len(
+            self.lanes
+        ):
+            raise ConfigError(
+                f"intersection: left_turn_lane {self.intersection.left_turn_lane} does not exist"
+            )
 
     @property
     def lane_count(self) -> int:
@@ -132,10 +142,14 @@ class Road:
         return self.lanes[lane].end_s_m
 
     def continuing_lane_toward(self, lane: int, s_m: float) -> int | None:
-        """Nearest lane, other than ``lane``, that exists at ``s_m`` and ends after the lane does."""
+        """Nearest lane, other than ``lane``, that exists at ``s_m`` and ends after the lane
+        does."""
         end = self.lanes[lane].end_s_m
-        candidates = [i for i in range(len(self.lanes))
-                      if i != lane and self.lane_exists(i, s_m) and self.lanes[i].end_s_m > end]
+        candidates = [
+            i
+            for i in range(len(self.lanes))
+            if i != lane and self.lane_exists(i, s_m) and self.lanes[i].end_s_m > end
+        ]
         if not candidates:
             return None
         return min(candidates, key=lambda i: (abs(i - lane), i))
@@ -175,7 +189,11 @@ class StraightRoadFrame:
 
     def to_world(self, s_m: float, d_m: float) -> tuple[float, float, float]:
         c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
-        return (self.origin_x_m + s_m * c - d_m * s, self.origin_y_m + s_m * s + d_m * c, self.heading_rad)
+        return (
+            self.origin_x_m + s_m * c - d_m * s,
+            self.origin_y_m + s_m * s + d_m * c,
+            self.heading_rad,
+        )
 
     def road_heading_rad(self, s_m: float) -> float:
         return self.heading_rad

@@ -29,7 +29,7 @@ from cormcts_ros.planner.scene import Scene
 
 @dataclass(frozen=True)
 class SafetyGateConfig:
-    """Assumptions of the RSS check (all documented in docs/vehicle_readiness.md)."""
+    """Assumptions of the RSS check (all documented in docs/ros_interface.md, "Supervisor")."""
 
     enabled: bool = True
     reaction_time_s: float = 0.5  # [s] rho, response time of the rear vehicle
@@ -39,24 +39,38 @@ class SafetyGateConfig:
     min_gap_m: float = 2.0  # [m] bumper-to-bumper gap required on top of d_rss
 
     def __post_init__(self) -> None:
-        for name in ("reaction_time_s", "max_accel_mps2", "min_brake_mps2", "max_brake_mps2", "min_gap_m"):
+        for name in (
+            "reaction_time_s",
+            "max_accel_mps2",
+            "min_brake_mps2",
+            "max_brake_mps2",
+            "min_gap_m",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"safety_gate.{name}: must be a finite number >= 0, got {value!r}")
+                raise ConfigError(
+                    f"safety_gate.{name}: must be a finite number >= 0, got {value!r}"
+                )
         if self.min_brake_mps2 <= 0.0 or self.max_brake_mps2 <= 0.0:
             raise ConfigError("safety_gate: braking decelerations must be > 0")
         if not isinstance(self.enabled, bool):
             raise ConfigError("safety_gate.enabled: must be a boolean")
 
 
-def rss_safe_distance_m(rear_speed_mps: float, front_speed_mps: float, config: SafetyGateConfig) -> float:
+def rss_safe_distance_m(
+    rear_speed_mps: float, front_speed_mps: float, config: SafetyGateConfig
+) -> float:
     """Required bumper-to-bumper gap between a rear and a front vehicle (RSS + min gap)."""
     rho, a_acc = config.reaction_time_s, config.max_accel_mps2
     # speeds beyond MAX_AGENT_SPEED_MPS are perception errors; clamping keeps the squares finite
     v_r = min(max(rear_speed_mps, 0.0), MAX_AGENT_SPEED_MPS)
     v_f = min(max(front_speed_mps, 0.0), MAX_AGENT_SPEED_MPS)
-    d = (v_r * rho + 0.5 * a_acc * rho * rho + (v_r + rho * a_acc) ** 2 / (2.0 * config.min_brake_mps2)
-         - v_f * v_f / (2.0 * config.max_brake_mps2))
+    d = (
+        v_r * rho
+        + 0.5 * a_acc * rho * rho
+        + (v_r + rho * a_acc) ** 2 / (2.0 * config.min_brake_mps2)
+        - v_f * v_f / (2.0 * config.max_brake_mps2)
+    )
     return max(d, 0.0) + config.min_gap_m
 
 
@@ -73,8 +87,13 @@ class GateResult:
     reason: str = ""
 
 
-def check_lane_change(scene: Scene, maneuver: Maneuver, config: SafetyGateConfig,
-                      ego_length_m: float, target_lane: int | None = None) -> GateResult:
+def check_lane_change(
+    scene: Scene,
+    maneuver: Maneuver,
+    config: SafetyGateConfig,
+    ego_length_m: float,
+    target_lane: int | None = None,
+) -> GateResult:
     """RSS check of the gaps in the lane ``maneuver`` (or ``target_lane``) leads to."""
     road = scene.road
     ego = scene.ego
@@ -91,8 +110,12 @@ def check_lane_change(scene: Scene, maneuver: Maneuver, config: SafetyGateConfig
     in_target = finite & (road.lane_index_array(np.where(finite, agents.d_m, 0.0)) == target)
     ds = agents.s_m - ego.s_m
     gap = np.abs(ds) - 0.5 * (agents.length_m + ego_length_m)
-    result = {"leader_gap_m": math.inf, "leader_required_m": 0.0,
-              "follower_gap_m": math.inf, "follower_required_m": 0.0}
+    result = {
+        "leader_gap_m": math.inf,
+        "leader_required_m": 0.0,
+        "follower_gap_m": math.inf,
+        "follower_required_m": 0.0,
+    }
     problems = []
     ahead = np.flatnonzero(in_target & (ds >= 0.0))
     if ahead.size:

@@ -39,7 +39,9 @@ class Mission:
 
     @staticmethod
     def take_exit(ramp: ExitRamp) -> "Mission":
-        return Mission(MissionKind.TAKE_EXIT, ramp.from_lane, ramp.diverge_start_s_m, ramp.diverge_end_s_m)
+        return Mission(
+            MissionKind.TAKE_EXIT, ramp.from_lane, ramp.diverge_start_s_m, ramp.diverge_end_s_m
+        )
 
     @staticmethod
     def turn_left(intersection: Intersection, window_m: float = 5.0) -> "Mission":
@@ -52,7 +54,9 @@ class Mission:
         if self.kind is MissionKind.DRIVE_ON:
             return
         if self.target_lane is None or not 0 <= self.target_lane < road.lane_count:
-            raise ConfigError(f"mission.target_lane: lane {self.target_lane} does not exist on the road")
+            raise ConfigError(
+                f"mission.target_lane: lane {self.target_lane} does not exist on the road"
+            )
         if not self.close_s_m >= self.open_s_m:
             raise ConfigError("mission: close_s_m must not be before open_s_m")
 
@@ -68,7 +72,10 @@ class EgoState:
     heading_rad: float = 0.0  # [rad] relative to the road direction
 
     def is_finite(self) -> bool:
-        return all(math.isfinite(x) for x in (self.s_m, self.d_m, self.speed_mps, self.accel_mps2, self.heading_rad))
+        return all(
+            math.isfinite(x)
+            for x in (self.s_m, self.d_m, self.speed_mps, self.accel_mps2, self.heading_rad)
+        )
 
 
 @dataclass(frozen=True)
@@ -112,13 +119,22 @@ class AgentArrays:
 
     def take(self, index: np.ndarray) -> "AgentArrays":
         """The subset at ``index`` (an integer or boolean index array)."""
-        return AgentArrays(self.ids[index], self.s_m[index], self.d_m[index], self.speed_mps[index],
-                           self.length_m[index], self.width_m[index])
+        return AgentArrays(
+            self.ids[index],
+            self.s_m[index],
+            self.d_m[index],
+            self.speed_mps[index],
+            self.length_m[index],
+            self.width_m[index],
+        )
 
     def to_agents(self) -> list[Agent]:
-        return [Agent(int(i), float(s), float(d), float(v), float(length), float(w))
-                for i, s, d, v, length, w in zip(self.ids, self.s_m, self.d_m, self.speed_mps,
-                                                   self.length_m, self.width_m)]
+        return [
+            Agent(int(i), float(s), float(d), float(v), float(length), float(w))
+            for i, s, d, v, length, w in zip(
+                self.ids, self.s_m, self.d_m, self.speed_mps, self.length_m, self.width_m
+            )
+        ]
 
 
 @dataclass(frozen=True)
@@ -131,7 +147,11 @@ class Scene:
     mission: Mission = field(default_factory=Mission)
 
     @staticmethod
-    def build(ego: EgoState, agents: "list[Agent] | tuple[Agent, ...]", road: Road,
-              mission: Mission | None = None) -> "Scene":
+    def build(
+        ego: EgoState,
+        agents: "list[Agent] | tuple[Agent, ...]",
+        road: Road,
+        mission: Mission | None = None,
+    ) -> "Scene":
         """Convenience constructor from a list of :class:`Agent`."""
         return Scene(ego, AgentArrays.from_agents(list(agents)), road, mission or Mission())

@@ -9,7 +9,8 @@ A step from (s0, d0, v0) in ``lane`` under ``maneuver``:
 
 1. the longitudinal command (a lane change adapts to the speed of the lane it enters:
    :func:`merge_speed_mps`) and the ego's closed-form motion at the samples
-   ``dt .. samples dt`` (:func:`.maneuvers.bounded_motion_at`, :func:`.maneuvers.lateral_offset_m`);
+   ``dt .. samples dt`` (:func:`.maneuvers.bounded_motion_at`,
+   :func:`.maneuvers.lateral_offset_m`);
 2. the first road event (:func:`road_outcome`): off road, mission done, mission failed;
 3. the interaction with the agents (:func:`interaction`): collision, the smallest gap
    ratio, the slowest leader at the end;
@@ -49,7 +50,8 @@ STEP_COLLISION = 4
 
 STANDSTILL_MPS = 0.1  # [m/s] below this the ego counts as standing
 ACCELERATE_MIN_MARGIN_MPS = 1e-3  # [m/s] no accelerating this close below the speed bound
-MISSION_LATERAL_TOLERANCE_M = 0.05  # [m] a lane change barely begun when the mission is done did not happen
+# [m] a lane change barely begun when the mission is done did not happen
+MISSION_LATERAL_TOLERANCE_M = 0.05
 MIN_CLOSING_SPEED_MPS = 1e-6  # [m/s] floor of the closing speed in the time-to-collision ratio
 MIN_ROOM_M = 1e-6  # [m] floor of the room a new follower has to brake in
 MIN_NEEDED_DECEL_MPS2 = 1e-9  # [m/s^2] floor of the braking a cut-in asks of a new follower
@@ -68,6 +70,7 @@ def clamped_lane(lane: int, lane_count: int) -> int:
 
 
 # --- the agents' side: merge speed, objective --------------------------------------------------
+
 
 @jitable
 def merge_speed_mps(tables, fs, fv, lane: int, s0_m: float, sample: int) -> float:
@@ -97,8 +100,9 @@ def merge_speed_mps(tables, fs, fv, lane: int, s0_m: float, sample: int) -> floa
 
 
 @jitable
-def needed_distance_m(tables, fs, fv, s_m: float, lane: int, speed_mps: float, sample: int,
-                      target_lane: int) -> float:
+def needed_distance_m(
+    tables, fs, fv, s_m: float, lane: int, speed_mps: float, sample: int, target_lane: int
+) -> float:
     """Distance needed to get from ``lane`` into ``target_lane``.
 
     n lane changes, plus the distance to pass or yield to the vehicle that blocks the
@@ -108,8 +112,13 @@ def needed_distance_m(tables, fs, fv, s_m: float, lane: int, speed_mps: float, s
     changes = target_lane - lane
     if changes == 0:
         return 0.0
-    needed = lane_change_distance_m(changes, speed_mps, p["lane_change_s"], p["objective_min_speed_mps"],
-                                    p["objective_buffer_m"])
+    needed = lane_change_distance_m(
+        changes,
+        speed_mps,
+        p["lane_change_s"],
+        p["objective_min_speed_mps"],
+        p["objective_buffer_m"],
+    )
     if tables.agents.shape[0] == 0 or not p["counts_blockers"]:
         return needed
     side = lane + (1 if changes > 0 else -1)
@@ -126,14 +135,18 @@ def needed_distance_m(tables, fs, fv, s_m: float, lane: int, speed_mps: float, s
         ahead_m = ds + half_lengths_m + p["min_gap_m"] + other_speed_mps * p["rear_headway_s"]
         behind_m = half_lengths_m + p["min_gap_m"] + ego_headway_m - ds
         if ahead_m > 0.0 and behind_m > 0.0:
-            distance = pass_or_yield_distance_m(ahead_m, behind_m, speed_mps, other_speed_mps, p["decel_mps2"])
+            distance = pass_or_yield_distance_m(
+                ahead_m, behind_m, speed_mps, other_speed_mps, p["decel_mps2"]
+            )
             if distance > extra:
                 extra = distance
     return needed + extra
 
 
 @jitable
-def objective_of_state(tables, fs, fv, s_m: float, lane: int, speed_mps: float, sample: int) -> float:
+def objective_of_state(
+    tables, fs, fv, s_m: float, lane: int, speed_mps: float, sample: int
+) -> float:
     """q_objective: spare distance for the lane changes still owed (lane end, mission).
 
     The left-turn lane of a TURN_LEFT mission "ends" at the stop line by design.
@@ -181,9 +194,11 @@ def preferred_lane(tables, s_m: float) -> int:
 
 # --- road events -----------------------------------------------------------------------------
 
+
 @jitable
-def first_off_road(s_e, i0: int, i1: int, n: int, lane_start_m: float, lane_end_m: float,
-                   half_length_m: float) -> int:
+def first_off_road(
+    s_e, i0: int, i1: int, n: int, lane_start_m: float, lane_end_m: float, half_length_m: float
+) -> int:
     """First sample in [i0, i1) off the lane's drivable stretch (n: none).
 
     A lane that does not exist has ``lane_start_m = inf``: off road at once.
@@ -222,20 +237,44 @@ def road_outcome(p, command, s_e, n: int) -> tuple[int, int]:
     first_off = n
     i1 = min(leave, n)
     if i1 > 0:
-        first_off = min(first_off, first_off_road(s_e, 0, i1, n, command["origin_start_s_m"],
-                                                  command["origin_end_s_m"], half_length_m))
+        first_off = min(
+            first_off,
+            first_off_road(
+                s_e,
+                0,
+                i1,
+                n,
+                command["origin_start_s_m"],
+                command["origin_end_s_m"],
+                half_length_m,
+            ),
+        )
     i0 = min(enter, n)
     if i0 < n:
-        first_off = min(first_off, first_off_road(s_e, i0, n, n, command["target_start_s_m"],
-                                                  command["target_end_s_m"], half_length_m))
+        first_off = min(
+            first_off,
+            first_off_road(
+                s_e,
+                i0,
+                n,
+                n,
+                command["target_start_s_m"],
+                command["target_end_s_m"],
+                half_length_m,
+            ),
+        )
     first_done = n
     first_fail = n
     if p["mission_active"]:
         open_s_m, close_s_m = p["mission_open_s_m"], p["mission_close_s_m"]
         if command["origin_is_mission"]:
-            first_done = min(first_done, first_inside(s_e, 0, min(enter, n), n, open_s_m, close_s_m))
+            first_done = min(
+                first_done, first_inside(s_e, 0, min(enter, n), n, open_s_m, close_s_m)
+            )
         if command["target_is_mission"]:
-            first_done = min(first_done, first_inside(s_e, min(leave, n), n, n, open_s_m, close_s_m))
+            first_done = min(
+                first_done, first_inside(s_e, min(leave, n), n, n, open_s_m, close_s_m)
+            )
         k = 0
         while k < n and s_e[k] <= close_s_m:
             k += 1
@@ -251,10 +290,24 @@ def road_outcome(p, command, s_e, n: int) -> tuple[int, int]:
 
 # --- the agents along the step ---------------------------------------------------------------
 
+
 @jitable
-def interaction(tables, fs, fv, sample: int, n: int, s_e, v_e, d_e, s0_m: float, d0_m: float, v0_mps: float,
-                lane_change: bool) -> tuple[float, float, bool]:
-    """(min gap ratio, slowest leader at the end, collided) of the ego's samples against the agents.
+def interaction(
+    tables,
+    fs,
+    fv,
+    sample: int,
+    n: int,
+    s_e,
+    v_e,
+    d_e,
+    s0_m: float,
+    d0_m: float,
+    v0_mps: float,
+    lane_change: bool,
+) -> tuple[float, float, bool]:
+    """(min gap ratio, slowest leader at the end, collided) of the ego's samples against the
+    agents.
 
     Only agents whose corridor the ego can touch moving from d0 to its final d count.
     Agents behind the ego when the step starts follow it: the prediction does not make
@@ -301,7 +354,11 @@ def interaction(tables, fs, fv, sample: int, n: int, s_e, v_e, d_e, s0_m: float,
             if not (d_j + corridor > low and d_j - corridor < high):
                 continue
             start_s = fs[sample, j]
-            if not start_s < s0_m or abs(d_j - d0_m) < corridor or abs(d_j - d_e[n - 1]) >= corridor:
+            if (
+                not start_s < s0_m
+                or abs(d_j - d0_m) < corridor
+                or abs(d_j - d_e[n - 1]) >= corridor
+            ):
                 continue
             g = s0_m - start_s - agents[j]["half_length_sum_m"]
             v_f = fv[sample, j]
@@ -318,35 +375,82 @@ def interaction(tables, fs, fv, sample: int, n: int, s_e, v_e, d_e, s0_m: float,
 
 # --- the whole step ----------------------------------------------------------------------------
 
+
 @jitable
-def score_step(tables, fs, fv, s0_m: float, v0_mps: float, s_end: float, v_end: float, end_lane: int,
-               end_sample: int, target: int, limit_mps: float, used: int, mission_done: bool, gap_ratio: float,
-               leader_speed_mps: float, comfort: float) -> tuple:
-    """The six COR-MP resource levels of the reached state and its value v (a step that did not fail)."""
+def score_step(
+    tables,
+    fs,
+    fv,
+    s0_m: float,
+    v0_mps: float,
+    s_end: float,
+    v_end: float,
+    end_lane: int,
+    end_sample: int,
+    target: int,
+    limit_mps: float,
+    used: int,
+    mission_done: bool,
+    gap_ratio: float,
+    leader_speed_mps: float,
+    comfort: float,
+) -> tuple:
+    """The six COR-MP resource levels of the reached state and its value v (a step that did not
+    fail)."""
     p = tables.params[0]
     duration_s = used * p["dt_s"]
     mean_speed = (s_end - s0_m) / duration_s  # exact mean of the closed-form motion
     mean_accel = (v_end - v0_mps) / duration_s
     q_safety = safety_level(gap_ratio)
-    q_speed = speed_level(mean_speed, sustainable_speed_mps(limit_mps, leader_speed_mps), limit_mps,
-                          p["overspeed_tolerance"])
+    q_speed = speed_level(
+        mean_speed,
+        sustainable_speed_mps(limit_mps, leader_speed_mps),
+        limit_mps,
+        p["overspeed_tolerance"],
+    )
     if mission_done:
         q_objective = 1.0
     else:
         q_objective = objective_of_state(tables, fs, fv, s_end, end_lane, v_end, end_sample)
     q_apriori = apriori_lane_level(target, preferred_lane(tables, s_end), p["lane_count"])
-    power = specific_traction_power_w_per_kg(mean_speed, mean_accel, p["rolling_accel_mps2"], p["aero_per_m"])
+    power = specific_traction_power_w_per_kg(
+        mean_speed, mean_accel, p["rolling_accel_mps2"], p["aero_per_m"]
+    )
     q_energy = energy_level(power, p["energy_reference_w_per_kg"])
     levels = (q_safety, q_speed, q_objective, comfort, q_apriori, q_energy)
-    weights = (p["w_safety"], p["w_speed"], p["w_objective"], p["w_comfort"], p["w_apriori_lane"], p["w_energy"])
-    references = (p["r_safety"], p["r_speed"], p["r_objective"], p["r_comfort"], p["r_apriori_lane"],
-                  p["r_energy"])
+    weights = (
+        p["w_safety"],
+        p["w_speed"],
+        p["w_objective"],
+        p["w_comfort"],
+        p["w_apriori_lane"],
+        p["w_energy"],
+    )
+    references = (
+        p["r_safety"],
+        p["r_speed"],
+        p["r_objective"],
+        p["r_comfort"],
+        p["r_apriori_lane"],
+        p["r_energy"],
+    )
     return utility_sum(levels, weights, references, p["loss_aversion"]), levels
 
 
 @jitable
-def simulate_step(tables, fs, fv, s0_m: float, d0_m: float, v0_mps: float, lane: int, sample: int,
-                  origin_row: int, maneuver: int, samples: int) -> tuple:
+def simulate_step(
+    tables,
+    fs,
+    fv,
+    s0_m: float,
+    d0_m: float,
+    v0_mps: float,
+    lane: int,
+    sample: int,
+    origin_row: int,
+    maneuver: int,
+    samples: int,
+) -> tuple:
     """Simulate ``maneuver`` from (s0, d0, v0) in ``lane`` at forecast row ``sample`` for
     ``samples`` samples and score the reached state.
 
@@ -362,7 +466,9 @@ def simulate_step(tables, fs, fv, s0_m: float, d0_m: float, v0_mps: float, lane:
     bound = command["bound_mps"]
     long_kind = LONG_COMMAND
     if command["lane_change"]:  # toward the speed of the lane it enters
-        bound = merge_speed_mps(tables, fs, fv, clamped_lane(target, p["lane_count"]), s0_m, sample)
+        bound = merge_speed_mps(
+            tables, fs, fv, clamped_lane(target, p["lane_count"]), s0_m, sample
+        )
         if v0_mps > bound:
             accel, long_kind = -p["decel_mps2"], LONG_MERGE_BRAKE
         else:
@@ -380,8 +486,9 @@ def simulate_step(tables, fs, fv, s0_m: float, d0_m: float, v0_mps: float, lane:
     used = index + 1 if code == STEP_MISSION_DONE else samples
     last = used - 1
     a_end = bounded_motion_at(s0_m, v0_mps, accel, bound, dt * (last + 1.0))[2]
-    gap_ratio, leader_speed, collided = interaction(tables, fs, fv, sample, used, s_e, v_e, d_e, s0_m, d0_m,
-                                                    v0_mps, command["lane_change"])
+    gap_ratio, leader_speed, collided = interaction(
+        tables, fs, fv, sample, used, s_e, v_e, d_e, s0_m, d0_m, v0_mps, command["lane_change"]
+    )
     s_end, v_end = s_e[last], v_e[last]
     lateral_used = 1
     if code == STEP_MISSION_DONE:
@@ -395,19 +502,46 @@ def simulate_step(tables, fs, fv, s0_m: float, d0_m: float, v0_mps: float, lane:
     if collided:
         code = STEP_COLLISION
     if is_failure(code):
-        return code, s_end, end_d, v_end, a_end, end_lane, end_sample, 0.0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return (
+            code,
+            s_end,
+            end_d,
+            v_end,
+            a_end,
+            end_lane,
+            end_sample,
+            0.0,
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        )
     limit = command["limit_mps"]
     if target != command["target"]:  # the mission was done before the lane change began
         limit = tables.lanes[clamped_lane(target, p["lane_count"])]["limit_mps"]
     if v_end == v0_mps:
         long_kind = LONG_NONE
     comfort = tables.comfort[origin_row, maneuver, long_kind, lateral_used]
-    value, levels = score_step(tables, fs, fv, s0_m, v0_mps, s_end, v_end, end_lane, end_sample, target, limit,
-                               used, code == STEP_MISSION_DONE, gap_ratio, leader_speed, comfort)
+    value, levels = score_step(
+        tables,
+        fs,
+        fv,
+        s0_m,
+        v0_mps,
+        s_end,
+        v_end,
+        end_lane,
+        end_sample,
+        target,
+        limit,
+        used,
+        code == STEP_MISSION_DONE,
+        gap_ratio,
+        leader_speed,
+        comfort,
+    )
     return code, s_end, end_d, v_end, a_end, end_lane, end_sample, value, levels
 
 
 # --- feasibility (the pruning rule, beyond the root) ------------------------------------------
+
 
 @jitable
 def feasible_mask(tables, s0_m: float, v0_mps: float, lane: int, samples: int) -> int:
@@ -432,7 +566,9 @@ def feasible_mask(tables, s0_m: float, v0_mps: float, lane: int, samples: int) -
     buffer_m = p["lane_end_buffer_m"]
     lane_end = tables.lanes[lane]["end_s_m"]
     to_stop_line = p["stop_line_s_m"] - s0_m
-    no_change_zone = p["has_intersection"] and (-half <= to_stop_line <= p["no_change_before_stop_m"])
+    no_change_zone = p["has_intersection"] and (
+        -half <= to_stop_line <= p["no_change_before_stop_m"]
+    )
     mask = 0
     for m in range(tables.commands.shape[1]):
         if standing and (m == Maneuver.KEEP_LANE_DECELERATE or m == Maneuver.STOP):
@@ -441,11 +577,17 @@ def feasible_mask(tables, s0_m: float, v0_mps: float, lane: int, samples: int) -
         bound = command["bound_mps"]
         if m == Maneuver.KEEP_LANE_ACCELERATE and v0_mps >= bound - ACCELERATE_MIN_MARGIN_MPS:
             continue
-        front_end = bounded_motion_at(s0_m, v0_mps, command["accel_mps2"], bound, duration)[0] + half
+        front_end = (
+            bounded_motion_at(s0_m, v0_mps, command["accel_mps2"], bound, duration)[0] + half
+        )
         if command["lane_change"]:
             start, end = command["target_start_s_m"], command["target_end_s_m"]
-            if (not no_change_zone and v0_mps >= p["min_change_speed_mps"] and start <= s0_m <= end
-                    and start <= front_end + buffer_m <= end):
+            if (
+                not no_change_zone
+                and v0_mps >= p["min_change_speed_mps"]
+                and start <= s0_m <= end
+                and start <= front_end + buffer_m <= end
+            ):
                 mask |= 1 << m
         elif turn_lane or front_end <= lane_end - buffer_m:
             mask |= 1 << m

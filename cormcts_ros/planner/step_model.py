@@ -53,7 +53,8 @@ from cormcts_ros.planner.step_tables import (
 )
 
 MAX_EGO_SPEED_MPS = 100.0  # [m/s] a faster ego speed is a measurement error: clamped
-LANE_CHANGE_HEADING_RAD = 0.01  # [rad] a heading this far off the road direction is a lateral move in progress
+# [rad] a heading this far off the road direction is a lateral move in progress
+LANE_CHANGE_HEADING_RAD = 0.01
 LANE_DEPARTURE_M = 0.01  # [m] this close to a lane centre, the ego has not left the lane yet
 
 
@@ -75,9 +76,13 @@ class Outcome(enum.Enum):
         return self in (Outcome.COLLISION, Outcome.OFF_ROAD, Outcome.MISSION_FAILED)
 
 
-OUTCOME_OF_CODE = {STEP_RUNNING: Outcome.RUNNING, STEP_MISSION_DONE: Outcome.MISSION_DONE,
-                   STEP_OFF_ROAD: Outcome.OFF_ROAD, STEP_MISSION_FAILED: Outcome.MISSION_FAILED,
-                   STEP_COLLISION: Outcome.COLLISION}
+OUTCOME_OF_CODE = {
+    STEP_RUNNING: Outcome.RUNNING,
+    STEP_MISSION_DONE: Outcome.MISSION_DONE,
+    STEP_OFF_ROAD: Outcome.OFF_ROAD,
+    STEP_MISSION_FAILED: Outcome.MISSION_FAILED,
+    STEP_COLLISION: Outcome.COLLISION,
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -118,7 +123,10 @@ class EgoMotion(NamedTuple):
 
 _NOT_FROM_STANDSTILL = frozenset({Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP})
 _UNBRAKED_CONTINUATIONS = (Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED)
-_CONTINUATIONS = _UNBRAKED_CONTINUATIONS + (Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP)  # of a lane change in progress
+_CONTINUATIONS = _UNBRAKED_CONTINUATIONS + (
+    Maneuver.KEEP_LANE_DECELERATE,
+    Maneuver.STOP,
+)  # of a lane change in progress
 
 
 def reference_lane(road: Road, d_m: float, heading_rad: float) -> int:
@@ -168,10 +176,14 @@ def lane_center_or_outside(road: Road, lane: int) -> float:
         return road.lane_center_d_m(lane)
     if lane < 0:
         return road.lane_center_d_m(0) - road.lanes[0].width_m * (-lane)
-    return road.lane_center_d_m(road.lane_count - 1) + road.lanes[-1].width_m * (lane - road.lane_count + 1)
+    return road.lane_center_d_m(road.lane_count - 1) + road.lanes[-1].width_m * (
+        lane - road.lane_count + 1
+    )
 
 
-def command_accel(config: PlannerConfig, maneuver: Maneuver, limit_mps: float) -> tuple[float, float]:
+def command_accel(
+    config: PlannerConfig, maneuver: Maneuver, limit_mps: float
+) -> tuple[float, float]:
     """(acceleration, speed bound) of a maneuver in a lane with this limit, toward the limit.
 
     A lane change's bound is refined at each state to the merge speed of the lane it
@@ -225,16 +237,25 @@ class RoadTables:
                 target = lane + maneuver.lane_offset
                 limit = road.speed_limit_mps(min(max(target, 0), lanes - 1))
                 accel, bound = command_accel(config, maneuver, limit)
-                table[lane, maneuver] = (target, target != lane, float(accel), float(bound),
-                                         lane_center_or_outside(road, target), *stretch(lane), *stretch(target),
-                                         lane == mission.target_lane, target == mission.target_lane, limit)
+                table[lane, maneuver] = (
+                    target,
+                    target != lane,
+                    float(accel),
+                    float(bound),
+                    lane_center_or_outside(road, target),
+                    *stretch(lane),
+                    *stretch(target),
+                    lane == mission.target_lane,
+                    target == mission.target_lane,
+                    limit,
+                )
         return table
 
     def comfort(self, root: EgoNodeState) -> np.ndarray:
         """The comfort table with the root's row (``lane_count``) for ``root``."""
         lanes = self.road.lane_count
         if 0 <= root.lane < lanes and root.d_m == self.centers_d_m[root.lane]:
-            root_row = self.comfort_lane_rows[root.lane: root.lane + 1]
+            root_row = self.comfort_lane_rows[root.lane : root.lane + 1]
         else:
             root_row = comfort_rows(self.commands, [(root.lane, root.d_m)], self._config)
         return np.concatenate((self.comfort_lane_rows, root_row))
@@ -263,36 +284,66 @@ class RoadTablesCache:
 class StepModel:
     """Per-plan context: predicted agents and the tables of fast step simulation."""
 
-    def __init__(self, scene: Scene, config: PlannerConfig, kernels: Kernels | None = None,
-                 road_tables: RoadTablesCache | None = None) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        config: PlannerConfig,
+        kernels: Kernels | None = None,
+        road_tables: RoadTablesCache | None = None,
+    ) -> None:
         self.scene = scene
         self.road: Road = scene.road
         self.config = config
         self.kernels = kernels if kernels is not None else kernels_for(config.search.backend)
         self.dt_s = config.maneuver.sample_dt_s
         root_lane = reference_lane(self.road, scene.ego.d_m, scene.ego.heading_rad)
-        self.agents = with_cut_in_copies(select_agents(scene.agents, scene.ego, config.prediction), self.road,
-                                         root_lane, config.prediction.cut_in_offset_m)
-        self.forecast = AgentForecast(self.agents, self.road, config.prediction, self.dt_s, scene.ego,
-                                      config.vehicle.length_m, self.kernels.idm_extend)
+        self.agents = with_cut_in_copies(
+            select_agents(scene.agents, scene.ego, config.prediction),
+            self.road,
+            root_lane,
+            config.prediction.cut_in_offset_m,
+        )
+        self.forecast = AgentForecast(
+            self.agents,
+            self.road,
+            config.prediction,
+            self.dt_s,
+            scene.ego,
+            config.vehicle.length_m,
+            self.kernels.idm_extend,
+        )
         ego_len, ego_w = config.vehicle.length_m, config.vehicle.width_m
         self.ego_half_length_m = 0.5 * ego_len
         self.half_length_sum_m = 0.5 * (self.agents.length_m + ego_len)
         half_width_sum_m = 0.5 * (self.agents.width_m + ego_w)
-        self.agent_lane = self.road.lane_index_array(self.agents.d_m) if len(self.agents) \
+        self.agent_lane = (
+            self.road.lane_index_array(self.agents.d_m)
+            if len(self.agents)
             else np.zeros(0, dtype=np.int64)
-        road_tables = (road_tables.get(self.road, scene.mission) if road_tables is not None
-                       else RoadTables(self.road, scene.mission, config))
+        )
+        road_tables = (
+            road_tables.get(self.road, scene.mission)
+            if road_tables is not None
+            else RoadTables(self.road, scene.mission, config)
+        )
         self.road_tables = road_tables
         lanes = road_tables.lanes.copy()
         if self.agent_lane.size:
             lanes["members"] = np.bincount(self.agent_lane, minlength=self.road.lane_count)
         self.tables = StepTables(
-            road_tables.params, road_tables.commands, lanes, road_tables.continuing,
+            road_tables.params,
+            road_tables.commands,
+            lanes,
+            road_tables.continuing,
             member_table(self.agent_lane, self.half_length_sum_m, self.road.lane_count),
-            agent_table(self.agents.d_m, self.half_length_sum_m, half_width_sum_m,
-                        half_width_sum_m + config.profit.lateral_margin_m),
-            road_tables.comfort(self.root_state()))
+            agent_table(
+                self.agents.d_m,
+                self.half_length_sum_m,
+                half_width_sum_m,
+                half_width_sum_m + config.profit.lateral_margin_m,
+            ),
+            road_tables.comfort(self.root_state()),
+        )
         self.abort_maneuver = self._abort_maneuver()
         self._abort_allowed: bool | None = None  # decided on first use
         self._braking_allowed: bool | None = None  # decided on first use
@@ -301,8 +352,14 @@ class StepModel:
 
     def root_state(self) -> EgoNodeState:
         ego = self.scene.ego
-        return EgoNodeState(ego.s_m, ego.d_m, reference_lane(self.road, ego.d_m, ego.heading_rad),
-                            min(max(ego.speed_mps, 0.0), MAX_EGO_SPEED_MPS), ego.accel_mps2, 0)
+        return EgoNodeState(
+            ego.s_m,
+            ego.d_m,
+            reference_lane(self.road, ego.d_m, ego.heading_rad),
+            min(max(ego.speed_mps, 0.0), MAX_EGO_SPEED_MPS),
+            ego.accel_mps2,
+            0,
+        )
 
     def preferred_lane(self, s_m: float) -> int:
         """The a-priori lane: the mission's lane when near it, else the rightmost lane at s."""
@@ -311,11 +368,20 @@ class StepModel:
     def merge_speed_mps(self, state: EgoNodeState, lane: int) -> float:
         """Speed a lane change into ``lane`` adapts to (:func:`.step_kernel.merge_speed_mps`)."""
         self.forecast.ensure(state.sample)
-        return float(self.kernels.merge_speed_mps(self.tables, self.forecast.s_rows, self.forecast.v_rows, lane,
-                                                  state.s_m, state.sample))
+        return float(
+            self.kernels.merge_speed_mps(
+                self.tables,
+                self.forecast.s_rows,
+                self.forecast.v_rows,
+                lane,
+                state.s_m,
+                state.sample,
+            )
+        )
 
-    def longitudinal_command(self, maneuver: Maneuver, lane: int,
-                             state: EgoNodeState | None = None) -> tuple[float, float]:
+    def longitudinal_command(
+        self, maneuver: Maneuver, lane: int, state: EgoNodeState | None = None
+    ) -> tuple[float, float]:
         """(acceleration, speed bound) of a maneuver in ``lane`` from ``state``.
 
         A lane change adapts the ego's speed to the lane it enters: it accelerates toward
@@ -329,17 +395,35 @@ class StepModel:
                 return -self.config.maneuver.decel_mps2, bound
         return accel, bound
 
-    def ego_motion(self, state: EgoNodeState, maneuver: Maneuver, times_s: np.ndarray) -> EgoMotion:
+    def ego_motion(
+        self, state: EgoNodeState, maneuver: Maneuver, times_s: np.ndarray
+    ) -> EgoMotion:
         """The ego's closed-form motion under ``maneuver`` from ``state``, sampled at ``times_s``
         (relative to the step start): the motion of :meth:`step`, for the tree-reuse check."""
         target = state.lane + maneuver.lane_offset
-        accel, bound = self.longitudinal_command(maneuver, max(0, min(target, self.road.lane_count - 1)), state)
+        accel, bound = self.longitudinal_command(
+            maneuver, max(0, min(target, self.road.lane_count - 1)), state
+        )
         d_target = lane_center_or_outside(self.road, target)
         duration = self.config.maneuver.lane_change_duration_s
-        motion = np.array([bounded_motion_at(state.s_m, state.speed_mps, accel, bound, float(t)) for t in times_s])
+        motion = np.array(
+            [
+                bounded_motion_at(state.s_m, state.speed_mps, accel, bound, float(t))
+                for t in times_s
+            ]
+        )
         d = np.array([lateral_offset_m(state.d_m, d_target, duration, float(t)) for t in times_s])
-        return EgoMotion(target, accel, bound, d_target, motion[:, 0], motion[:, 1], motion[:, 2], d,
-                         lateral_peak_mps2(state.d_m, d_target, duration))
+        return EgoMotion(
+            target,
+            accel,
+            bound,
+            d_target,
+            motion[:, 0],
+            motion[:, 1],
+            motion[:, 2],
+            d,
+            lateral_peak_mps2(state.d_m, d_target, duration),
+        )
 
     # --- the step ---------------------------------------------------------------------------
 
@@ -349,10 +433,24 @@ class StepModel:
         forecast.ensure(state.sample + samples)
         origin_row = self.road.lane_count if state.sample == 0 else state.lane
         code, s_m, d_m, v_mps, a_mps2, lane, sample, value, levels = self.kernels.simulate_step(
-            self.tables, forecast.s_rows, forecast.v_rows, state.s_m, state.d_m, state.speed_mps, state.lane,
-            state.sample, origin_row, int(maneuver), samples)
-        end = EgoNodeState(float(s_m), float(d_m), int(lane), float(v_mps), float(a_mps2), int(sample))
-        return StepResult(end, float(value), ResourceLevels(*(float(q) for q in levels)), OUTCOME_OF_CODE[code])
+            self.tables,
+            forecast.s_rows,
+            forecast.v_rows,
+            state.s_m,
+            state.d_m,
+            state.speed_mps,
+            state.lane,
+            state.sample,
+            origin_row,
+            int(maneuver),
+            samples,
+        )
+        end = EgoNodeState(
+            float(s_m), float(d_m), int(lane), float(v_mps), float(a_mps2), int(sample)
+        )
+        return StepResult(
+            end, float(value), ResourceLevels(*(float(q) for q in levels)), OUTCOME_OF_CODE[code]
+        )
 
     # --- feasibility (pruning) --------------------------------------------------------------
 
@@ -369,22 +467,35 @@ class StepModel:
         continuing without braking is unsafe (:meth:`braking_allowed_mid_change`); with
         ``rules.lane_change_rss_gate``, no new lane change the RSS gap check refuses.
         """
-        mask = int(self.kernels.feasible_mask(self.tables, state.s_m, state.speed_mps, state.lane, samples))
+        mask = int(
+            self.kernels.feasible_mask(
+                self.tables, state.s_m, state.speed_mps, state.lane, samples
+            )
+        )
         out = [m for m in ALL_MANEUVERS if mask >> m & 1]
         if state.sample != 0:
             return out
         rules = self.config.rules
-        if self.abort_maneuver is not None and state.speed_mps < rules.min_lane_change_speed_mps and any(
-                m in _NOT_FROM_STANDSTILL for m in out) and not self.braking_allowed_mid_change(state, samples):
-            out = [m for m in out if m not in _NOT_FROM_STANDSTILL]  # no standstill between two lanes
+        if (
+            self.abort_maneuver is not None
+            and state.speed_mps < rules.min_lane_change_speed_mps
+            and any(m in _NOT_FROM_STANDSTILL for m in out)
+            and not self.braking_allowed_mid_change(state, samples)
+        ):
+            out = [
+                m for m in out if m not in _NOT_FROM_STANDSTILL
+            ]  # no standstill between two lanes
         if self.abort_maneuver in out and not self.abort_allowed(state, samples):
-            out.remove(self.abort_maneuver)  # a lane change in progress is reversed only when continuing is unsafe
+            out.remove(
+                self.abort_maneuver
+            )  # a lane change in progress is reversed only when continuing is unsafe
         if rules.lane_change_rss_gate:
             out = [m for m in out if not m.is_lane_change or self._rss_gaps_safe(m)]
         return out
 
     def _abort_maneuver(self) -> Maneuver | None:
-        """The lane change that would reverse the lateral move in progress at the root (None: none)."""
+        """The lane change that would reverse the lateral move in progress at the root (None:
+        none)."""
         ego = self.scene.ego
         if abs(ego.heading_rad) < LANE_CHANGE_HEADING_RAD:
             return None
@@ -404,12 +515,14 @@ class StepModel:
         forth from one cycle to the next.
         """
         if self._abort_allowed is None:
-            self._abort_allowed = not any(self._continues_safely(state, maneuver, samples)
-                                          for maneuver in _CONTINUATIONS)
+            self._abort_allowed = not any(
+                self._continues_safely(state, maneuver, samples) for maneuver in _CONTINUATIONS
+            )
         return self._abort_allowed
 
     def braking_allowed_mid_change(self, state: EgoNodeState, samples: int) -> bool:
-        """Whether the ego may brake below ``min_lane_change_speed_mps`` in a lane change in progress.
+        """Whether the ego may brake below ``min_lane_change_speed_mps`` in a lane change in
+        progress.
 
         The lateral profile does not depend on speed, but a car that stands half-way does
         not finish its lane change (it stands across both lanes). Braking there is for when
@@ -418,22 +531,45 @@ class StepModel:
         """
         if self._braking_allowed is None:
             self._braking_allowed = not any(
-                self._continues_safely(state, maneuver, samples) for maneuver in _UNBRAKED_CONTINUATIONS)
+                self._continues_safely(state, maneuver, samples)
+                for maneuver in _UNBRAKED_CONTINUATIONS
+            )
         return self._braking_allowed
 
     def _continues_safely(self, state: EgoNodeState, maneuver: Maneuver, samples: int) -> bool:
-        """Whether ``maneuver`` from ``state`` neither fails nor drops below ``abort_below_safety_level``."""
+        """Whether ``maneuver`` from ``state`` neither fails nor drops below
+        ``abort_below_safety_level``."""
         result = self.step(state, maneuver, samples)
-        return not result.outcome.failure and result.levels.safety >= self.config.rules.abort_below_safety_level
+        return (
+            not result.outcome.failure
+            and result.levels.safety >= self.config.rules.abort_below_safety_level
+        )
 
     def _rss_gaps_safe(self, maneuver: Maneuver) -> bool:
         """Whether a lane change begun now passes the RSS gap check of the safety gate
         (``rules.lane_change_rss_gate``; a change already in progress is not re-checked)."""
         if self.abort_maneuver is not None:
             return True
-        return check_lane_change(self.scene, maneuver, SafetyGateConfig(), self.config.vehicle.length_m).safe
+        return check_lane_change(
+            self.scene, maneuver, SafetyGateConfig(), self.config.vehicle.length_m
+        ).safe
 
 
-__all__ = ["EgoMotion", "EgoNodeState", "LANE_CHANGE_HEADING_RAD", "LANE_DEPARTURE_M", "MAX_EGO_SPEED_MPS",
-           "OUTCOME_OF_CODE", "Outcome", "RoadTables", "RoadTablesCache", "STANDSTILL_MPS", "StepModel", "StepResult",
-           "command_accel", "lane_center_or_outside", "lane_change_indices", "reference_lane"]
+__all__ = [
+    "EgoMotion",
+    "EgoNodeState",
+    "LANE_CHANGE_HEADING_RAD",
+    "LANE_DEPARTURE_M",
+    "MAX_EGO_SPEED_MPS",
+    "OUTCOME_OF_CODE",
+    "Outcome",
+    "RoadTables",
+    "RoadTablesCache",
+    "STANDSTILL_MPS",
+    "StepModel",
+    "StepResult",
+    "command_accel",
+    "lane_center_or_outside",
+    "lane_change_indices",
+    "reference_lane",
+]

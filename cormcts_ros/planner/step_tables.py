@@ -30,48 +30,94 @@ from cormcts_ros.planner.scene import MissionKind
 MANEUVER_COUNT = len(ALL_MANEUVERS)
 F8, I8, B1 = np.float64, np.int64, np.bool_
 
-PARAMS = np.dtype([
-    # time grid and ego
-    ("dt_s", F8), ("samples_per_step", I8), ("lane_change_s", F8), ("ego_half_length_m", F8),
-    ("enter_index", I8), ("leave_index", I8),  # lane-change samples at which the body enters / has left
-    # interaction (safety resource)
-    ("min_gap_m", F8), ("time_headway_s", F8), ("ttc_ref_s", F8), ("rear_headway_s", F8),
-    ("cut_in_decel_mps2", F8), ("speed_lookahead_m", F8),
-    # road and mission
-    ("lane_count", I8), ("mission_active", B1), ("mission_lane", I8), ("mission_open_s_m", F8),
-    ("mission_close_s_m", F8), ("turn_left_mission", B1), ("apriori_lookahead_m", F8),
-    ("has_intersection", B1), ("stop_line_s_m", F8),
-    # rules (feasibility)
-    ("lane_end_buffer_m", F8), ("no_change_before_stop_m", F8), ("min_change_speed_mps", F8),
-    # maneuvers
-    ("decel_mps2", F8), ("lane_change_accel_mps2", F8),
-    # objective, speed and energy resources
-    ("objective_min_speed_mps", F8), ("objective_buffer_m", F8), ("objective_margin_m", F8),
-    ("counts_blockers", B1), ("overspeed_tolerance", F8), ("rolling_accel_mps2", F8), ("aero_per_m", F8),
-    ("energy_reference_w_per_kg", F8),
-    # profit: weights and reference levels in ResourceLevels order, loss aversion
-    ("w_safety", F8), ("w_speed", F8), ("w_objective", F8), ("w_comfort", F8), ("w_apriori_lane", F8),
-    ("w_energy", F8), ("r_safety", F8), ("r_speed", F8), ("r_objective", F8), ("r_comfort", F8),
-    ("r_apriori_lane", F8), ("r_energy", F8), ("loss_aversion", F8),
-], align=True)
+PARAMS = np.dtype(
+    [
+        # time grid and ego
+        ("dt_s", F8),
+        ("samples_per_step", I8),
+        ("lane_change_s", F8),
+        ("ego_half_length_m", F8),
+        ("enter_index", I8),
+        ("leave_index", I8),  # lane-change samples at which the body enters / has left
+        # interaction (safety resource)
+        ("min_gap_m", F8),
+        ("time_headway_s", F8),
+        ("ttc_ref_s", F8),
+        ("rear_headway_s", F8),
+        ("cut_in_decel_mps2", F8),
+        ("speed_lookahead_m", F8),
+        # road and mission
+        ("lane_count", I8),
+        ("mission_active", B1),
+        ("mission_lane", I8),
+        ("mission_open_s_m", F8),
+        ("mission_close_s_m", F8),
+        ("turn_left_mission", B1),
+        ("apriori_lookahead_m", F8),
+        ("has_intersection", B1),
+        ("stop_line_s_m", F8),
+        # rules (feasibility)
+        ("lane_end_buffer_m", F8),
+        ("no_change_before_stop_m", F8),
+        ("min_change_speed_mps", F8),
+        # maneuvers
+        ("decel_mps2", F8),
+        ("lane_change_accel_mps2", F8),
+        # objective, speed and energy resources
+        ("objective_min_speed_mps", F8),
+        ("objective_buffer_m", F8),
+        ("objective_margin_m", F8),
+        ("counts_blockers", B1),
+        ("overspeed_tolerance", F8),
+        ("rolling_accel_mps2", F8),
+        ("aero_per_m", F8),
+        ("energy_reference_w_per_kg", F8),
+        # profit: weights and reference levels in ResourceLevels order, loss aversion
+        ("w_safety", F8),
+        ("w_speed", F8),
+        ("w_objective", F8),
+        ("w_comfort", F8),
+        ("w_apriori_lane", F8),
+        ("w_energy", F8),
+        ("r_safety", F8),
+        ("r_speed", F8),
+        ("r_objective", F8),
+        ("r_comfort", F8),
+        ("r_apriori_lane", F8),
+        ("r_energy", F8),
+        ("loss_aversion", F8),
+    ],
+    align=True,
+)
 
-COMMAND = np.dtype([
-    ("target", I8),  # lane the maneuver ends in (may be off the road)
-    ("lane_change", B1),
-    ("accel_mps2", F8), ("bound_mps", F8),  # longitudinal command toward the limit (StepModel.command)
-    ("target_d_m", F8),  # lateral position the maneuver ends at
-    ("origin_start_s_m", F8), ("origin_end_s_m", F8),  # drivable stretch of the lane it starts from
-    ("target_start_s_m", F8), ("target_end_s_m", F8),  # of the target lane (inf, inf: no such lane)
-    ("origin_is_mission", B1), ("target_is_mission", B1),
-    ("limit_mps", F8),  # speed limit of the target lane (clamped to the road)
-], align=True)
+COMMAND = np.dtype(
+    [
+        ("target", I8),  # lane the maneuver ends in (may be off the road)
+        ("lane_change", B1),
+        ("accel_mps2", F8),
+        ("bound_mps", F8),  # longitudinal command toward the limit (StepModel.command)
+        ("target_d_m", F8),  # lateral position the maneuver ends at
+        ("origin_start_s_m", F8),
+        ("origin_end_s_m", F8),  # drivable stretch of the lane it starts from
+        ("target_start_s_m", F8),
+        ("target_end_s_m", F8),  # of the target lane (inf, inf: no such lane)
+        ("origin_is_mission", B1),
+        ("target_is_mission", B1),
+        ("limit_mps", F8),  # speed limit of the target lane (clamped to the road)
+    ],
+    align=True,
+)
 
-LANE = np.dtype([("start_s_m", F8), ("end_s_m", F8), ("limit_mps", F8), ("members", I8)], align=True)
+LANE = np.dtype(
+    [("start_s_m", F8), ("end_s_m", F8), ("limit_mps", F8), ("members", I8)], align=True
+)
 
 MEMBER = np.dtype([("column", I8), ("half_length_sum_m", F8)], align=True)
 
-AGENT = np.dtype([("d_m", F8), ("half_length_sum_m", F8), ("half_width_sum_m", F8), ("corridor_m", F8)],
-                 align=True)
+AGENT = np.dtype(
+    [("d_m", F8), ("half_length_sum_m", F8), ("half_width_sum_m", F8), ("corridor_m", F8)],
+    align=True,
+)
 
 # Longitudinal peak of a step, the third index of the comfort table.
 LONG_NONE = 0  # the speed did not change
@@ -93,37 +139,60 @@ class StepTables(NamedTuple):
 
 
 def params_record(config, road, mission, enter_index: int, leave_index: int) -> np.ndarray:
-    """The :data:`PARAMS` record of a plan (``config``: PlannerConfig; ``mission`` active or not)."""
+    """The :data:`PARAMS` record of a plan (``config``: PlannerConfig; ``mission`` active or
+    not)."""
     pc, rules, m = config.profit, config.rules, config.maneuver
     w, ref = pc.weights, pc.references
     intersection = road.intersection
     active = mission.kind is not MissionKind.DRIVE_ON and mission.target_lane is not None
     values = {
-        "dt_s": m.sample_dt_s, "samples_per_step": m.samples_per_step, "lane_change_s": m.lane_change_duration_s,
-        "ego_half_length_m": 0.5 * config.vehicle.length_m, "enter_index": enter_index,
+        "dt_s": m.sample_dt_s,
+        "samples_per_step": m.samples_per_step,
+        "lane_change_s": m.lane_change_duration_s,
+        "ego_half_length_m": 0.5 * config.vehicle.length_m,
+        "enter_index": enter_index,
         "leave_index": leave_index,
-        "min_gap_m": pc.safety_min_gap_m, "time_headway_s": pc.safety_time_headway_s,
-        "ttc_ref_s": pc.safety_ttc_ref_s, "rear_headway_s": pc.rear_time_headway_s,
-        "cut_in_decel_mps2": pc.cut_in_safe_decel_mps2, "speed_lookahead_m": pc.speed_lookahead_m,
-        "lane_count": road.lane_count, "mission_active": active,
+        "min_gap_m": pc.safety_min_gap_m,
+        "time_headway_s": pc.safety_time_headway_s,
+        "ttc_ref_s": pc.safety_ttc_ref_s,
+        "rear_headway_s": pc.rear_time_headway_s,
+        "cut_in_decel_mps2": pc.cut_in_safe_decel_mps2,
+        "speed_lookahead_m": pc.speed_lookahead_m,
+        "lane_count": road.lane_count,
+        "mission_active": active,
         "mission_lane": mission.target_lane if mission.target_lane is not None else -1,
-        "mission_open_s_m": mission.open_s_m, "mission_close_s_m": mission.close_s_m,
-        "turn_left_mission": mission.kind is MissionKind.TURN_LEFT, "apriori_lookahead_m": pc.apriori_lookahead_m,
+        "mission_open_s_m": mission.open_s_m,
+        "mission_close_s_m": mission.close_s_m,
+        "turn_left_mission": mission.kind is MissionKind.TURN_LEFT,
+        "apriori_lookahead_m": pc.apriori_lookahead_m,
         "has_intersection": intersection is not None,
         "stop_line_s_m": intersection.stop_line_s_m if intersection is not None else np.inf,
         "lane_end_buffer_m": rules.lane_end_buffer_m,
         "no_change_before_stop_m": rules.no_lane_change_before_intersection_m,
         "min_change_speed_mps": rules.min_lane_change_speed_mps,
-        "decel_mps2": m.decel_mps2, "lane_change_accel_mps2": m.lane_change_accel_mps2,
-        "objective_min_speed_mps": pc.objective_min_speed_mps, "objective_buffer_m": pc.objective_buffer_m,
-        "objective_margin_m": pc.objective_margin_m, "counts_blockers": pc.objective_counts_blockers,
+        "decel_mps2": m.decel_mps2,
+        "lane_change_accel_mps2": m.lane_change_accel_mps2,
+        "objective_min_speed_mps": pc.objective_min_speed_mps,
+        "objective_buffer_m": pc.objective_buffer_m,
+        "objective_margin_m": pc.objective_margin_m,
+        "counts_blockers": pc.objective_counts_blockers,
         "overspeed_tolerance": pc.overspeed_tolerance,
-        "rolling_accel_mps2": pc.energy_roll_coeff * GRAVITY_MPS2, "aero_per_m": pc.energy_aero_per_mass,
+        "rolling_accel_mps2": pc.energy_roll_coeff * GRAVITY_MPS2,
+        "aero_per_m": pc.energy_aero_per_mass,
         "energy_reference_w_per_kg": pc.energy_ref_power_w_per_kg,
-        "w_safety": w.safety, "w_speed": w.speed, "w_objective": w.objective, "w_comfort": w.comfort,
-        "w_apriori_lane": w.apriori_lane, "w_energy": w.energy,
-        "r_safety": ref.safety, "r_speed": ref.speed, "r_objective": ref.objective, "r_comfort": ref.comfort,
-        "r_apriori_lane": ref.apriori_lane, "r_energy": ref.energy, "loss_aversion": pc.loss_aversion,
+        "w_safety": w.safety,
+        "w_speed": w.speed,
+        "w_objective": w.objective,
+        "w_comfort": w.comfort,
+        "w_apriori_lane": w.apriori_lane,
+        "w_energy": w.energy,
+        "r_safety": ref.safety,
+        "r_speed": ref.speed,
+        "r_objective": ref.objective,
+        "r_comfort": ref.comfort,
+        "r_apriori_lane": ref.apriori_lane,
+        "r_energy": ref.energy,
+        "loss_aversion": pc.loss_aversion,
     }
     return np.array([tuple(values[name] for name in PARAMS.names)], dtype=PARAMS)
 
@@ -140,20 +209,29 @@ def lane_table(road, agent_lane: np.ndarray) -> np.ndarray:
 
 
 def continuing_table(lanes: np.ndarray) -> np.ndarray:
-    """Per lane, the other lanes that end after it does, nearest first, then rightmost (-1 pads)."""
+    """Per lane, the other lanes that end after it does, nearest first, then rightmost (-1
+    pads)."""
     count = lanes.shape[0]
     ends = lanes["end_s_m"]
     table = np.full((count, max(count - 1, 1)), -1, dtype=np.int64)
     for lane in range(count):
-        ordered = sorted((i for i in range(count) if i != lane and ends[i] > ends[lane]),
-                         key=lambda i: (abs(i - lane), i))
+        ordered = sorted(
+            (i for i in range(count) if i != lane and ends[i] > ends[lane]),
+            key=lambda i: (abs(i - lane), i),
+        )
         table[lane, : len(ordered)] = ordered
     return table
 
 
-def member_table(agent_lane: np.ndarray, half_length_sum_m: np.ndarray, lane_count: int) -> np.ndarray:
+def member_table(
+    agent_lane: np.ndarray, half_length_sum_m: np.ndarray, lane_count: int
+) -> np.ndarray:
     """The :data:`MEMBER` records: the agents of each lane, in column order."""
-    counts = np.bincount(agent_lane, minlength=lane_count) if agent_lane.size else np.zeros(lane_count, int)
+    counts = (
+        np.bincount(agent_lane, minlength=lane_count)
+        if agent_lane.size
+        else np.zeros(lane_count, int)
+    )
     table = np.zeros((lane_count, max(int(counts.max(initial=0)), 1)), dtype=MEMBER)
     for lane in range(lane_count):
         columns = np.flatnonzero(agent_lane == lane)
@@ -162,8 +240,12 @@ def member_table(agent_lane: np.ndarray, half_length_sum_m: np.ndarray, lane_cou
     return table
 
 
-def agent_table(d_m: np.ndarray, half_length_sum_m: np.ndarray, half_width_sum_m: np.ndarray,
-                corridor_m: np.ndarray) -> np.ndarray:
+def agent_table(
+    d_m: np.ndarray,
+    half_length_sum_m: np.ndarray,
+    half_width_sum_m: np.ndarray,
+    corridor_m: np.ndarray,
+) -> np.ndarray:
     """The :data:`AGENT` records, by forecast column."""
     table = np.zeros(d_m.shape[0], dtype=AGENT)
     table["d_m"], table["half_length_sum_m"] = d_m, half_length_sum_m
@@ -179,7 +261,9 @@ def comfort_rows(commands: np.ndarray, origins: list[tuple[int, float]], config)
     for row, (lane, d0_m) in enumerate(origins):
         for maneuver in range(MANEUVER_COUNT):
             command = commands[lane, maneuver]
-            peak_lat = lateral_peak_mps2(d0_m, float(command["target_d_m"]), m.lane_change_duration_s)
+            peak_lat = lateral_peak_mps2(
+                d0_m, float(command["target_d_m"]), m.lane_change_duration_s
+            )
             peaks_long = (0.0, abs(float(command["accel_mps2"])), abs(-m.decel_mps2))
             for kind, peak_long in enumerate(peaks_long):
                 for lat_used in (0, 1):
@@ -191,8 +275,9 @@ def comfort_rows(commands: np.ndarray, origins: list[tuple[int, float]], config)
     return table
 
 
-def comfort_table(lane_rows: np.ndarray, commands: np.ndarray, root_lane: int, root_d_m: float,
-                  config) -> np.ndarray:
+def comfort_table(
+    lane_rows: np.ndarray, commands: np.ndarray, root_lane: int, root_d_m: float, config
+) -> np.ndarray:
     """q_comfort by (origin, maneuver, longitudinal peak, lateral peak used).
 
     Origin ``lane`` for a state on that lane's centre (every state but the root) and

@@ -10,16 +10,15 @@ applies, in order:
    opposite lane change is commanded, back to the origin lane) when the safety gate finds
    the target gap unsafe before the ego's centre has crossed the lane boundary. An
    executor that cannot reverse a started change (SUMO) completes it anyway; the abort
-   then ends in the target lane instead of commanding a new change back (which, at the
-   lane change's acceleration, ran the ego into the slow vehicle it had pulled out from:
-   SUMO, vehicle profile, 4-15 collisions per 200 episodes and scenario).
+   then ends in the target lane instead of commanding a new change back, at the lane
+   change's acceleration, toward the slow vehicle the ego pulled out from.
 2. **Safety gate** — a new lane change must pass the RSS check
    (:mod:`safety_gate`); otherwise the best safe maneuver replaces it.
 3. **Hold time** — no new lane change within ``lane_change_hold_s`` after one ended.
 4. **Hysteresis** — the previous maneuver is kept unless the new one is better by more
    than ``hysteresis`` in U/m (both must be feasible); never when the new one brakes
-   harder (``BRAKING_ORDER``): held-back braking let the ego run into the vehicle ahead in the
-   closed loop (lane_end seed 3570508861).
+   harder (``BRAKING_ORDER``): hysteresis is for comfort, and held-back braking can run
+   the ego into the vehicle ahead.
 5. **Stuck recovery** (checked before 2-4) — standing (slower than ``stuck_speed_mps``) for
    more than ``stuck_time_s`` with the ego's lane ending within ``stuck_lane_end_m``
    triggers a lane change toward the continuing lane as soon as the gap passes the gate
@@ -41,17 +40,21 @@ from cormcts_ros.planner.maneuvers import KEEP_LANE_MANEUVERS, Maneuver
 from cormcts_ros.planner.safety_gate import GateResult, SafetyGateConfig, check_lane_change
 from cormcts_ros.planner.scene import Scene
 
-LANE_CENTRE_TOLERANCE_M = 0.3  # [m] within this of the target centre a lane change is complete
+LANE_CHANGE_COMPLETE_M = 0.3  # [m] within this of the target centre a lane change is complete
 
 
-BRAKING_ORDER = {  # keep-lane maneuvers from the least to the most braking (hysteresis never delays braking)
-    Maneuver.KEEP_LANE_ACCELERATE: 0, Maneuver.KEEP_LANE_SAME_SPEED: 1, Maneuver.KEEP_LANE_DECELERATE: 2,
-    Maneuver.STOP: 3}
+# keep-lane maneuvers from the least to the most braking (hysteresis never delays braking)
+BRAKING_ORDER = {
+    Maneuver.KEEP_LANE_ACCELERATE: 0,
+    Maneuver.KEEP_LANE_SAME_SPEED: 1,
+    Maneuver.KEEP_LANE_DECELERATE: 2,
+    Maneuver.STOP: 3,
+}
 
 
 @dataclass(frozen=True)
 class SupervisorConfig:
-    """Parameters of the supervisor rules (docs/vehicle_readiness.md)."""
+    """Parameters of the supervisor rules (docs/ros_interface.md, "Supervisor")."""
 
     gate: SafetyGateConfig = field(default_factory=SafetyGateConfig)
     commit_lane_changes: bool = True
@@ -59,13 +62,22 @@ class SupervisorConfig:
     hysteresis: float = 0.02  # [-] U/m margin a new maneuver needs to replace the held one
     stuck_speed_mps: float = 1.0  # [m/s] slower than this counts as standing
     stuck_time_s: float = 3.0  # [s] standing this long counts as stuck
-    stuck_lane_end_m: float = 30.0  # [m] stuck recovery applies when the ego's lane ends this close
+    # [m] stuck recovery applies when the ego's lane ends this close
+    stuck_lane_end_m: float = 30.0
 
     def __post_init__(self) -> None:
-        for name in ("lane_change_hold_s", "hysteresis", "stuck_speed_mps", "stuck_time_s", "stuck_lane_end_m"):
+        for name in (
+            "lane_change_hold_s",
+            "hysteresis",
+            "stuck_speed_mps",
+            "stuck_time_s",
+            "stuck_lane_end_m",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"supervisor.{name}: must be a finite number >= 0, got {value!r}")
+                raise ConfigError(
+                    f"supervisor.{name}: must be a finite number >= 0, got {value!r}"
+                )
         if not isinstance(self.commit_lane_changes, bool):
             raise ConfigError("supervisor.commit_lane_changes: must be a boolean")
 
@@ -127,7 +139,10 @@ class TacticalSupervisor:
         road, ego = scene.road, scene.ego
 
         def centred(lane: int) -> bool:
-            return 0 <= lane < road.lane_count and abs(ego.d_m - road.lane_center_d_m(lane)) < LANE_CENTRE_TOLERANCE_M
+            return (
+                0 <= lane < road.lane_count
+                and abs(ego.d_m - road.lane_center_d_m(lane)) < LANE_CHANGE_COMPLETE_M
+            )
 
         goal = change.origin_lane if change.aborted else change.target_lane
         # An aborted change that arrives in the target lane was completed by an executor that
@@ -149,11 +164,15 @@ class TacticalSupervisor:
         self._last = out.maneuver
         if out.maneuver.is_lane_change and self._lane_change is None:
             origin = scene.road.lane_at_d(scene.ego.d_m)
-            self._lane_change = _LaneChange(origin, origin + out.maneuver.lane_offset, out.maneuver)
+            self._lane_change = _LaneChange(
+                origin, origin + out.maneuver.lane_offset, out.maneuver
+            )
 
     # --- rules ----------------------------------------------------------------------------
 
-    def _choose(self, scene: Scene, decision: Decision, now_s: float, stuck: bool) -> SupervisedDecision:
+    def _choose(
+        self, scene: Scene, decision: Decision, now_s: float, stuck: bool
+    ) -> SupervisedDecision:
         cfg = self.config
         change = self._lane_change
         if change is not None and cfg.commit_lane_changes:
@@ -166,57 +185,123 @@ class TacticalSupervisor:
         if wanted.is_lane_change:
             if now_s < self._hold_until_s:
                 alt = self._best(decision, lambda m: not m.is_lane_change)
-                return SupervisedDecision(alt, decision, "hold",
-                                          f"{wanted.name} held back: {self._hold_until_s - now_s:.1f} s of the "
-                                          f"post-lane-change hold left", stuck=stuck)
+                return SupervisedDecision(
+                    alt,
+                    decision,
+                    "hold",
+                    f"{wanted.name} held back: {self._hold_until_s - now_s:.1f} s of the "
+                    f"post-lane-change hold left",
+                    stuck=stuck,
+                )
             gate = check_lane_change(scene, wanted, cfg.gate, self.ego_length_m)
             if not gate.safe:
                 alt = self._best_safe(scene, decision, exclude=wanted)
-                return SupervisedDecision(alt, decision, "gate", f"{wanted.name} unsafe ({gate.reason})",
-                                          gate, stuck=stuck)
-            return SupervisedDecision(wanted, decision, "planner", decision.reason, gate, stuck=stuck)
+                return SupervisedDecision(
+                    alt,
+                    decision,
+                    "gate",
+                    f"{wanted.name} unsafe ({gate.reason})",
+                    gate,
+                    stuck=stuck,
+                )
+            return SupervisedDecision(
+                wanted, decision, "planner", decision.reason, gate, stuck=stuck
+            )
         held = self._hysteresis(decision)
         if held is not None:
-            return SupervisedDecision(held, decision, "hysteresis",
-                                      f"kept {held.name}: {wanted.name} is not better by more than "
-                                      f"{cfg.hysteresis:.3f}", stuck=stuck)
-        return SupervisedDecision(wanted, decision, "fallback" if decision.fallback else "planner",
-                                  decision.reason, stuck=stuck)
+            return SupervisedDecision(
+                held,
+                decision,
+                "hysteresis",
+                f"kept {held.name}: {wanted.name} is not better by more than {cfg.hysteresis:.3f}",
+                stuck=stuck,
+            )
+        return SupervisedDecision(
+            wanted,
+            decision,
+            "fallback" if decision.fallback else "planner",
+            decision.reason,
+            stuck=stuck,
+        )
 
-    def _continue_lane_change(self, scene: Scene, decision: Decision, change: _LaneChange,
-                              stuck: bool) -> SupervisedDecision:
+    def _continue_lane_change(
+        self, scene: Scene, decision: Decision, change: _LaneChange, stuck: bool
+    ) -> SupervisedDecision:
         if change.aborted:
-            back = Maneuver.CHANGE_LANE_LEFT if change.maneuver is Maneuver.CHANGE_LANE_RIGHT \
+            back = (
+                Maneuver.CHANGE_LANE_LEFT
+                if change.maneuver is Maneuver.CHANGE_LANE_RIGHT
                 else Maneuver.CHANGE_LANE_RIGHT
-            return SupervisedDecision(back, decision, "abort", "returning to the origin lane",
-                                      lane_change_active=True, stuck=stuck)
-        gate = check_lane_change(scene, change.maneuver, self.config.gate, self.ego_length_m,
-                                 target_lane=change.target_lane)
+            )
+            return SupervisedDecision(
+                back,
+                decision,
+                "abort",
+                "returning to the origin lane",
+                lane_change_active=True,
+                stuck=stuck,
+            )
+        gate = check_lane_change(
+            scene,
+            change.maneuver,
+            self.config.gate,
+            self.ego_length_m,
+            target_lane=change.target_lane,
+        )
         road = scene.road
-        both_exist = all(0 <= lane < road.lane_count for lane in (change.origin_lane, change.target_lane))
-        boundary_d = 0.5 * (road.lane_center_d_m(change.origin_lane) + road.lane_center_d_m(change.target_lane)) \
-            if both_exist else math.inf
+        both_exist = all(
+            0 <= lane < road.lane_count for lane in (change.origin_lane, change.target_lane)
+        )
+        boundary_d = (
+            0.5
+            * (road.lane_center_d_m(change.origin_lane) + road.lane_center_d_m(change.target_lane))
+            if both_exist
+            else math.inf
+        )
         crossed = (scene.ego.d_m - boundary_d) * change.maneuver.lane_offset > 0.0
         if not gate.safe and not crossed:
             change.aborted = True
-            back = Maneuver.CHANGE_LANE_LEFT if change.maneuver is Maneuver.CHANGE_LANE_RIGHT \
+            back = (
+                Maneuver.CHANGE_LANE_LEFT
+                if change.maneuver is Maneuver.CHANGE_LANE_RIGHT
                 else Maneuver.CHANGE_LANE_RIGHT
-            return SupervisedDecision(back, decision, "abort", f"{change.maneuver.name} aborted ({gate.reason})",
-                                      gate, lane_change_active=True, stuck=stuck)
+            )
+            return SupervisedDecision(
+                back,
+                decision,
+                "abort",
+                f"{change.maneuver.name} aborted ({gate.reason})",
+                gate,
+                lane_change_active=True,
+                stuck=stuck,
+            )
         wanted = decision.maneuver
         if wanted is change.maneuver or not wanted.is_lane_change:
             maneuver = wanted  # continues the change, at the speed the planner asks for
         else:
             maneuver = self._best(decision, lambda m: not m.is_lane_change)
-        return SupervisedDecision(maneuver, decision, "commit", f"{change.maneuver.name} in progress", gate,
-                                  lane_change_active=True, stuck=stuck)
+        return SupervisedDecision(
+            maneuver,
+            decision,
+            "commit",
+            f"{change.maneuver.name} in progress",
+            gate,
+            lane_change_active=True,
+            stuck=stuck,
+        )
 
     def _hysteresis(self, decision: Decision) -> Maneuver | None:
         last = self._last
-        if last is None or last is decision.maneuver or last.is_lane_change or decision.maneuver.is_lane_change:
+        if (
+            last is None
+            or last is decision.maneuver
+            or last.is_lane_change
+            or decision.maneuver.is_lane_change
+        ):
             return None
         if BRAKING_ORDER.get(decision.maneuver, 0) > BRAKING_ORDER.get(last, 0):
-            return None  # never hold back harder braking: hysteresis is for comfort, not against caution
+            # never hold back harder braking: hysteresis is for comfort, not against caution
+            return None
         held, new = decision.value_of(last), decision.value_of(decision.maneuver)
         if not held.feasible or held.terminal or held.visits == 0:
             return None
@@ -241,12 +326,20 @@ class TacticalSupervisor:
         gate = check_lane_change(scene, maneuver, relaxed, self.ego_length_m)
         if not gate.safe:
             return None
-        return SupervisedDecision(maneuver, decision, "recovery",
-                                  f"stuck at the end of lane {lane}: {maneuver.name} into a safe gap", gate, stuck=True)
+        return SupervisedDecision(
+            maneuver,
+            decision,
+            "recovery",
+            f"stuck at the end of lane {lane}: {maneuver.name} into a safe gap",
+            gate,
+            stuck=True,
+        )
 
     @staticmethod
     def _best(decision: Decision, allowed) -> Maneuver:
-        candidates = [v for v in decision.values if v.feasible and v.visits > 0 and allowed(v.maneuver)]
+        candidates = [
+            v for v in decision.values if v.feasible and v.visits > 0 and allowed(v.maneuver)
+        ]
         if candidates:
             return max(candidates, key=lambda v: (v.mean_value, -int(v.maneuver))).maneuver
         feasible = [v.maneuver for v in decision.values if v.feasible and allowed(v.maneuver)]
@@ -261,4 +354,5 @@ class TacticalSupervisor:
             if m in KEEP_LANE_MANEUVERS or m is Maneuver.STOP:
                 return True
             return check_lane_change(scene, m, self.config.gate, self.ego_length_m).safe
+
         return self._best(decision, allowed)

@@ -39,22 +39,34 @@ def make_supervisor(settings: PlanningSettings) -> TacticalSupervisor:
     return TacticalSupervisor(settings.supervisor, ego_length_m=settings.core.vehicle.length_m)
 
 
-def supervise(supervisor: TacticalSupervisor, result: CycleResult, settings: PlanningSettings,
-              now_s: float) -> Supervision:
+def supervise(
+    supervisor: TacticalSupervisor, result: CycleResult, settings: PlanningSettings, now_s: float
+) -> Supervision:
     """The maneuver to command for ``result`` at time ``now_s`` [s] (node clock)."""
     decision = result.decision
     if result.scene is None:
         supervisor.reset()
-        return Supervision(SupervisedDecision(decision.maneuver, decision, RULE_FALLBACK, decision.reason),
-                           result.level, result.problems)
+        return Supervision(
+            SupervisedDecision(decision.maneuver, decision, RULE_FALLBACK, decision.reason),
+            result.level,
+            result.problems,
+        )
     if not settings.supervisor_enabled:
-        return Supervision(SupervisedDecision(decision.maneuver, decision, RULE_DISABLED, decision.reason),
-                           result.level, result.problems)
+        return Supervision(
+            SupervisedDecision(decision.maneuver, decision, RULE_DISABLED, decision.reason),
+            result.level,
+            result.problems,
+        )
     try:
-        return Supervision(supervisor.step(result.scene, decision, now_s), result.level, result.problems)
+        return Supervision(
+            supervisor.step(result.scene, decision, now_s), result.level, result.problems
+        )
     except Exception as exc:  # noqa: BLE001 - a supervisor bug must not crash the node
         error = f"supervisor raised {type(exc).__name__}: {exc}"
         supervisor.reset()
         fallback = fallback_decision(settings, result.scene.ego, error)
-        return Supervision(SupervisedDecision(fallback.maneuver, decision, RULE_SUPERVISOR_ERROR, error),
-                           Level.ERROR, result.problems + (error,))
+        return Supervision(
+            SupervisedDecision(fallback.maneuver, decision, RULE_SUPERVISOR_ERROR, error),
+            Level.ERROR,
+            result.problems + (error,),
+        )

@@ -29,7 +29,8 @@ _held: dict[int, IO[str]] = {}
 
 
 def node_command(executable: str, module: str) -> list[str]:
-    """The command that starts a node: its console script next to this Python, else ``python -m module``."""
+    """The command that starts a node: its console script next to this Python, else ``python -m
+    module``."""
     script = Path(sys.executable).parent / executable
     return [str(script)] if script.exists() else [sys.executable, "-m", module]
 
@@ -75,7 +76,11 @@ def release_domain_id(domain_id: int) -> None:
 
 def ament_prefixes(extra: list[str] | None = None) -> str:
     """AMENT_PREFIX_PATH with ``extra`` prefixes first, then the running environment's prefix."""
-    parts = list(extra or []) + [sys.prefix] + [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(":") if p]
+    parts = (
+        list(extra or [])
+        + [sys.prefix]
+        + [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(":") if p]
+    )
     seen: list[str] = []
     for part in parts:
         if part not in seen:
@@ -83,9 +88,11 @@ def ament_prefixes(extra: list[str] | None = None) -> str:
     return ":".join(seen)
 
 
-def ros_child_env(domain_id: int, extra_prefixes: list[str] | None = None,
-                  base: dict[str, str] | None = None) -> dict[str, str]:
-    """The full environment for a child ROS process (children need all of it: see ENVIRONMENT.md)."""
+def ros_child_env(
+    domain_id: int, extra_prefixes: list[str] | None = None, base: dict[str, str] | None = None
+) -> dict[str, str]:
+    """The full environment for a child ROS process (children need all of it: see
+    ENVIRONMENT.md)."""
     env = dict(os.environ if base is None else base)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = DISCOVERY_RANGE
     env["ROS_DOMAIN_ID"] = str(domain_id)

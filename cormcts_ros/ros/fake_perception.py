@@ -42,26 +42,97 @@ def fake_perception_specs() -> list[ParamSpec]:
     d = FakeWorldConfig()
     ro = {"read_only": True}
     return [
-        ParamSpec("scenario", DEFAULT_SCENARIO, "Scenario to run: a shipped name or a scenario file path.", **ro),
-        ParamSpec("seed", -1, "-1 = the scenario's nominal case; >= 0 = a randomised instance of its family.",
-                  min_value=-1, max_value=2**31 - 1, **ro),
-        ParamSpec("publish_rate_hz", 10.0, "[Hz] Rate of the ego odometry and object messages (= world step rate).",
-                  min_value=0.5, max_value=200.0, **ro),
-        ParamSpec("on_finish", "hold", "After the outcome: 'hold' the final state or 'loop' (restart the scenario).",
-                  choices=ON_FINISH_CHOICES, **ro),
-        ParamSpec("traffic_model", d.traffic_model, "Other vehicles: 'idm' (follow the vehicle ahead) or "
-                  "'constant_speed'.", choices=TRAFFIC_MODELS, **ro),
-        ParamSpec("extra_vehicles", d.extra_vehicles, "Additional vehicles placed ahead of the ego every 25 m, "
-                  "alternating lanes (benchmarks).", min_value=0, max_value=1000, **ro),
-        ParamSpec("lane_change_duration_s", d.lane_change_duration_s, "[s] Duration of the ego's lane change.",
-                  min_value=0.5, max_value=20.0, **ro),
-        ParamSpec("accel_mps2", d.accel_mps2, "[m/s^2] KEEP_LANE_ACCELERATE.", min_value=0.0, max_value=10.0, **ro),
-        ParamSpec("decel_mps2", d.decel_mps2, "[m/s^2] KEEP_LANE_DECELERATE.", min_value=0.0, max_value=10.0, **ro),
-        ParamSpec("stop_decel_mps2", d.stop_decel_mps2, "[m/s^2] STOP.", min_value=0.0, max_value=12.0, **ro),
-        ParamSpec("stuck_time_s", d.stuck_time_s, "[s] Standing this long ends the episode as stuck.",
-                  min_value=0.5, max_value=600.0, **ro),
-        ParamSpec("road_frame.frame_id", "map", "World frame of the published messages (same as the planner's).",
-                  **ro),
+        ParamSpec(
+            "scenario",
+            DEFAULT_SCENARIO,
+            "Scenario to run: a shipped name or a scenario file path.",
+            **ro,
+        ),
+        ParamSpec(
+            "seed",
+            -1,
+            "-1 = the scenario's nominal case; >= 0 = a randomised instance of its family.",
+            min_value=-1,
+            max_value=2**31 - 1,
+            **ro,
+        ),
+        ParamSpec(
+            "publish_rate_hz",
+            10.0,
+            "[Hz] Rate of the ego odometry and object messages (= world step rate).",
+            min_value=0.5,
+            max_value=200.0,
+            **ro,
+        ),
+        ParamSpec(
+            "on_finish",
+            "hold",
+            "After the outcome: 'hold' the final state or 'loop' (restart the scenario).",
+            choices=ON_FINISH_CHOICES,
+            **ro,
+        ),
+        ParamSpec(
+            "traffic_model",
+            d.traffic_model,
+            "Other vehicles: 'idm' (follow the vehicle ahead) or 'constant_speed'.",
+            choices=TRAFFIC_MODELS,
+            **ro,
+        ),
+        ParamSpec(
+            "extra_vehicles",
+            d.extra_vehicles,
+            "Additional vehicles placed ahead of the ego every 25 m, "
+            "alternating lanes (benchmarks).",
+            min_value=0,
+            max_value=1000,
+            **ro,
+        ),
+        ParamSpec(
+            "lane_change_duration_s",
+            d.lane_change_duration_s,
+            "[s] Duration of the ego's lane change.",
+            min_value=0.5,
+            max_value=20.0,
+            **ro,
+        ),
+        ParamSpec(
+            "accel_mps2",
+            d.accel_mps2,
+            "[m/s^2] KEEP_LANE_ACCELERATE.",
+            min_value=0.0,
+            max_value=10.0,
+            **ro,
+        ),
+        ParamSpec(
+            "decel_mps2",
+            d.decel_mps2,
+            "[m/s^2] KEEP_LANE_DECELERATE.",
+            min_value=0.0,
+            max_value=10.0,
+            **ro,
+        ),
+        ParamSpec(
+            "stop_decel_mps2",
+            d.stop_decel_mps2,
+            "[m/s^2] STOP.",
+            min_value=0.0,
+            max_value=12.0,
+            **ro,
+        ),
+        ParamSpec(
+            "stuck_time_s",
+            d.stuck_time_s,
+            "[s] Standing this long ends the episode as stuck.",
+            min_value=0.5,
+            max_value=600.0,
+            **ro,
+        ),
+        ParamSpec(
+            "road_frame.frame_id",
+            "map",
+            "World frame of the published messages (same as the planner's).",
+            **ro,
+        ),
         ParamSpec("road_frame.origin_x_m", 0.0, "[m] World x of the road origin.", **ro),
         ParamSpec("road_frame.origin_y_m", 0.0, "[m] World y of the road origin.", **ro),
         ParamSpec("road_frame.heading_rad", 0.0, "[rad] World yaw of the road direction.", **ro),
@@ -81,20 +152,26 @@ class FakePerceptionNode(WorldBridgeNode):
             scenario = load_scenario(str(values["scenario"]))
             seed = int(values["seed"])
             instance = scenario.nominal() if seed < 0 else sample_instance(scenario, seed)
-            config = FakeWorldConfig(dt_s=1.0 / rate_hz, traffic_model=str(values["traffic_model"]),
-                                 lane_change_duration_s=float(values["lane_change_duration_s"]),
-                                 accel_mps2=float(values["accel_mps2"]), decel_mps2=float(values["decel_mps2"]),
-                                 stop_decel_mps2=float(values["stop_decel_mps2"]),
-                                 stuck_time_s=float(values["stuck_time_s"]),
-                                 extra_vehicles=int(values["extra_vehicles"]))
+            config = FakeWorldConfig(
+                dt_s=1.0 / rate_hz,
+                traffic_model=str(values["traffic_model"]),
+                lane_change_duration_s=float(values["lane_change_duration_s"]),
+                accel_mps2=float(values["accel_mps2"]),
+                decel_mps2=float(values["decel_mps2"]),
+                stop_decel_mps2=float(values["stop_decel_mps2"]),
+                stuck_time_s=float(values["stuck_time_s"]),
+                extra_vehicles=int(values["extra_vehicles"]),
+            )
         except ConfigError as exc:
             raise ParamsError(f"scenario: {exc}") from exc
         self._world = FakeWorld(instance, config)
         self._loop = values["on_finish"] == "loop"
         self._episode = 1
         self.create_timer(config.dt_s, self._on_tick)
-        self.get_logger().info(f"running {instance.name} ({scenario.source}) at {rate_hz:g} Hz with "
-                               f"{len(self._world.vehicles)} vehicles; frame {self._frame.frame_id!r}")
+        self.get_logger().info(
+            f"running {instance.name} ({scenario.source}) at {rate_hz:g} Hz with "
+            f"{len(self._world.vehicles)} vehicles; frame {self._frame.frame_id!r}"
+        )
 
     def on_maneuver(self, maneuver: Maneuver) -> None:
         self._world.command(maneuver)
@@ -102,8 +179,9 @@ class FakePerceptionNode(WorldBridgeNode):
     def _on_tick(self) -> None:
         was_finished = self._world.outcome.finished
         self._world.step()
-        self.publish_perception(self._world.ego_state(), self._world.agents(), self._frame,
-                                self._world.ego_lateral_mps)
+        self.publish_perception(
+            self._world.ego_state(), self._world.agents(), self._frame, self._world.ego_lateral_mps
+        )
         if self._world.outcome.finished and not was_finished:
             self._report_final()
 
@@ -119,12 +197,26 @@ class FakePerceptionNode(WorldBridgeNode):
     def outcome_dict(self) -> dict[str, Any]:
         """The outcome payload (also used by tests and the demo)."""
         w, o = self._world, self._world.outcome
-        return {"status": o.status, "outcome": o.outcome.value, "message": o.message, "episode": self._episode, "t_s": round(w.time_s, 2),
-                "scenario": w.instance.name, "events": list(o.events), "lane_ends_passed": list(o.lane_ends_passed),
-                "ego": {"s_m": round(w.ego_s_m, 2), "d_m": round(w.ego_d_m, 3), "lane": w.ego_lane,
-                        "speed_mps": round(w.ego_speed_mps, 3)},
-                "maneuver": w.maneuver.name, "lane_changes": w.lane_changes,
-                "refused_lane_changes": w.refused_lane_changes, "vehicles": len(w.vehicles)}
+        return {
+            "status": o.status,
+            "outcome": o.outcome.value,
+            "message": o.message,
+            "episode": self._episode,
+            "t_s": round(w.time_s, 2),
+            "scenario": w.instance.name,
+            "events": list(o.events),
+            "lane_ends_passed": list(o.lane_ends_passed),
+            "ego": {
+                "s_m": round(w.ego_s_m, 2),
+                "d_m": round(w.ego_d_m, 3),
+                "lane": w.ego_lane,
+                "speed_mps": round(w.ego_speed_mps, 3),
+            },
+            "maneuver": w.maneuver.name,
+            "lane_changes": w.lane_changes,
+            "refused_lane_changes": w.refused_lane_changes,
+            "vehicles": len(w.vehicles),
+        }
 
 
 def main(args: list[str] | None = None) -> int:

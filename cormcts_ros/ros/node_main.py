@@ -40,13 +40,19 @@ def freeze_startup_objects() -> None:
 ErrorReport = Callable[[BaseException], str]  # the fatal log message for an exception
 
 
-def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None,
-             startup_errors: Mapping[type[BaseException], ErrorReport] | None = None) -> int:
+def run_node(
+    factory: Callable[[], Node],
+    name: str,
+    args: list[str] | None = None,
+    startup_errors: Mapping[type[BaseException], ErrorReport] | None = None,
+) -> int:
     """Create the node with ``factory`` and spin it until shutdown; returns the exit code."""
     rclpy.init(args=args)
     node: Node | None = None
     code = 0
-    reports: dict[type[BaseException], ErrorReport] = {ParamsError: lambda exc: f"invalid parameters: {exc}"}
+    reports: dict[type[BaseException], ErrorReport] = {
+        ParamsError: lambda exc: f"invalid parameters: {exc}"
+    }
     reports.update(startup_errors or {})
     try:
         node = factory()

@@ -64,15 +64,17 @@ SUPERVISOR_ENABLED = "supervisor.enabled"
 GATE_MESSAGE_PREFIX = "safety_gate"  # the core's SafetyGateConfig names its errors like this
 MAX_SUPERVISOR_VALUE = 1e6  # [-] upper end of the declared ranges of the supervisor's numbers
 SUPERVISOR_DESCRIPTIONS = {  # fields the core documents without an inline comment
-    "gate.enabled": "Check lane changes against the RSS gaps to the target lane's leader and follower",
-    "commit_lane_changes": "Carry a started lane change on until the ego is in the target lane: keep-lane "
-                           "choices pass, the planner's opposite change becomes its best keep-lane maneuver "
-                           "(or abort it back when the gate finds the gap unsafe)",
+    "gate.enabled": "Check lane changes against the RSS gaps to the target lane's leader and "
+    "follower",
+    "commit_lane_changes": "Carry a started lane change on until the ego is in the target lane: "
+    "keep-lane choices pass, the planner's opposite change becomes its best keep-lane maneuver "
+    "(or abort it back when the gate finds the gap unsafe)",
 }
 DEFAULT_TREE_MAX_DEPTH = 3  # [-] tree levels below the root in the optional debug tree dump
 FALLBACK_CHOICES: tuple[str, ...] = ("KEEP_LANE_DECELERATE", "STOP", "KEEP_LANE_SAME_SPEED")
 MISSION_KINDS: tuple[str, ...] = ("drive_on", "take_exit", "turn_left")
-PAPER_RATE_HZ = 0.9  # [Hz] fastest round rate whose period (1.11 s) exceeds the paper's 1 s deadline
+# [Hz] fastest round rate whose period (1.11 s) exceeds the paper's 1 s deadline
+PAPER_RATE_HZ = 0.9
 DEFAULT_STALE_TIMEOUT_S = 0.5  # [s] inputs older than this are stale
 DEFAULT_LANE_SPEED_MPS = 50.0 / KPH_PER_MPS  # [m/s] the paper's 50 km/h
 MAX_RATE_HZ = 50.0  # [Hz] beyond this the node cannot publish and plan in time
@@ -85,7 +87,8 @@ class ParamSpec:
     name: str
     default: Any
     description: str
-    kind: str = ""  # "double", "integer", "bool", "string", "double_array", "integer_array", "string_array"
+    # "double", "integer", "bool", "string", "double_array", "integer_array", "string_array"
+    kind: str = ""
     read_only: bool = False
     min_value: float | None = None
     max_value: float | None = None
@@ -111,22 +114,46 @@ def kind_of(value: Any) -> str:
 
 # --- node and road parameters -----------------------------------------------------------
 
+
 def node_specs() -> list[ParamSpec]:
     """Node-level parameters (runtime-changeable)."""
     return [
-        ParamSpec("planner_name", "cor_mcts", f"Planner: one of {', '.join(PLANNER_NAMES)}.", choices=PLANNER_NAMES),
-        ParamSpec("planning_rate_hz", PAPER_RATE_HZ,
-                  "[Hz] Planning timer rate; the period must exceed core.search.time_budget_s.",
-                  min_value=0.01, max_value=MAX_RATE_HZ),
-        ParamSpec("stale_timeout_s", DEFAULT_STALE_TIMEOUT_S,
-                  "[s] An input received longer ago than this is stale: fallback and diagnostics ERROR.",
-                  min_value=0.01, max_value=60.0),
-        ParamSpec("fallback_maneuver", "KEEP_LANE_DECELERATE",
-                  f"Maneuver published when inputs are missing, stale or invalid: one of {', '.join(FALLBACK_CHOICES)}.",
-                  choices=FALLBACK_CHOICES),
-        ParamSpec("objects_namespace", "objects",
-                  "Marker namespace of the tracked objects in perception/objects ('' = every namespace)."),
-        ParamSpec("log_decisions", True, "Log every decision with its per-maneuver values (INFO)."),
+        ParamSpec(
+            "planner_name",
+            "cor_mcts",
+            f"Planner: one of {', '.join(PLANNER_NAMES)}.",
+            choices=PLANNER_NAMES,
+        ),
+        ParamSpec(
+            "planning_rate_hz",
+            PAPER_RATE_HZ,
+            "[Hz] Planning timer rate; the period must exceed core.search.time_budget_s.",
+            min_value=0.01,
+            max_value=MAX_RATE_HZ,
+        ),
+        ParamSpec(
+            "stale_timeout_s",
+            DEFAULT_STALE_TIMEOUT_S,
+            "[s] An input received longer ago than this is stale: fallback and diagnostics ERROR.",
+            min_value=0.01,
+            max_value=60.0,
+        ),
+        ParamSpec(
+            "fallback_maneuver",
+            "KEEP_LANE_DECELERATE",
+            "Maneuver published when inputs are missing, stale or invalid: one of "
+            f"{', '.join(FALLBACK_CHOICES)}.",
+            choices=FALLBACK_CHOICES,
+        ),
+        ParamSpec(
+            "objects_namespace",
+            "objects",
+            "Marker namespace of the tracked objects in perception/objects ('' = every "
+            "namespace).",
+        ),
+        ParamSpec(
+            "log_decisions", True, "Log every decision with its per-maneuver values (INFO)."
+        ),
     ]
 
 
@@ -134,49 +161,143 @@ def road_specs() -> list[ParamSpec]:
     """Road, mission and road-frame parameters (read-only: set them at startup)."""
     ro = {"read_only": True}
     return [
-        ParamSpec("scenario", DEFAULT_SCENARIO,
-                  "Scenario whose road and mission are used: a shipped name (lane_end, exit, "
-                  "intersection_left_turn, open_road) or a scenario file path; '' = use road.* and mission.*.", **ro),
-        ParamSpec("road_frame.frame_id", "map", "World frame of the road and of every input (inputs in another "
-                  "frame are rejected).", **ro),
-        ParamSpec("road_frame.origin_x_m", 0.0, "[m] World x of the road origin (s = 0 on the centre of lane 0).", **ro),
+        ParamSpec(
+            "scenario",
+            DEFAULT_SCENARIO,
+            "Scenario whose road and mission are used: a shipped name (lane_end, exit, "
+            "intersection_left_turn, open_road) or a scenario file path; '' = use road.* and "
+            "mission.*.",
+            **ro,
+        ),
+        ParamSpec(
+            "road_frame.frame_id",
+            "map",
+            "World frame of the road and of every input (inputs in another frame are rejected).",
+            **ro,
+        ),
+        ParamSpec(
+            "road_frame.origin_x_m",
+            0.0,
+            "[m] World x of the road origin (s = 0 on the centre of lane 0).",
+            **ro,
+        ),
         ParamSpec("road_frame.origin_y_m", 0.0, "[m] World y of the road origin.", **ro),
-        ParamSpec("road_frame.heading_rad", 0.0, "[rad] World yaw of the road direction (s grows along it).",
-                  min_value=-math.pi, max_value=math.pi, **ro),
-        ParamSpec("road.lane_widths_m", [3.5, 3.5], "[m] Lane widths, lane 0 = rightmost (one entry per lane).",
-                  kind="double_array", **ro),
-        ParamSpec("road.lane_speed_limits_mps", [DEFAULT_LANE_SPEED_MPS] * 2, "[m/s] Speed limit per lane.",
-                  kind="double_array", **ro),
-        ParamSpec("road.lane_start_s_m", [-math.inf, -math.inf], "[m] Station where each lane starts (-.inf: before "
-                  "the horizon).", kind="double_array", **ro),
-        ParamSpec("road.lane_end_s_m", [math.inf, 160.0], "[m] Station where each lane ends (.inf: it does not).",
-                  kind="double_array", **ro),
-        ParamSpec("road.exit_from_lanes", None, "Lane each exit ramp leaves from (one entry per exit; [] = none).",
-                  kind="integer_array", **ro),
-        ParamSpec("road.exit_diverge_start_s_m", None, "[m] Station where each exit's diverge window opens.",
-                  kind="double_array", **ro),
-        ParamSpec("road.exit_diverge_end_s_m", None, "[m] Station where each exit's diverge window closes.",
-                  kind="double_array", **ro),
+        ParamSpec(
+            "road_frame.heading_rad",
+            0.0,
+            "[rad] World yaw of the road direction (s grows along it).",
+            min_value=-math.pi,
+            max_value=math.pi,
+            **ro,
+        ),
+        ParamSpec(
+            "road.lane_widths_m",
+            [3.5, 3.5],
+            "[m] Lane widths, lane 0 = rightmost (one entry per lane).",
+            kind="double_array",
+            **ro,
+        ),
+        ParamSpec(
+            "road.lane_speed_limits_mps",
+            [DEFAULT_LANE_SPEED_MPS] * 2,
+            "[m/s] Speed limit per lane.",
+            kind="double_array",
+            **ro,
+        ),
+        ParamSpec(
+            "road.lane_start_s_m",
+            [-math.inf, -math.inf],
+            "[m] Station where each lane starts (-.inf: before the horizon).",
+            kind="double_array",
+            **ro,
+        ),
+        ParamSpec(
+            "road.lane_end_s_m",
+            [math.inf, 160.0],
+            "[m] Station where each lane ends (.inf: it does not).",
+            kind="double_array",
+            **ro,
+        ),
+        ParamSpec(
+            "road.exit_from_lanes",
+            None,
+            "Lane each exit ramp leaves from (one entry per exit; [] = none).",
+            kind="integer_array",
+            **ro,
+        ),
+        ParamSpec(
+            "road.exit_diverge_start_s_m",
+            None,
+            "[m] Station where each exit's diverge window opens.",
+            kind="double_array",
+            **ro,
+        ),
+        ParamSpec(
+            "road.exit_diverge_end_s_m",
+            None,
+            "[m] Station where each exit's diverge window closes.",
+            kind="double_array",
+            **ro,
+        ),
         ParamSpec("road.exit_names", None, "Name of each exit.", kind="string_array", **ro),
-        ParamSpec("road.intersection.enabled", False, "Whether the road ends at an intersection.", **ro),
-        ParamSpec("road.intersection.stop_line_s_m", 180.0, "[m] Station of the intersection's stop line.", **ro),
-        ParamSpec("road.intersection.left_turn_lane", 1, "Lane that turns left at the stop line.", min_value=0,
-                  max_value=16, **ro),
+        ParamSpec(
+            "road.intersection.enabled", False, "Whether the road ends at an intersection.", **ro
+        ),
+        ParamSpec(
+            "road.intersection.stop_line_s_m",
+            180.0,
+            "[m] Station of the intersection's stop line.",
+            **ro,
+        ),
+        ParamSpec(
+            "road.intersection.left_turn_lane",
+            1,
+            "Lane that turns left at the stop line.",
+            min_value=0,
+            max_value=16,
+            **ro,
+        ),
         ParamSpec("road.intersection.name", "intersection", "Name of the intersection.", **ro),
-        ParamSpec("mission.kind", "drive_on", f"Mission: one of {', '.join(MISSION_KINDS)}.", choices=MISSION_KINDS,
-                  **ro),
-        ParamSpec("mission.exit_index", 0, "Exit to take (index into road.exit_*) when mission.kind is take_exit.",
-                  min_value=0, max_value=64, **ro),
-        ParamSpec("mission.window_m", 5.0, "[m] turn_left: be in the turn lane this long before the stop line.",
-                  min_value=0.0, max_value=1000.0, **ro),
+        ParamSpec(
+            "mission.kind",
+            "drive_on",
+            f"Mission: one of {', '.join(MISSION_KINDS)}.",
+            choices=MISSION_KINDS,
+            **ro,
+        ),
+        ParamSpec(
+            "mission.exit_index",
+            0,
+            "Exit to take (index into road.exit_*) when mission.kind is take_exit.",
+            min_value=0,
+            max_value=64,
+            **ro,
+        ),
+        ParamSpec(
+            "mission.window_m",
+            5.0,
+            "[m] turn_left: be in the turn lane this long before the stop line.",
+            min_value=0.0,
+            max_value=1000.0,
+            **ro,
+        ),
     ]
 
 
 # --- core parameters, generated from the core's dataclasses -------------------------------
 
 _FIELD_COMMENT = re.compile(r"^\s+(\w+):\s*[^=#]+=\s*[^#]*#\s*(.*)$")
-_UNIT_SUFFIXES = (("_mps2", "m/s^2"), ("_mps", "m/s"), ("_w_per_kg", "W/kg"), ("_hz", "Hz"), ("_rad", "rad"),
-                  ("_s", "s"), ("_m", "m"))
+_FIELD = re.compile(r"^\s+(\w+):\s*[^=#]+=")
+_COMMENT_LINE = re.compile(r"^\s+#\s?(.*)$")
+_UNIT_SUFFIXES = (
+    ("_mps2", "m/s^2"),
+    ("_mps", "m/s"),
+    ("_w_per_kg", "W/kg"),
+    ("_hz", "Hz"),
+    ("_rad", "rad"),
+    ("_s", "s"),
+    ("_m", "m"),
+)
 CORE_RANGES: dict[str, tuple[float, float]] = {  # curated ranges of the core parameters
     "search.node_budget": (2, 1_000_000),
     "search.time_budget_s": (0.0, 1.0),
@@ -188,16 +309,25 @@ CORE_RANGES: dict[str, tuple[float, float]] = {  # curated ranges of the core pa
 
 
 def _field_comments(cls: type) -> dict[str, str]:
-    """Inline comments of a dataclass's fields (the core documents units there)."""
+    """The comments of a dataclass's fields (the core documents units there): the comment
+    on the field's line, else the comment lines right above it."""
     try:
         source = inspect.getsource(cls)
     except (OSError, TypeError):
         return {}
     comments: dict[str, str] = {}
+    above: list[str] = []
     for line in source.splitlines():
-        match = _FIELD_COMMENT.match(line)
-        if match:
-            comments[match.group(1)] = match.group(2).strip()
+        comment_line = _COMMENT_LINE.match(line)
+        if comment_line:
+            above.append(comment_line.group(1).strip())
+            continue
+        inline, field_line = _FIELD_COMMENT.match(line), _FIELD.match(line)
+        if inline:
+            comments[inline.group(1)] = inline.group(2).strip()
+        elif field_line and above:
+            comments[field_line.group(1)] = " ".join(above)
+        above = []
     return comments
 
 
@@ -208,9 +338,15 @@ def _unit_of(name: str) -> str:
     return "-"
 
 
-def dataclass_specs(config: Any, name_prefix: str, prefix: str = "",
-                    ranges: Mapping[str, tuple[float, float]] | None = None, origin: str = "core") -> list[ParamSpec]:
-    """One parameter per scalar field of a (nested) config dataclass, named ``<name_prefix><dotted field>``."""
+def dataclass_specs(
+    config: Any,
+    name_prefix: str,
+    prefix: str = "",
+    ranges: Mapping[str, tuple[float, float]] | None = None,
+    origin: str = "core",
+) -> list[ParamSpec]:
+    """One parameter per scalar field of a (nested) config dataclass, named ``<name_prefix><dotted
+    field>``."""
     ranges = ranges or {}
     specs: list[ParamSpec] = []
     hints = typing.get_type_hints(type(config))
@@ -226,40 +362,67 @@ def dataclass_specs(config: Any, name_prefix: str, prefix: str = "",
         if not comment.startswith("["):
             comment = f"[{unit}] {comment}".strip()
         low, high = ranges.get(dotted, (None, None))
-        specs.append(ParamSpec(f"{name_prefix}{dotted}", value,
-                               f"{comment} ({origin} {dotted}; validated by the planner core)", min_value=low,
-                               max_value=high))
+        specs.append(
+            ParamSpec(
+                f"{name_prefix}{dotted}",
+                value,
+                f"{comment} ({origin} {dotted}; validated by the planner core)",
+                min_value=low,
+                max_value=high,
+            )
+        )
     return specs
 
 
 def core_specs(config: PlannerConfig | None = None, prefix: str = "") -> list[ParamSpec]:
     """One parameter per scalar field of the core config, named ``core.<section>.<field>``."""
-    return dataclass_specs(config if config is not None else PlannerConfig(), CORE_PREFIX, prefix, CORE_RANGES)
+    return dataclass_specs(
+        config if config is not None else PlannerConfig(), CORE_PREFIX, prefix, CORE_RANGES
+    )
 
 
 def supervisor_specs() -> list[ParamSpec]:
-    """``supervisor.enabled`` and one parameter per field of the core's SupervisorConfig (gate under ``gate.``)."""
+    """``supervisor.enabled`` and one parameter per field of the core's SupervisorConfig (gate
+    under ``gate.``)."""
     config = SupervisorConfig()
     specs = []
     for spec in dataclass_specs(config, SUPERVISOR_PREFIX, origin="supervisor"):
-        field_name = spec.name[len(SUPERVISOR_PREFIX):]
+        field_name = spec.name[len(SUPERVISOR_PREFIX) :]
         if field_name in SUPERVISOR_DESCRIPTIONS:
-            spec = dataclasses.replace(spec, description=f"{SUPERVISOR_DESCRIPTIONS[field_name]} (supervisor "
-                                                         f"{field_name}; validated by the planner core)")
+            spec = dataclasses.replace(
+                spec,
+                description=f"{SUPERVISOR_DESCRIPTIONS[field_name]} (supervisor "
+                f"{field_name}; validated by the planner core)",
+            )
         if spec.kind == "double":
             spec = dataclasses.replace(spec, min_value=0.0, max_value=MAX_SUPERVISOR_VALUE)
         specs.append(spec)
-    return [ParamSpec(SUPERVISOR_ENABLED, True,
-                      "Run every decision through the tactical supervisor (lane-change commitment, RSS safety gate, "
-                      "hold time, hysteresis, stuck recovery); false = publish the planner's choice as is.")] + specs
+    return [
+        ParamSpec(
+            SUPERVISOR_ENABLED,
+            True,
+            "Run every decision through the tactical supervisor (lane-change commitment, RSS "
+            "safety gate, "
+            "hold time, hysteresis, stuck recovery); false = publish the planner's choice as is.",
+        )
+    ] + specs
 
 
 def debug_specs() -> list[ParamSpec]:
     """Parameters of the ``planner/debug`` output."""
     return [
-        ParamSpec("debug.dump_tree", False, "Include the search tree (tree_to_dict of the last plan) in planner/debug."),
-        ParamSpec("debug.tree_max_depth", DEFAULT_TREE_MAX_DEPTH,
-                  "[-] Tree levels below the root in the planner/debug tree dump.", min_value=0, max_value=100),
+        ParamSpec(
+            "debug.dump_tree",
+            False,
+            "Include the search tree (tree_to_dict of the last plan) in planner/debug.",
+        ),
+        ParamSpec(
+            "debug.tree_max_depth",
+            DEFAULT_TREE_MAX_DEPTH,
+            "[-] Tree levels below the root in the planner/debug tree dump.",
+            min_value=0,
+            max_value=100,
+        ),
     ]
 
 
@@ -269,6 +432,7 @@ def planner_specs() -> list[ParamSpec]:
 
 
 # --- settings -------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class RoadSettings:
@@ -309,44 +473,84 @@ def _require(condition: bool, key: str, message: str) -> None:
 def planning_settings_from_values(values: Mapping[str, Any]) -> PlanningSettings:
     """Validated planning settings from parameter values (raises :class:`ParamsError`)."""
     name = values["planner_name"]
-    _require(name in PLANNER_NAMES, "planner_name", f"must be one of {', '.join(PLANNER_NAMES)}, got {name!r}")
+    _require(
+        name in PLANNER_NAMES,
+        "planner_name",
+        f"must be one of {', '.join(PLANNER_NAMES)}, got {name!r}",
+    )
     rate = float(values["planning_rate_hz"])
-    _require(math.isfinite(rate) and 0.0 < rate <= MAX_RATE_HZ, "planning_rate_hz",
-             f"must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate!r}")
+    _require(
+        math.isfinite(rate) and 0.0 < rate <= MAX_RATE_HZ,
+        "planning_rate_hz",
+        f"must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate!r}",
+    )
     stale = float(values["stale_timeout_s"])
-    _require(math.isfinite(stale) and stale > 0.0, "stale_timeout_s", f"must be a finite number > 0 s, got {stale!r}")
+    _require(
+        math.isfinite(stale) and stale > 0.0,
+        "stale_timeout_s",
+        f"must be a finite number > 0 s, got {stale!r}",
+    )
     fallback = values["fallback_maneuver"]
-    _require(fallback in FALLBACK_CHOICES, "fallback_maneuver",
-             f"must be one of {', '.join(FALLBACK_CHOICES)}, got {fallback!r}")
+    _require(
+        fallback in FALLBACK_CHOICES,
+        "fallback_maneuver",
+        f"must be one of {', '.join(FALLBACK_CHOICES)}, got {fallback!r}",
+    )
     core = core_config_from_values(values)
     budget = core.search.time_budget_s
-    _require(budget < 1.0 / rate, f"{CORE_PREFIX}search.time_budget_s",
-             f"must be less than the planning period 1/planning_rate_hz = {1.0 / rate:.3g} s, got {budget:g} s")
+    _require(
+        budget < 1.0 / rate,
+        f"{CORE_PREFIX}search.time_budget_s",
+        f"must be less than the planning period 1/planning_rate_hz = {1.0 / rate:.3g} s, got "
+        f"{budget:g} s",
+    )
     supervisor = supervisor_config_from_values(values)
     depth = int(values["debug.tree_max_depth"])
     _require(0 <= depth <= 100, "debug.tree_max_depth", f"must be in [0, 100], got {depth}")
-    return PlanningSettings(name, rate, stale, Maneuver[fallback], str(values["objects_namespace"]),
-                            bool(values["log_decisions"]), core, bool(values[SUPERVISOR_ENABLED]), supervisor,
-                            bool(values["debug.dump_tree"]), depth)
+    return PlanningSettings(
+        name,
+        rate,
+        stale,
+        Maneuver[fallback],
+        str(values["objects_namespace"]),
+        bool(values["log_decisions"]),
+        core,
+        bool(values[SUPERVISOR_ENABLED]),
+        supervisor,
+        bool(values["debug.dump_tree"]),
+        depth,
+    )
 
 
-def supervisor_config_from_values(values: Mapping[str, Any]) -> SupervisorConfig:
-    """The core's SupervisorConfig from the ``supervisor.*`` values (the core validates; errors name the key)."""
+def nested_values(
+    values: Mapping[str, Any], prefix: str, skip: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """The ``prefix.a.b`` parameters as nested mappings ``{a: {b: value}}`` (keys in ``skip`` left
+    out)."""
     nested: dict[str, Any] = {}
     for key, value in values.items():
-        if not key.startswith(SUPERVISOR_PREFIX) or key == SUPERVISOR_ENABLED:
+        if not key.startswith(prefix) or key in skip:
             continue
         node = nested
-        parts = key[len(SUPERVISOR_PREFIX):].split(".")
+        parts = key[len(prefix) :].split(".")
         for part in parts[:-1]:
             node = node.setdefault(part, {})
         node[parts[-1]] = value
+    return nested
+
+
+def supervisor_config_from_values(values: Mapping[str, Any]) -> SupervisorConfig:
+    """The core's SupervisorConfig from the ``supervisor.*`` values (the core validates; errors
+    name the key)."""
+    nested = nested_values(values, SUPERVISOR_PREFIX, skip=(SUPERVISOR_ENABLED,))
     try:
         return config_from_dict(SupervisorConfig, nested, prefix=SUPERVISOR_PREFIX)
     except ConfigError as exc:
         message = str(exc)
-        if message.startswith(GATE_MESSAGE_PREFIX):  # the gate's own checks say "safety_gate.<field>"
-            message = f"{SUPERVISOR_PREFIX}gate{message[len(GATE_MESSAGE_PREFIX):]}"
+        if message.startswith(
+            GATE_MESSAGE_PREFIX
+        ):  # the gate's own checks say "safety_gate.<field>"
+            message = f"{SUPERVISOR_PREFIX}gate{message[len(GATE_MESSAGE_PREFIX) :]}"
         elif not message.startswith(SUPERVISOR_PREFIX):
             message = f"{SUPERVISOR_PREFIX}{message}"
         raise ParamsError(message) from exc
@@ -354,15 +558,7 @@ def supervisor_config_from_values(values: Mapping[str, Any]) -> SupervisorConfig
 
 def core_config_from_values(values: Mapping[str, Any]) -> PlannerConfig:
     """The core's PlannerConfig from the ``core.*`` values (the core validates)."""
-    nested: dict[str, Any] = {}
-    for key, value in values.items():
-        if not key.startswith(CORE_PREFIX):
-            continue
-        node = nested
-        parts = key[len(CORE_PREFIX):].split(".")
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = value
+    nested = nested_values(values, CORE_PREFIX)
     try:
         return config_from_dict(PlannerConfig, nested)
     except ConfigError as exc:
@@ -373,13 +569,19 @@ def road_frame_from_values(values: Mapping[str, Any]) -> StraightRoadFrame:
     """The straight road frame from ``road_frame.*``."""
     frame_id = str(values["road_frame.frame_id"])
     _require(bool(frame_id), "road_frame.frame_id", "must not be empty")
-    numbers = {k: float(values[f"road_frame.{k}"]) for k in ("origin_x_m", "origin_y_m", "heading_rad")}
+    numbers = {
+        k: float(values[f"road_frame.{k}"]) for k in ("origin_x_m", "origin_y_m", "heading_rad")
+    }
     for key, number in numbers.items():
         _require(math.isfinite(number), f"road_frame.{key}", f"must be finite, got {number!r}")
-    return StraightRoadFrame(numbers["origin_x_m"], numbers["origin_y_m"], numbers["heading_rad"], frame_id)
+    return StraightRoadFrame(
+        numbers["origin_x_m"], numbers["origin_y_m"], numbers["heading_rad"], frame_id
+    )
 
 
-def road_settings_from_values(values: Mapping[str, Any], explicitly_set: Iterable[str] = ()) -> RoadSettings:
+def road_settings_from_values(
+    values: Mapping[str, Any], explicitly_set: Iterable[str] = ()
+) -> RoadSettings:
     """Road, mission and frame; from the scenario file when ``scenario`` is non-empty.
 
     ``explicitly_set`` are the names given in params files / overrides: giving road.* or
@@ -389,14 +591,20 @@ def road_settings_from_values(values: Mapping[str, Any], explicitly_set: Iterabl
     scenario = str(values["scenario"]).strip()
     if scenario:
         conflicting = sorted(k for k in explicitly_set if k.startswith(("road.", "mission.")))
-        _require(not conflicting, conflicting[0] if conflicting else "scenario",
-                 f"is set together with scenario {scenario!r}; set scenario:='' to use road.* and mission.*")
+        _require(
+            not conflicting,
+            conflicting[0] if conflicting else "scenario",
+            f"is set together with scenario {scenario!r}; set scenario:='' to use road.* and "
+            f"mission.*",
+        )
         try:
             loaded = load_scenario(scenario)
             instance = loaded.nominal()
         except ConfigError as exc:
             raise ParamsError(f"scenario: {exc}") from exc
-        return RoadSettings(frame, instance.road, instance.mission, f"scenario {loaded.name} ({loaded.source})")
+        return RoadSettings(
+            frame, instance.road, instance.mission, f"scenario {loaded.name} ({loaded.source})"
+        )
     road = road_from_values(values)
     mission = mission_from_values(values, road)
     return RoadSettings(frame, road, mission, "parameters")
@@ -413,24 +621,43 @@ def road_from_values(values: Mapping[str, Any]) -> Road:
     _require(len(widths) > 0, "road.lane_widths_m", "needs at least one lane")
     lane_keys = ("road.lane_speed_limits_mps", "road.lane_start_s_m", "road.lane_end_s_m")
     for key in lane_keys:
-        _require(len(_array(values, key)) == len(widths), key,
-                 f"needs one entry per lane ({len(widths)}), got {len(_array(values, key))}")
+        _require(
+            len(_array(values, key)) == len(widths),
+            key,
+            f"needs one entry per lane ({len(widths)}), got {len(_array(values, key))}",
+        )
     limits, starts, ends = (_array(values, k) for k in lane_keys)
-    exit_keys = ("road.exit_from_lanes", "road.exit_diverge_start_s_m", "road.exit_diverge_end_s_m")
+    exit_keys = (
+        "road.exit_from_lanes",
+        "road.exit_diverge_start_s_m",
+        "road.exit_diverge_end_s_m",
+    )
     n_exits = len(_array(values, exit_keys[0]))
     for key in exit_keys[1:]:
         _require(len(_array(values, key)) == n_exits, key, f"needs one entry per exit ({n_exits})")
     names = _array(values, "road.exit_names") or [f"exit{i}" for i in range(n_exits)]
     _require(len(names) == n_exits, "road.exit_names", f"needs one entry per exit ({n_exits})")
     try:
-        lanes = tuple(Lane(float(w), float(v), float(a), float(b)) for w, v, a, b in zip(widths, limits, starts, ends))
-        exits = tuple(ExitRamp(int(lane), float(a), float(b), str(n)) for lane, a, b, n in zip(
-            _array(values, exit_keys[0]), _array(values, exit_keys[1]), _array(values, exit_keys[2]), names))
+        lanes = tuple(
+            Lane(float(w), float(v), float(a), float(b))
+            for w, v, a, b in zip(widths, limits, starts, ends)
+        )
+        exits = tuple(
+            ExitRamp(int(lane), float(a), float(b), str(n))
+            for lane, a, b, n in zip(
+                _array(values, exit_keys[0]),
+                _array(values, exit_keys[1]),
+                _array(values, exit_keys[2]),
+                names,
+            )
+        )
         intersection = None
         if values["road.intersection.enabled"]:
-            intersection = Intersection(float(values["road.intersection.stop_line_s_m"]),
-                                        int(values["road.intersection.left_turn_lane"]),
-                                        str(values["road.intersection.name"]))
+            intersection = Intersection(
+                float(values["road.intersection.stop_line_s_m"]),
+                int(values["road.intersection.left_turn_lane"]),
+                str(values["road.intersection.name"]),
+            )
         return Road(lanes, exits, intersection)
     except ConfigError as exc:
         raise ParamsError(f"road: {exc}") from exc
@@ -438,24 +665,37 @@ def road_from_values(values: Mapping[str, Any]) -> Road:
 
 def mission_from_values(values: Mapping[str, Any], road: Road) -> Mission:
     """The mission from ``mission.*``, checked against the road."""
-    data = {"kind": values["mission.kind"], "exit": int(values["mission.exit_index"]),
-            "window_m": float(values["mission.window_m"])}
+    data = {
+        "kind": values["mission.kind"],
+        "exit": int(values["mission.exit_index"]),
+        "window_m": float(values["mission.window_m"]),
+    }
     try:
         mission = mission_from_dict(data, road)
         mission.validate(road)
     except ConfigError as exc:
-        raise ParamsError(str(exc) if str(exc).startswith("mission") else f"mission: {exc}") from exc
+        raise ParamsError(
+            str(exc) if str(exc).startswith("mission") else f"mission: {exc}"
+        ) from exc
     return mission
 
 
 # --- declaring on a node (rclpy) ------------------------------------------------------------
 
+
 def _ros_types() -> dict[str, Any]:
     from rclpy.parameter import Parameter
 
     t = Parameter.Type
-    return {"bool": t.BOOL, "integer": t.INTEGER, "double": t.DOUBLE, "string": t.STRING,
-            "double_array": t.DOUBLE_ARRAY, "integer_array": t.INTEGER_ARRAY, "string_array": t.STRING_ARRAY}
+    return {
+        "bool": t.BOOL,
+        "integer": t.INTEGER,
+        "double": t.DOUBLE,
+        "string": t.STRING,
+        "double_array": t.DOUBLE_ARRAY,
+        "integer_array": t.INTEGER_ARRAY,
+        "string_array": t.STRING_ARRAY,
+    }
 
 
 def descriptor_for(spec: ParamSpec) -> Any:
@@ -463,22 +703,28 @@ def descriptor_for(spec: ParamSpec) -> Any:
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
     ros_type = _ros_types()[spec.kind]
-    descriptor = ParameterDescriptor(name=spec.name, type=ros_type.value, description=spec.description,
-                                     read_only=spec.read_only)
+    descriptor = ParameterDescriptor(
+        name=spec.name, type=ros_type.value, description=spec.description, read_only=spec.read_only
+    )
     if spec.choices:
         descriptor.additional_constraints = f"one of: {', '.join(spec.choices)}"
     if spec.min_value is not None and spec.max_value is not None:
         if spec.kind == "integer":
-            descriptor.integer_range = [IntegerRange(from_value=int(spec.min_value), to_value=int(spec.max_value),
-                                                     step=1)]
+            descriptor.integer_range = [
+                IntegerRange(from_value=int(spec.min_value), to_value=int(spec.max_value), step=1)
+            ]
         elif spec.kind == "double":
-            descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.min_value),
-                                                                  to_value=float(spec.max_value), step=0.0)]
+            descriptor.floating_point_range = [
+                FloatingPointRange(
+                    from_value=float(spec.min_value), to_value=float(spec.max_value), step=0.0
+                )
+            ]
     return descriptor
 
 
 def declare_specs(node: Any, specs: Iterable[ParamSpec]) -> dict[str, Any]:
-    """Declare every spec on ``node``; returns the values. Wrong types / ranges raise ParamsError."""
+    """Declare every spec on ``node``; returns the values. Wrong types / ranges raise
+    ParamsError."""
     from rclpy.exceptions import (
         InvalidParameterTypeException,
         InvalidParameterValueException,
@@ -493,7 +739,9 @@ def declare_specs(node: Any, specs: Iterable[ParamSpec]) -> dict[str, Any]:
             node.declare_parameter(spec.name, default, descriptor_for(spec))
         except InvalidParameterTypeException as exc:
             hint = " (write it with a decimal point, e.g. 5.0)" if spec.kind == "double" else ""
-            raise ParamsError(f"{spec.name}: wrong type, expected {spec.kind}{hint} ({exc})") from exc
+            raise ParamsError(
+                f"{spec.name}: wrong type, expected {spec.kind}{hint} ({exc})"
+            ) from exc
         except InvalidParameterValueException as exc:
             raise ParamsError(f"{spec.name}: invalid value ({exc})") from exc
         try:
@@ -505,13 +753,19 @@ def declare_specs(node: Any, specs: Iterable[ParamSpec]) -> dict[str, Any]:
 
 def explicit_parameter_names(node: Any) -> set[str]:
     """Names given to this node by params files and ``-p`` overrides."""
-    overrides = getattr(node, "_parameter_overrides", None)  # rclpy keeps them here (Humble..Jazzy)
+    overrides = getattr(
+        node, "_parameter_overrides", None
+    )  # rclpy keeps them here (Humble..Jazzy)
     return set(overrides) if overrides else set()
 
 
 def check_no_unknown_parameters(node: Any) -> None:
     """Raise ParamsError naming the first given parameter that the node does not declare."""
-    unknown = sorted(name for name in explicit_parameter_names(node) if not node.has_parameter(name))
+    unknown = sorted(
+        name for name in explicit_parameter_names(node) if not node.has_parameter(name)
+    )
     if unknown:
-        raise ParamsError(f"{unknown[0]}: unknown parameter (not declared by {node.get_name()}; "
-                          f"see docs/ros_interface.md for the list)")
+        raise ParamsError(
+            f"{unknown[0]}: unknown parameter (not declared by {node.get_name()}; "
+            f"see docs/ros_interface.md for the list)"
+        )

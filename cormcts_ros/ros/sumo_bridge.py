@@ -51,23 +51,73 @@ def bridge_specs() -> list[ParamSpec]:
 
     ro = {"read_only": True}
     return [
-        ParamSpec("scenario", "exit", f"SUMO scenario: one of {', '.join(SUMO_SCENARIO_NAMES)}.",
-                  choices=SUMO_SCENARIO_NAMES, **ro),
-        ParamSpec("seed", 0, "Episode seed (SUMO --seed and the family draw).", min_value=0, max_value=2**31 - 1,
-                  **ro),
+        ParamSpec(
+            "scenario",
+            "exit",
+            f"SUMO scenario: one of {', '.join(SUMO_SCENARIO_NAMES)}.",
+            choices=SUMO_SCENARIO_NAMES,
+            **ro,
+        ),
+        ParamSpec(
+            "seed",
+            0,
+            "Episode seed (SUMO --seed and the family draw).",
+            min_value=0,
+            max_value=2**31 - 1,
+            **ro,
+        ),
         ParamSpec("nominal", True, "Run the nominal (paper) case: no background traffic.", **ro),
-        ParamSpec("ego_lane", -1, "Lane the ego starts in (-1 = the scenario's).", min_value=-1, max_value=8, **ro),
-        ParamSpec("feature_s_m", 0.0, "[m] Lane end / diverge start / stop line (0 = the scenario's).",
-                  min_value=0.0, max_value=2000.0, **ro),
-        ParamSpec("real_time_factor", 1.0, "[-] Simulated seconds per wall-clock second.", min_value=0.1,
-                  max_value=20.0, **ro),
-        ParamSpec("lane_change_hold_s", 3.0, "[s] Simulated time a lane-change request stays active (renewed by "
-                  "every lane-change maneuver received).", min_value=0.1, max_value=30.0, **ro),
-        ParamSpec("stuck_time_s", 10.0, "[s] Simulated time of the stuck test window.", min_value=1.0,
-                  max_value=600.0, **ro),
-        ParamSpec("wait_for_planner", True, "Do not step SUMO before the first maneuver arrives.", **ro),
-        ParamSpec("on_finish", "hold", "After the outcome: 'hold' (keep publishing it) or 'exit' (stop the node).",
-                  choices=ON_FINISH_CHOICES, **ro),
+        ParamSpec(
+            "ego_lane",
+            -1,
+            "Lane the ego starts in (-1 = the scenario's).",
+            min_value=-1,
+            max_value=8,
+            **ro,
+        ),
+        ParamSpec(
+            "feature_s_m",
+            0.0,
+            "[m] Lane end / diverge start / stop line (0 = the scenario's).",
+            min_value=0.0,
+            max_value=2000.0,
+            **ro,
+        ),
+        ParamSpec(
+            "real_time_factor",
+            1.0,
+            "[-] Simulated seconds per wall-clock second.",
+            min_value=0.1,
+            max_value=20.0,
+            **ro,
+        ),
+        ParamSpec(
+            "lane_change_hold_s",
+            3.0,
+            "[s] Simulated time a lane-change request stays active (renewed by "
+            "every lane-change maneuver received).",
+            min_value=0.1,
+            max_value=30.0,
+            **ro,
+        ),
+        ParamSpec(
+            "stuck_time_s",
+            10.0,
+            "[s] Simulated time of the stuck test window.",
+            min_value=1.0,
+            max_value=600.0,
+            **ro,
+        ),
+        ParamSpec(
+            "wait_for_planner", True, "Do not step SUMO before the first maneuver arrives.", **ro
+        ),
+        ParamSpec(
+            "on_finish",
+            "hold",
+            "After the outcome: 'hold' (keep publishing it) or 'exit' (stop the node).",
+            choices=ON_FINISH_CHOICES,
+            **ro,
+        ),
     ]
 
 
@@ -91,9 +141,12 @@ class SumoBridgeNode(WorldBridgeNode):
         step_s = self._episode.config.step_length_s
         self._timer = self.create_timer(step_s / float(values["real_time_factor"]), self._on_tick)
         self.get_logger().info(
-            f"SUMO {network.name} (feature at {network.params.feature_s_m:g} m, seed {self._episode.spec.seed}), "
+            f"SUMO {network.name} (feature at {network.params.feature_s_m:g} m, seed "
+            f"{self._episode.spec.seed}), "
             f"ego in lane {self._episode.spec.ego_lane}, mission {network.mission.kind.value}, "
-            f"x{float(values['real_time_factor']):g} real time" + ("; waiting for planner/maneuver" if self._wait else ""))
+            f"x{float(values['real_time_factor']):g} real time"
+            + ("; waiting for planner/maneuver" if self._wait else "")
+        )
 
     # --- callbacks ----------------------------------------------------------------------
 
@@ -126,11 +179,17 @@ class SumoBridgeNode(WorldBridgeNode):
     def _finish(self) -> None:
         result = self._episode.result("planner_node")
         self._episode.close()
-        self._result = {k: v for k, v in dataclasses.asdict(result).items() if k != "plan_times_ms"}
-        self._result.update(status="finished", maneuvers_received=self._received, maneuvers_applied=self._applied)
+        self._result = {
+            k: v for k, v in dataclasses.asdict(result).items() if k != "plan_times_ms"
+        }
+        self._result.update(
+            status="finished", maneuvers_received=self._received, maneuvers_applied=self._applied
+        )
         log = self.get_logger().info if result.success else self.get_logger().warning
-        log(f"episode {result.outcome}: {result.detail} (t={result.sim_time_s:.1f} s, "
-            f"{result.mean_speed_mps:.2f} m/s, {self._applied} maneuvers applied)")
+        log(
+            f"episode {result.outcome}: {result.detail} (t={result.sim_time_s:.1f} s, "
+            f"{result.mean_speed_mps:.2f} m/s, {self._applied} maneuvers applied)"
+        )
         self.publish_outcome()
         if self._exit_on_finish:
             raise SystemExit(0)
@@ -140,11 +199,19 @@ class SumoBridgeNode(WorldBridgeNode):
         if self._result is not None:
             return self._result
         r, ep = self._episode.reading, self._episode
-        return {"status": "running" if self._applied or not self._wait else "waiting",
-                "scenario": ep.spec.scenario, "t_s": round(ep.steps * ep.config.step_length_s, 2),
-                "ego": {"s_m": round(r.s_m, 2), "d_m": round(r.d_m, 3), "edge": r.edge_id,
-                        "speed_mps": round(r.speed_mps, 3)},
-                "maneuvers_received": self._received, "maneuvers_applied": self._applied}
+        return {
+            "status": "running" if self._applied or not self._wait else "waiting",
+            "scenario": ep.spec.scenario,
+            "t_s": round(ep.steps * ep.config.step_length_s, 2),
+            "ego": {
+                "s_m": round(r.s_m, 2),
+                "d_m": round(r.d_m, 3),
+                "edge": r.edge_id,
+                "speed_mps": round(r.speed_mps, 3),
+            },
+            "maneuvers_received": self._received,
+            "maneuvers_applied": self._applied,
+        }
 
     def destroy_node(self) -> None:
         self._episode.close()
@@ -160,9 +227,13 @@ def _start_episode(values: dict[str, Any]):
         spec = episode_spec(str(values["scenario"]), int(values["seed"]), bool(values["nominal"]))
         lane = int(values["ego_lane"])
         feature = float(values["feature_s_m"])
-        spec = with_overrides(spec, ego_lane=None if lane < 0 else lane, feature_s_m=feature if feature > 0 else None)
-        config = HarnessConfig(decision_period_s=float(values["lane_change_hold_s"]),
-                               stuck_time_s=float(values["stuck_time_s"]))
+        spec = with_overrides(
+            spec, ego_lane=None if lane < 0 else lane, feature_s_m=feature if feature > 0 else None
+        )
+        config = HarnessConfig(
+            decision_period_s=float(values["lane_change_hold_s"]),
+            stuck_time_s=float(values["stuck_time_s"]),
+        )
         return SumoEpisode(spec, config)
     except ConfigError as exc:
         raise ParamsError(str(exc)) from exc
@@ -170,8 +241,16 @@ def _start_episode(values: dict[str, Any]):
 
 def main(args: list[str] | None = None) -> int:
     """Console entry point (``sumo_bridge``); the shared node main with one more startup error."""
-    return run_node(SumoBridgeNode, NODE_NAME, args, {
-        ImportError: lambda exc: f"the SUMO extra is not installed ({exc}): pip install 'cormcts_ros[sumo]'"})
+    return run_node(
+        SumoBridgeNode,
+        NODE_NAME,
+        args,
+        {
+            ImportError: lambda exc: (
+                f"the SUMO extra is not installed ({exc}): pip install 'cormcts_ros[sumo]'"
+            )
+        },
+    )
 
 
 if __name__ == "__main__":

@@ -32,10 +32,16 @@ class WorldBridgeNode(Node):
 
     def __init__(self, name: str, outcome_topic: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
-        self._ego_pub = self.create_publisher(Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS)
-        self._objects_pub = self.create_publisher(MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS)
+        self._ego_pub = self.create_publisher(
+            Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS
+        )
+        self._objects_pub = self.create_publisher(
+            MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS
+        )
         self._outcome_pub = self.create_publisher(String, outcome_topic, topics.OUTCOME_QOS)
-        self.create_subscription(String, topics.MANEUVER_TOPIC, self._on_maneuver_msg, topics.DECISION_QOS)
+        self.create_subscription(
+            String, topics.MANEUVER_TOPIC, self._on_maneuver_msg, topics.DECISION_QOS
+        )
         self.create_timer(OUTCOME_PERIOD_S, self.publish_outcome)
 
     def _on_maneuver_msg(self, msg: String) -> None:
@@ -54,12 +60,17 @@ class WorldBridgeNode(Node):
         """The outcome payload (the subclass says what it is)."""
         raise NotImplementedError
 
-    def publish_perception(self, ego: EgoState, agents: list[Agent], frame: RoadFrame,
-                           lateral_speed_mps: float) -> None:
+    def publish_perception(
+        self, ego: EgoState, agents: list[Agent], frame: RoadFrame, lateral_speed_mps: float
+    ) -> None:
         """The ego's odometry and the objects, stamped now, in ``frame``."""
         stamp = self.get_clock().now().to_msg()
-        self._ego_pub.publish(ego_to_odometry(ego, frame, stamp, lateral_speed_mps=lateral_speed_mps))
+        self._ego_pub.publish(
+            ego_to_odometry(ego, frame, stamp, lateral_speed_mps=lateral_speed_mps)
+        )
         self._objects_pub.publish(encode_objects(agents, frame, stamp))
 
     def publish_outcome(self) -> None:
-        self._outcome_pub.publish(String(data=json.dumps(self.outcome_dict(), separators=(",", ":"))))
+        self._outcome_pub.publish(
+            String(data=json.dumps(self.outcome_dict(), separators=(",", ":")))
+        )

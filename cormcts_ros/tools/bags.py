@@ -21,11 +21,11 @@ the recorded one did, so its decisions would differ for that reason alone. It pr
 the agreement (matching decisions / compared decisions) and, with ``--json``, a JSON
 object.
 
-What can still differ: the supervised output (the supervisor's timers run on the
-replaying node's clock, and its history before the bag begins is unknown); a decision that the recorded planner cut at its deadline
-(``stop_reason: deadline``) depends on the machine's speed; recorded cycles that fell
-back because of stale or missing inputs are not compared (they depend on timing).
-Needs the ``bag`` extra (``pip install .[bag]``: rosbags).
+What can still differ: the supervised output (the supervisor's timers run on the replaying node's
+clock, and its history before the bag begins is unknown); a decision that the recorded planner cut
+at its deadline (``stop_reason: deadline``) depends on the machine's speed; recorded cycles that
+fell back because of stale or missing inputs are not compared (they depend on timing). Needs the
+``bag`` extra (``pip install .[bag]``: rosbags).
 """
 
 from __future__ import annotations
@@ -49,8 +49,10 @@ INPUT_TOPICS = ("ego/odometry", "perception/objects")
 VALUES_TOPIC = "planner/maneuver_values"
 STORAGES = ("mcap", "sqlite3")
 BAG_VERSION = 9  # rosbag2 metadata version written (Jazzy reads it)
-REFRESH_HZ = 20.0  # [Hz] the replayed input pair is republished this often (newer than any stale timeout)
-DECISION_TIMEOUT_S = 15.0  # [s] wait this long for the planner's decision on one input pair (paper rate: 1.1 s)
+# [Hz] the replayed input pair is republished this often (newer than any stale timeout)
+REFRESH_HZ = 20.0
+# [s] wait this long for the planner's decision on one input pair (paper rate: 1.1 s)
+DECISION_TIMEOUT_S = 15.0
 DISCOVERY_TIMEOUT_S = 20.0  # [s] wait this long for the planner's first decision
 NS_PER_S = 1_000_000_000
 
@@ -60,8 +62,11 @@ def _ros_classes() -> dict[str, Any]:
     from std_msgs.msg import String
     from visualization_msgs.msg import MarkerArray
 
-    return {"nav_msgs/msg/Odometry": Odometry, "visualization_msgs/msg/MarkerArray": MarkerArray,
-            "std_msgs/msg/String": String}
+    return {
+        "nav_msgs/msg/Odometry": Odometry,
+        "visualization_msgs/msg/MarkerArray": MarkerArray,
+        "std_msgs/msg/String": String,
+    }
 
 
 def _qos(topic: str) -> Any:
@@ -72,8 +77,10 @@ def _qos(topic: str) -> Any:
 
 # --- record -----------------------------------------------------------------------------------
 
+
 def record(out: Path, duration_s: float, storage: str = "mcap") -> dict[str, int]:
-    """Record the planner's topics for ``duration_s`` into the new bag ``out``; returns counts per topic."""
+    """Record the planner's topics for ``duration_s`` into the new bag ``out``; returns counts per
+    topic."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -112,13 +119,20 @@ def record(out: Path, duration_s: float, storage: str = "mcap") -> dict[str, int
 
 # --- reading a bag ----------------------------------------------------------------------------
 
+
 @dataclass
 class RecordedRun:
     """What a bag holds: raw inputs by header stamp, and the recorded decisions in order."""
 
-    odometry: dict[int, bytes] = field(default_factory=dict)  # header stamp [ns] -> serialized Odometry
-    objects: dict[int, bytes] = field(default_factory=dict)  # header stamp [ns] -> serialized MarkerArray
-    decisions: list[dict[str, Any]] = field(default_factory=list)  # values payloads, in recording order
+    odometry: dict[int, bytes] = field(
+        default_factory=dict
+    )  # header stamp [ns] -> serialized Odometry
+    objects: dict[int, bytes] = field(
+        default_factory=dict
+    )  # header stamp [ns] -> serialized MarkerArray
+    decisions: list[dict[str, Any]] = field(
+        default_factory=list
+    )  # values payloads, in recording order
 
 
 def _header_stamp_ns(header: Any) -> int:
@@ -153,14 +167,18 @@ def replayable(run: RecordedRun) -> list[dict[str, Any]]:
     out = []
     for d in run.decisions:
         stamps = d.get("input_stamps_ns") or {}
-        if d.get("stop_reason") == "input_fallback" or stamps.get("ego") not in run.odometry \
-                or stamps.get("objects") not in run.objects:
+        if (
+            d.get("stop_reason") == "input_fallback"
+            or stamps.get("ego") not in run.odometry
+            or stamps.get("objects") not in run.objects
+        ):
             continue
         out.append(d)
     return out
 
 
 # --- replay -----------------------------------------------------------------------------------
+
 
 def planner_choice(payload: dict[str, Any]) -> str:
     """The planner's own maneuver of a values payload (before the supervisor; ``chosen``
@@ -180,7 +198,9 @@ class ReplayReport:
     """
 
     recorded: list[str] = field(default_factory=list)
-    replayed: list[str | None] = field(default_factory=list)  # None: no decision on that input in time
+    replayed: list[str | None] = field(
+        default_factory=list
+    )  # None: no decision on that input in time
     recorded_supervised: list[str] = field(default_factory=list)
     replayed_supervised: list[str | None] = field(default_factory=list)
 
@@ -197,12 +217,22 @@ class ReplayReport:
         return self.matches / self.compared if self.compared else 0.0
 
     def as_dict(self) -> dict[str, Any]:
-        mismatches = [{"index": i, "recorded": a, "replayed": b}
-                      for i, (a, b) in enumerate(zip(self.recorded, self.replayed)) if a != b]
-        supervised = sum(1 for a, b in zip(self.recorded_supervised, self.replayed_supervised) if a == b)
-        return {"recorded": len(self.recorded), "compared": self.compared, "matches": self.matches,
-                "agreement": round(self.agreement, 4), "mismatches": mismatches,
-                "supervised_agreement": round(supervised / self.compared, 4) if self.compared else 0.0}
+        mismatches = [
+            {"index": i, "recorded": a, "replayed": b}
+            for i, (a, b) in enumerate(zip(self.recorded, self.replayed))
+            if a != b
+        ]
+        supervised = sum(
+            1 for a, b in zip(self.recorded_supervised, self.replayed_supervised) if a == b
+        )
+        return {
+            "recorded": len(self.recorded),
+            "compared": self.compared,
+            "matches": self.matches,
+            "agreement": round(self.agreement, 4),
+            "mismatches": mismatches,
+            "supervised_agreement": round(supervised / self.compared, 4) if self.compared else 0.0,
+        }
 
 
 def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> ReplayReport:
@@ -213,18 +243,26 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
 
     run = read_bag(path)
     wanted = replayable(run)
-    report = ReplayReport(recorded=[planner_choice(d) for d in wanted],
-                          recorded_supervised=[str(d["chosen"]) for d in wanted])
+    report = ReplayReport(
+        recorded=[planner_choice(d) for d in wanted],
+        recorded_supervised=[str(d["chosen"]) for d in wanted],
+    )
     classes = _ros_classes()
     rclpy.init()
     node = rclpy.create_node("cormcts_bag_replay")
     seen: list[dict[str, Any]] = []
     try:
-        ego_pub = node.create_publisher(classes[MSGTYPES["ego/odometry"]], "ego/odometry", _qos("ego/odometry"))
-        objects_pub = node.create_publisher(classes[MSGTYPES["perception/objects"]], "perception/objects",
-                                            _qos("perception/objects"))
-        node.create_subscription(String, VALUES_TOPIC, lambda m: seen.append(json.loads(m.data)),
-                                 _qos(VALUES_TOPIC))
+        ego_pub = node.create_publisher(
+            classes[MSGTYPES["ego/odometry"]], "ego/odometry", _qos("ego/odometry")
+        )
+        objects_pub = node.create_publisher(
+            classes[MSGTYPES["perception/objects"]],
+            "perception/objects",
+            _qos("perception/objects"),
+        )
+        node.create_subscription(
+            String, VALUES_TOPIC, lambda m: seen.append(json.loads(m.data)), _qos(VALUES_TOPIC)
+        )
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         for index, decision in enumerate(wanted):
@@ -240,9 +278,17 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
     return report
 
 
-def _decide_on(executor: Any, ego_pub: Any, objects_pub: Any, pair: tuple[bytes, bytes],
-               stamps: dict[str, int], seen: list[dict[str, Any]], timeout_s: float) -> dict[str, Any] | None:
-    """Publish one recorded input pair until the planner decides on it; its values payload (None: timeout)."""
+def _decide_on(
+    executor: Any,
+    ego_pub: Any,
+    objects_pub: Any,
+    pair: tuple[bytes, bytes],
+    stamps: dict[str, int],
+    seen: list[dict[str, Any]],
+    timeout_s: float,
+) -> dict[str, Any] | None:
+    """Publish one recorded input pair until the planner decides on it; its values payload (None:
+    timeout)."""
     start = len(seen)
     deadline = time.monotonic() + timeout_s
     next_publish = 0.0
@@ -261,17 +307,26 @@ def _decide_on(executor: Any, ego_pub: Any, objects_pub: Any, pair: tuple[bytes,
 
 # --- CLI --------------------------------------------------------------------------------------
 
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cormcts_bag", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     rec = sub.add_parser("record", help="record the planner's inputs and outputs into a new bag")
-    rec.add_argument("--out", type=Path, required=True, help="bag directory to create (must not exist)")
+    rec.add_argument(
+        "--out", type=Path, required=True, help="bag directory to create (must not exist)"
+    )
     rec.add_argument("--duration", type=float, required=True, help="[s] how long to record")
     rec.add_argument("--storage", choices=STORAGES, default="mcap")
-    rep = sub.add_parser("replay", help="replay a bag's inputs into a running planner_node and compare")
+    rep = sub.add_parser(
+        "replay", help="replay a bag's inputs into a running planner_node and compare"
+    )
     rep.add_argument("--bag", type=Path, required=True)
-    rep.add_argument("--timeout", type=float, default=DECISION_TIMEOUT_S,
-                     help="[s] wait this long for the planner's decision on each input pair")
+    rep.add_argument(
+        "--timeout",
+        type=float,
+        default=DECISION_TIMEOUT_S,
+        help="[s] wait this long for the planner's decision on each input pair",
+    )
     rep.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
@@ -293,8 +348,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(report.as_dict()))
     else:
-        print(f"replayed {report.compared} of {len(report.recorded)} recorded decisions: "
-              f"{report.matches} agree, agreement {100.0 * report.agreement:.1f} %")
+        print(
+            f"replayed {report.compared} of {len(report.recorded)} recorded decisions: "
+            f"{report.matches} agree, agreement {100.0 * report.agreement:.1f} %"
+        )
         for m in report.as_dict()["mismatches"]:
             print(f"  decision {m['index']}: recorded {m['recorded']}, replayed {m['replayed']}")
     return 0 if report.compared else 1

@@ -66,8 +66,11 @@ def random_scenes(count: int, vehicles: int, seed: int) -> list[Scene]:
                 continue
             speed = float(rng.uniform(0.6, 1.0)) * road.speed_limit_mps(lane)
             agents.append(Agent(len(agents) + 1, s, d, speed))
-        ego = EgoState(0.0, road.lane_center_d_m(inst.ego_lane),
-                       float(rng.uniform(0.4, 0.9)) * road.speed_limit_mps(inst.ego_lane))
+        ego = EgoState(
+            0.0,
+            road.lane_center_d_m(inst.ego_lane),
+            float(rng.uniform(0.4, 0.9)) * road.speed_limit_mps(inst.ego_lane),
+        )
         scenes.append(Scene.build(ego, agents, road, inst.mission))
     return scenes
 
@@ -76,7 +79,9 @@ def percentile(values: Sequence[float], q: float) -> float:
     return float(np.percentile(np.asarray(values, dtype=float), q))
 
 
-def plan_times_ms(planner_name: str, config: PlannerConfig, scenes: Sequence[Scene], repeats: int) -> list[float]:
+def plan_times_ms(
+    planner_name: str, config: PlannerConfig, scenes: Sequence[Scene], repeats: int
+) -> list[float]:
     planner = make_planner(planner_name, config)
     times = []
     for _ in range(repeats):
@@ -85,7 +90,9 @@ def plan_times_ms(planner_name: str, config: PlannerConfig, scenes: Sequence[Sce
     return times
 
 
-def evaluation_time_us(config: PlannerConfig, scenes: Sequence[Scene], per_scene: int = 300) -> float:
+def evaluation_time_us(
+    config: PlannerConfig, scenes: Sequence[Scene], per_scene: int = 300
+) -> float:
     """Mean time of one node evaluation (StepModel.step), over all maneuvers and scenes."""
     samples = config.maneuver.samples_per_step
     total_s, count = 0.0, 0
@@ -115,7 +122,9 @@ def tree_steps(root: TreeNode) -> list[tuple[EgoNodeState, Maneuver]]:
     return steps
 
 
-def evaluation_in_tree_us(config: PlannerConfig, scenes: Sequence[Scene], repeats: int = 3) -> float:
+def evaluation_in_tree_us(
+    config: PlannerConfig, scenes: Sequence[Scene], repeats: int = 3
+) -> float:
     """Mean time of one node evaluation at the states a 50-node COR-MCTS tree visits.
 
     ``evaluation_time_us`` steps from the root only, with the forecast already extended;
@@ -144,17 +153,24 @@ def with_search(config: PlannerConfig, **changes) -> PlannerConfig:
     return dataclasses.replace(config, search=dataclasses.replace(config.search, **changes))
 
 
-def run(vehicles: int, scenes_count: int, repeats: int, seed: int, backend: str = "auto") -> dict[str, float]:
+def run(
+    vehicles: int, scenes_count: int, repeats: int, seed: int, backend: str = "auto"
+) -> dict[str, float]:
     config = with_search(PlannerConfig(), backend=backend)
     kernels = warm_up(backend)
     scenes = random_scenes(scenes_count, vehicles, seed)
     plan_times_ms("cor_mcts", config, scenes[:4], 1)  # warm-up (imports, caches)
-    results: dict[str, float] = {"vehicles": float(vehicles), "scenes": float(len(scenes)),
-                                 "numba_kernels": 1.0 if kernels.name == "numba" else 0.0,
-                                 "compiled_search": 1.0 if make_planner("cor_mcts", config).uses_compiled_loop
-                                 else 0.0}
-    for name, key in (("cor_mp", "cor_mp"), ("cor_mcts", "cor_mcts_pruning"),
-                      ("cor_mcts_no_pruning", "cor_mcts_no_pruning")):
+    results: dict[str, float] = {
+        "vehicles": float(vehicles),
+        "scenes": float(len(scenes)),
+        "numba_kernels": 1.0 if kernels.name == "numba" else 0.0,
+        "compiled_search": 1.0 if make_planner("cor_mcts", config).uses_compiled_loop else 0.0,
+    }
+    for name, key in (
+        ("cor_mp", "cor_mp"),
+        ("cor_mcts", "cor_mcts_pruning"),
+        ("cor_mcts_no_pruning", "cor_mcts_no_pruning"),
+    ):
         times = plan_times_ms(name, config, scenes, repeats)
         results[f"{key}_median_ms"] = statistics.median(times)
         results[f"{key}_p95_ms"] = percentile(times, 95)
@@ -163,17 +179,23 @@ def run(vehicles: int, scenes_count: int, repeats: int, seed: int, backend: str 
     evaluation_us = evaluation_time_us(config, scenes)
     results["evaluation_us"] = evaluation_us
     evaluations = config.search.node_budget - 1
-    results["tree_overhead_ratio"] = results["cor_mcts_pruning_median_ms"] * 1e3 / (evaluations * evaluation_us)
+    results["tree_overhead_ratio"] = (
+        results["cor_mcts_pruning_median_ms"] * 1e3 / (evaluations * evaluation_us)
+    )
     in_tree_us = evaluation_in_tree_us(config, scenes)
     results["evaluation_in_tree_us"] = in_tree_us
-    results["tree_overhead_ratio_in_tree"] = results["cor_mcts_pruning_median_ms"] * 1e3 / (evaluations * in_tree_us)
+    results["tree_overhead_ratio_in_tree"] = (
+        results["cor_mcts_pruning_median_ms"] * 1e3 / (evaluations * in_tree_us)
+    )
     deep = with_search(config, node_budget=1_000_000, time_budget_s=0.1)
     planner = make_planner("cor_mcts", deep)
     deep_plans = [planner.plan(scene) for scene in scenes[: max(4, len(scenes) // 2)]]
     reached = [d.nodes for d in deep_plans if d.stop_reason == "deadline"] or [0]
     results["nodes_at_100ms"] = float(statistics.median(reached))
     results["nodes_at_100ms_min"] = float(min(reached))
-    results["exhausted_before_100ms"] = float(sum(d.stop_reason == "exhausted" for d in deep_plans))
+    results["exhausted_before_100ms"] = float(
+        sum(d.stop_reason == "exhausted" for d in deep_plans)
+    )
     results["deep_plans"] = float(len(deep_plans))
     results.update(scaling(config, seed))
     return results
@@ -185,37 +207,57 @@ def scaling(config: PlannerConfig, seed: int) -> dict[str, float]:
     scenes = random_scenes(8, DEFAULT_VEHICLES, seed + 1)
     for budget in (50, 200, 800):
         out[f"scaling_nodes_{budget}_ms"] = statistics.median(
-            plan_times_ms("cor_mcts", with_search(config, node_budget=budget), scenes, 1))
+            plan_times_ms("cor_mcts", with_search(config, node_budget=budget), scenes, 1)
+        )
     for count in (0, 10, 30, 100):
         out[f"scaling_vehicles_{count}_ms"] = statistics.median(
-            plan_times_ms("cor_mcts", with_search(config, node_budget=200), random_scenes(8, count, seed + 2), 1))
+            plan_times_ms(
+                "cor_mcts",
+                with_search(config, node_budget=200),
+                random_scenes(8, count, seed + 2),
+                1,
+            )
+        )
     return out
 
 
 def format_report(r: dict[str, float]) -> str:
-    lines = [f"COR-MCTS planner core benchmark: {int(r['scenes'])} scenes x repeats, {int(r['vehicles'])} vehicles, "
-             "paper budget (50 nodes, 1 s)",
-             f"backend: {'numba' if r['numba_kernels'] else 'python (no numba, NUMBA_DISABLE_JIT, or chosen)'}; "
-             f"search loop: {'compiled' if r.get('compiled_search') else 'Python'}",
-             f"{'planner':24s} {'median':>9s} {'p95':>9s} {'p99':>9s} {'max':>9s}  [ms]"]
-    for key, label in (("cor_mp", "COR-MP (5 s horizon)"), ("cor_mcts_pruning", "COR-MCTS, pruning"),
-                       ("cor_mcts_no_pruning", "COR-MCTS, no pruning")):
-        lines.append(f"{label:24s} {r[key + '_median_ms']:9.2f} {r[key + '_p95_ms']:9.2f} "
-                     f"{r[key + '_p99_ms']:9.2f} {r[key + '_max_ms']:9.2f}")
+    lines = [
+        f"COR-MCTS planner core benchmark: {int(r['scenes'])} scenes x repeats, "
+        f"{int(r['vehicles'])} vehicles, "
+        "paper budget (50 nodes, 1 s)",
+        "backend: "
+        + ("numba" if r["numba_kernels"] else "python (no numba, NUMBA_DISABLE_JIT, or chosen)")
+        + "; "
+        f"search loop: {'compiled' if r.get('compiled_search') else 'Python'}",
+        f"{'planner':24s} {'median':>9s} {'p95':>9s} {'p99':>9s} {'max':>9s}  [ms]",
+    ]
+    for key, label in (
+        ("cor_mp", "COR-MP (5 s horizon)"),
+        ("cor_mcts_pruning", "COR-MCTS, pruning"),
+        ("cor_mcts_no_pruning", "COR-MCTS, no pruning"),
+    ):
+        lines.append(
+            f"{label:24s} {r[key + '_median_ms']:9.2f} {r[key + '_p95_ms']:9.2f} "
+            f"{r[key + '_p99_ms']:9.2f} {r[key + '_max_ms']:9.2f}"
+        )
     lines += [
-        f"ratio COR-MCTS pruning / COR-MP (median):      {r['cor_mcts_pruning_median_ms'] / r['cor_mp_median_ms']:.2f}",
+        f"ratio COR-MCTS pruning / COR-MP (median):      "
+        f"{r['cor_mcts_pruning_median_ms'] / r['cor_mp_median_ms']:.2f}",
         f"ratio no pruning / pruning (median):           "
         f"{r['cor_mcts_no_pruning_median_ms'] / r['cor_mcts_pruning_median_ms']:.2f}",
         f"one node evaluation:                           {r['evaluation_us']:.1f} us",
         f"tree overhead (plan / (49 x evaluation)):      {r['tree_overhead_ratio']:.2f}",
         f"one evaluation at the tree's own states:       {r['evaluation_in_tree_us']:.1f} us "
         f"(overhead ratio with it: {r['tree_overhead_ratio_in_tree']:.2f})",
-        f"nodes within a 100 ms deadline (median, min):  {r['nodes_at_100ms']:.0f}, {r['nodes_at_100ms_min']:.0f} "
-        f"({r['exhausted_before_100ms']:.0f} of {r['deep_plans']:.0f} trees had nothing left to expand earlier)",
-        "cost vs nodes (10 vehicles):  " + ", ".join(
-            f"{n} nodes {r[f'scaling_nodes_{n}_ms']:.1f} ms" for n in (50, 200, 800)),
-        "cost vs vehicles (200 nodes): " + ", ".join(
-            f"{n} veh {r[f'scaling_vehicles_{n}_ms']:.1f} ms" for n in (0, 10, 30, 100)),
+        f"nodes within a 100 ms deadline (median, min):  {r['nodes_at_100ms']:.0f}, "
+        f"{r['nodes_at_100ms_min']:.0f} "
+        f"({r['exhausted_before_100ms']:.0f} of {r['deep_plans']:.0f} trees had nothing left to "
+        f"expand earlier)",
+        "cost vs nodes (10 vehicles):  "
+        + ", ".join(f"{n} nodes {r[f'scaling_nodes_{n}_ms']:.1f} ms" for n in (50, 200, 800)),
+        "cost vs vehicles (200 nodes): "
+        + ", ".join(f"{n} veh {r[f'scaling_vehicles_{n}_ms']:.1f} ms" for n in (0, 10, 30, 100)),
         "vehicles considered: the nearest 32 (by |s - s_ego|) within 250 m ahead / 100 m behind",
     ]
     return "\n".join(lines)
@@ -223,15 +265,24 @@ def format_report(r: dict[str, float]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    parser.add_argument("--vehicles", type=int, default=DEFAULT_VEHICLES, help="surrounding vehicles per scene")
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object instead of a table"
+    )
+    parser.add_argument(
+        "--vehicles", type=int, default=DEFAULT_VEHICLES, help="surrounding vehicles per scene"
+    )
     parser.add_argument("--scenes", type=int, default=DEFAULT_SCENES, help="randomised scenes")
     parser.add_argument("--repeats", type=int, default=3, help="plans per scene and planner")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene generator")
-    parser.add_argument("--backend", default="auto", choices=BACKEND_NAMES, help="search.backend of every planner")
-    parser.add_argument("--freeze-gc", action="store_true",
-                        help="gc.freeze() after the imports: the ~1e5 objects of numpy/numba are then left out of "
-                             "the garbage collector's full passes (each ~40 ms otherwise)")
+    parser.add_argument(
+        "--backend", default="auto", choices=BACKEND_NAMES, help="search.backend of every planner"
+    )
+    parser.add_argument(
+        "--freeze-gc",
+        action="store_true",
+        help="gc.freeze() after the imports: the ~1e5 objects of numpy/numba are then left out of "
+        "the garbage collector's full passes (each ~40 ms otherwise)",
+    )
     args = parser.parse_args(argv)
     if args.freeze_gc:
         gc.collect()

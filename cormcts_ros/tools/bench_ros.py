@@ -1,9 +1,9 @@
 """End-to-end benchmark of the planner node over DDS: ``python -m cormcts_ros.bench_ros``.
 
-Starts fake_perception (20 tracked objects at 20 Hz by default) and planner_node (the
-vehicle profile: 10 Hz, 50 ms deadline, 3000 nodes, mixed-return backup) as two separate
-processes on a private ROS domain with LOCALHOST discovery, listens to ``planner/maneuver_values`` from this
-third process, and reports per planning cycle:
+Starts fake_perception (20 tracked objects at 20 Hz by default) and planner_node (the vehicle
+profile: 10 Hz, 50 ms deadline, 3000 nodes, mixed-return backup) as two separate processes on a
+private ROS domain with LOCALHOST discovery, listens to ``planner/maneuver_values`` from this third
+process, and reports per planning cycle:
 
 - latency: timer tick -> decision published (the node measures it around publish());
 - delivery: timer tick -> decision received here (includes DDS transport);
@@ -37,21 +37,43 @@ DISCOVERY_DEADLINE_S = 30.0  # [s]
 
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="cormcts_bench_ros", description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=300, help="planning cycles to measure (default 300)")
-    parser.add_argument("--warmup", type=int, default=10, help="cycles ignored at the start (default 10)")
+    parser.add_argument(
+        "--cycles", type=int, default=300, help="planning cycles to measure (default 300)"
+    )
+    parser.add_argument(
+        "--warmup", type=int, default=10, help="cycles ignored at the start (default 10)"
+    )
     parser.add_argument("--rate-hz", type=float, default=10.0, help="planning rate (default 10)")
-    parser.add_argument("--budget-s", type=float, default=0.05, help="planning deadline (default 0.05 s)")
-    parser.add_argument("--nodes", type=int, default=3000,
-                        help="node budget (default 3000, the vehicle profile's; the paper's: 50)")
-    parser.add_argument("--backup", default="mixed_return",
-                        help="search backup (default mixed_return, the vehicle profile's; the paper profile's: "
-                             "horizon_return)")
-    parser.add_argument("--cut-in-offset-m", type=float, default=0.5,
-                        help="core.prediction.cut_in_offset_m (default 0.5, the vehicle profile's; the paper's: 0)")
+    parser.add_argument(
+        "--budget-s", type=float, default=0.05, help="planning deadline (default 0.05 s)"
+    )
+    parser.add_argument(
+        "--nodes",
+        type=int,
+        default=3000,
+        help="node budget (default 3000, the vehicle profile's; the paper's: 50)",
+    )
+    parser.add_argument(
+        "--backup",
+        default="mixed_return",
+        help="search backup (default mixed_return, the vehicle profile's; the paper profile's: "
+        "horizon_return)",
+    )
+    parser.add_argument(
+        "--cut-in-offset-m",
+        type=float,
+        default=0.5,
+        help="core.prediction.cut_in_offset_m (default 0.5, the vehicle profile's; "
+        "the paper's: 0)",
+    )
     parser.add_argument("--planner", default="cor_mcts", help="planner name (default cor_mcts)")
     parser.add_argument("--objects", type=int, default=20, help="tracked objects (default 20)")
-    parser.add_argument("--perception-hz", type=float, default=20.0, help="perception rate (default 20)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    parser.add_argument(
+        "--perception-hz", type=float, default=20.0, help="perception rate (default 20)"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object instead of a table"
+    )
     return parser.parse_args(argv)
 
 
@@ -101,21 +123,53 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     domain_id = ros_env.claim_domain_id()
     env = ros_env.ros_child_env(domain_id)
     logs = Path(tempfile.mkdtemp(prefix="cormcts_bench_ros_"))
-    perception_args = ["--ros-args", "-p", "scenario:=open_road", "-p", f"publish_rate_hz:={args.perception_hz}",
-                       "-p", f"extra_vehicles:={max(0, args.objects - 1)}", "-p", "on_finish:=loop"]
-    planner_args = ["--ros-args", "-p", "scenario:=open_road", "-p", f"planning_rate_hz:={args.rate_hz}",
-                    "-p", f"core.search.time_budget_s:={args.budget_s}", "-p", f"core.search.node_budget:={args.nodes}",
-                    "-p", f"core.search.backup:={args.backup}",
-                    "-p", f"core.prediction.cut_in_offset_m:={args.cut_in_offset_m}",
-                    "-p", f"planner_name:={args.planner}", "-p", "log_decisions:=false"]
+    perception_args = [
+        "--ros-args",
+        "-p",
+        "scenario:=open_road",
+        "-p",
+        f"publish_rate_hz:={args.perception_hz}",
+        "-p",
+        f"extra_vehicles:={max(0, args.objects - 1)}",
+        "-p",
+        "on_finish:=loop",
+    ]
+    planner_args = [
+        "--ros-args",
+        "-p",
+        "scenario:=open_road",
+        "-p",
+        f"planning_rate_hz:={args.rate_hz}",
+        "-p",
+        f"core.search.time_budget_s:={args.budget_s}",
+        "-p",
+        f"core.search.node_budget:={args.nodes}",
+        "-p",
+        f"core.search.backup:={args.backup}",
+        "-p",
+        f"core.prediction.cut_in_offset_m:={args.cut_in_offset_m}",
+        "-p",
+        f"planner_name:={args.planner}",
+        "-p",
+        "log_decisions:=false",
+    ]
     import subprocess
 
     processes = []
-    for name, module, extra in (("fake_perception", "cormcts_ros.ros.fake_perception", perception_args),
-                                ("planner_node", "cormcts_ros.ros.planner_node", planner_args)):
+    for name, module, extra in (
+        ("fake_perception", "cormcts_ros.ros.fake_perception", perception_args),
+        ("planner_node", "cormcts_ros.ros.planner_node", planner_args),
+    ):
         log = open(logs / f"{name}.log", "wb")  # noqa: SIM115 - closed right after start
-        processes.append(subprocess.Popen(node_command(name, module) + extra, env=env, stdout=log,
-                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))
+        processes.append(
+            subprocess.Popen(
+                node_command(name, module) + extra,
+                env=env,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+            )
+        )
         log.close()
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
@@ -130,15 +184,24 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         seen["planned"] += 1
         if seen["planned"] <= args.warmup or len(samples) >= args.cycles:
             return
-        samples.append({"latency_ms": v["latency_ms"], "delivery_ms": (received_ns - v["stamp_ns"]) / 1e6,
-                        "planning_time_ms": v["planning_time_ms"], "stamp_ns": v["stamp_ns"], "nodes": v["nodes"],
-                        "objects": v["objects"]})
+        samples.append(
+            {
+                "latency_ms": v["latency_ms"],
+                "delivery_ms": (received_ns - v["stamp_ns"]) / 1e6,
+                "planning_time_ms": v["planning_time_ms"],
+                "stamp_ns": v["stamp_ns"],
+                "nodes": v["nodes"],
+                "objects": v["objects"],
+            }
+        )
 
     node = Node("cormcts_bench_ros", context=context)
     node.create_subscription(String, topics.VALUES_TOPIC, on_values, topics.DECISION_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    deadline = time.monotonic() + DISCOVERY_DEADLINE_S + (args.cycles + args.warmup) / args.rate_hz * 3.0
+    deadline = (
+        time.monotonic() + DISCOVERY_DEADLINE_S + (args.cycles + args.warmup) / args.rate_hz * 3.0
+    )
     try:
         while len(samples) < args.cycles and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
@@ -151,29 +214,60 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         rclpy.try_shutdown(context=context)
         ros_env.release_domain_id(domain_id)
     summary = summarize(samples, 1.0 / args.rate_hz)
-    summary.update({"planner": args.planner, "rate_hz": args.rate_hz, "budget_s": args.budget_s,
-                    "node_budget": args.nodes, "backup": args.backup, "cut_in_offset_m": args.cut_in_offset_m,
-                    "objects": args.objects,
-                    "perception_hz": args.perception_hz,
-                    "logs": str(logs), "complete": len(samples) >= args.cycles})
+    summary.update(
+        {
+            "planner": args.planner,
+            "rate_hz": args.rate_hz,
+            "budget_s": args.budget_s,
+            "node_budget": args.nodes,
+            "backup": args.backup,
+            "cut_in_offset_m": args.cut_in_offset_m,
+            "objects": args.objects,
+            "perception_hz": args.perception_hz,
+            "logs": str(logs),
+            "complete": len(samples) >= args.cycles,
+        }
+    )
     return summary
 
 
 def _table(s: dict[str, Any]) -> str:
     rows = [
-        ("setup", f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}, cut-in offset "
-                  f"{s['cut_in_offset_m']:g} m), {s['rate_hz']:g} Hz, "
-                  f"{1000 * s['budget_s']:g} ms "
-                  f"budget; {s['objects']} objects at {s['perception_hz']:g} Hz (min seen {s['objects_min']})"),
-        ("cycles measured", f"{s['cycles']}" + ("" if s["complete"] else " (INCOMPLETE: see logs)")),
-        ("latency tick->publish", f"median {s['latency_median_ms']:.2f} ms, p99 {s['latency_p99_ms']:.2f} ms, "
-                                  f"max {s['latency_max_ms']:.2f} ms"),
-        ("delivery tick->subscriber", f"median {s['delivery_median_ms']:.2f} ms, p99 {s['delivery_p99_ms']:.2f} ms"),
-        ("core planning time", f"median {s['planning_median_ms']:.2f} ms, p99 {s['planning_p99_ms']:.2f} ms, "
-                               f"median {s['nodes_median']:g} nodes"),
-        ("tick period", f"median {s['tick_period_median_ms']:.1f} ms, max {s['tick_period_max_ms']:.1f} ms"),
-        ("overruns", f"{s['overruns']} ({s['overruns_slow_cycles']} cycles > {s['period_ms']:g} ms, "
-                     f"{s['overruns_late_ticks']} ticks > {1 + LATE_TICK_FRACTION:g} periods apart)"),
+        (
+            "setup",
+            f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}, cut-in offset "
+            f"{s['cut_in_offset_m']:g} m), {s['rate_hz']:g} Hz, "
+            f"{1000 * s['budget_s']:g} ms "
+            f"budget; {s['objects']} objects at {s['perception_hz']:g} Hz (min seen "
+            f"{s['objects_min']})",
+        ),
+        (
+            "cycles measured",
+            f"{s['cycles']}" + ("" if s["complete"] else " (INCOMPLETE: see logs)"),
+        ),
+        (
+            "latency tick->publish",
+            f"median {s['latency_median_ms']:.2f} ms, p99 {s['latency_p99_ms']:.2f} ms, "
+            f"max {s['latency_max_ms']:.2f} ms",
+        ),
+        (
+            "delivery tick->subscriber",
+            f"median {s['delivery_median_ms']:.2f} ms, p99 {s['delivery_p99_ms']:.2f} ms",
+        ),
+        (
+            "core planning time",
+            f"median {s['planning_median_ms']:.2f} ms, p99 {s['planning_p99_ms']:.2f} ms, "
+            f"median {s['nodes_median']:g} nodes",
+        ),
+        (
+            "tick period",
+            f"median {s['tick_period_median_ms']:.1f} ms, max {s['tick_period_max_ms']:.1f} ms",
+        ),
+        (
+            "overruns",
+            f"{s['overruns']} ({s['overruns_slow_cycles']} cycles > {s['period_ms']:g} ms, "
+            f"{s['overruns_late_ticks']} ticks > {1 + LATE_TICK_FRACTION:g} periods apart)",
+        ),
         ("node logs", s["logs"]),
     ]
     width = max(len(k) for k, _ in rows)

@@ -24,9 +24,16 @@ from cormcts_ros.ros.params import (
 )
 
 GROUP_HEADINGS = {  # the heading in docs/ros_interface.md under which each group's table sits
-    "node": "### Node parameters", "road": "### Road, mission and road frame", "core": "### Core parameters",
-    "supervisor": "### Supervisor parameters", "debug": "### Debug parameters"}
-TABLE_HEADER = ("| name | type | default | range / choices | description |", "|---|---|---|---|---|")
+    "node": "### Node parameters",
+    "road": "### Road, mission and road frame",
+    "core": "### Core parameters",
+    "supervisor": "### Supervisor parameters",
+    "debug": "### Debug parameters",
+}
+TABLE_HEADER = (
+    "| name | type | default | range / choices | description |",
+    "|---|---|---|---|---|",
+)
 
 
 def _default_text(value: Any) -> str:
@@ -54,7 +61,10 @@ def _range_text(spec: ParamSpec) -> str:
 def markdown_row(spec: ParamSpec) -> str:
     """One table row: name, type, default, range or choices, description."""
     description = spec.description.replace("|", "/")
-    return f"| `{spec.name}` | {spec.kind} | `{_default_text(spec.default)}` | {_range_text(spec)} | {description} |"
+    return (
+        f"| `{spec.name}` | {spec.kind} | `{_default_text(spec.default)}` | {_range_text(spec)} "
+        f"| {description} |"
+    )
 
 
 def markdown_table(specs: Iterable[ParamSpec]) -> list[str]:
@@ -63,8 +73,13 @@ def markdown_table(specs: Iterable[ParamSpec]) -> list[str]:
 
 def groups() -> Sequence[tuple[str, list[ParamSpec]]]:
     """The documented parameter groups, in document order."""
-    return (("node", node_specs()), ("road", road_specs()), ("core", core_specs()),
-            ("supervisor", supervisor_specs()), ("debug", debug_specs()))
+    return (
+        ("node", node_specs()),
+        ("road", road_specs()),
+        ("core", core_specs()),
+        ("supervisor", supervisor_specs()),
+        ("debug", debug_specs()),
+    )
 
 
 def rewrite_tables(text: str) -> str:
@@ -82,10 +97,14 @@ def rewrite_tables(text: str) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--write", type=Path, help="rewrite the tables of this Markdown file in place")
+    parser.add_argument(
+        "--write", type=Path, help="rewrite the tables of this Markdown file in place"
+    )
     args = parser.parse_args(argv)
     if args.write:
-        args.write.write_text(rewrite_tables(args.write.read_text(encoding="utf-8")), encoding="utf-8")
+        args.write.write_text(
+            rewrite_tables(args.write.read_text(encoding="utf-8")), encoding="utf-8"
+        )
         return 0
     for name, specs in groups():
         print(f"<!-- {name} parameters -->")

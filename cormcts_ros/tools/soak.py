@@ -1,4 +1,4 @@
-"""In-process soak benchmark of the planner: ``python -m cormcts_ros.tools.soak --cycles N [--json]``.
+"""In-process soak benchmark of the planner: ``cormcts soak --cycles N [--json]``.
 
 Runs ``N`` planning cycles (default 100,000) of COR-MCTS at the paper's budget (50 nodes,
 1 s deadline: the vehicle profile's 100 ms budget would make 100k cycles far too long)
@@ -13,7 +13,7 @@ the TacticalSupervisor, and prints:
   deadline by more than one expansion (its own mean time per node), and the count of
   such plans; plus plan-time percentiles.
 
-Targets (issue 6): no crash, memory growth under 5 %, no overrun beyond one expansion.
+Targets: no crash, memory growth under 5 %, no overrun beyond one expansion.
 The exit code is 1 when a target is missed. Not part of the default test run.
 """
 
@@ -42,7 +42,8 @@ CHUNK_SCENES = 200  # scenes generated at a time (the pool is replaced, not grow
 # [-] vehicles per scene, drawn from 0..MAX_VEHICLES per chunk; more do not fit the bench
 # generator's 20 m spacing on the shorter roads and make scene generation dominate the run
 MAX_VEHICLES = 16
-WARMUP_FRACTION = 0.05  # the first cycles (imports, caches, allocator pools) are excluded from the baseline
+# the first cycles (imports, caches, allocator pools) are excluded from the baseline
+WARMUP_FRACTION = 0.05
 MIN_WARMUP_CYCLES = 50
 MEMORY_SAMPLES = 10  # RSS samples over the run
 MEMORY_GROWTH_LIMIT = 0.05  # [-] target: growth under 5 %
@@ -72,7 +73,8 @@ class SoakResult:
     rss_start_mib: float = 0.0
     rss_end_mib: float = 0.0
     rss_growth_pct: float = 0.0
-    rss_growth_second_half_pct: float = 0.0  # from the middle sample to the end: a leak keeps growing here
+    # from the middle sample to the end: a leak keeps growing here
+    rss_growth_second_half_pct: float = 0.0
     rss_peak_mib: float = 0.0
     rss_samples_mib: list[float] = field(default_factory=list)
     deadline_s: float = DEADLINE_S
@@ -88,7 +90,11 @@ class SoakResult:
 
     @property
     def passed(self) -> bool:
-        return self.crashes == 0 and self.overruns == 0 and self.rss_growth_pct < 100.0 * MEMORY_GROWTH_LIMIT
+        return (
+            self.crashes == 0
+            and self.overruns == 0
+            and self.rss_growth_pct < 100.0 * MEMORY_GROWTH_LIMIT
+        )
 
     def as_dict(self) -> dict:
         out = dataclasses.asdict(self)
@@ -107,8 +113,12 @@ def _scene_chunks(seed: int):
 def run_soak(cycles: int, seed: int = 0, supervisor: bool = False) -> SoakResult:
     """Plan ``cycles`` times; count crashes, track RSS and deadline overruns."""
     config = PlannerConfig()
-    config = dataclasses.replace(config, search=dataclasses.replace(
-        config.search, node_budget=NODE_BUDGET, time_budget_s=DEADLINE_S))
+    config = dataclasses.replace(
+        config,
+        search=dataclasses.replace(
+            config.search, node_budget=NODE_BUDGET, time_budget_s=DEADLINE_S
+        ),
+    )
     planner = make_planner("cor_mcts", config)
     gate = TacticalSupervisor(ego_length_m=config.vehicle.length_m) if supervisor else None
     result = SoakResult(cycles, seed, supervisor)
@@ -159,11 +169,15 @@ def _account(result: SoakResult, decision, plan_ms: np.ndarray, k: int) -> None:
     """Record one plan's time, stop reason and deadline overrun."""
     elapsed = decision.elapsed_s
     plan_ms[k] = 1e3 * elapsed
-    result.stop_reasons[decision.stop_reason] = result.stop_reasons.get(decision.stop_reason, 0) + 1
+    result.stop_reasons[decision.stop_reason] = (
+        result.stop_reasons.get(decision.stop_reason, 0) + 1
+    )
     expansion_s = elapsed / max(1, decision.nodes - 1)  # this plan's mean time per expansion
     overrun = elapsed - result.deadline_s
     result.max_overrun_s = max(result.max_overrun_s, overrun)
-    result.max_overrun_over_expansion = max(result.max_overrun_over_expansion, overrun / expansion_s)
+    result.max_overrun_over_expansion = max(
+        result.max_overrun_over_expansion, overrun / expansion_s
+    )
     if overrun > expansion_s:
         result.overruns += 1
 
@@ -171,9 +185,11 @@ def _account(result: SoakResult, decision, plan_ms: np.ndarray, k: int) -> None:
 def format_report(r: SoakResult) -> str:
     verdict = "PASS" if r.passed else "FAIL"
     lines = [
-        f"COR-MCTS soak: {r.cycles} cycles, {r.node_budget} nodes / {r.deadline_s:g} s deadline, seed {r.seed}"
+        f"COR-MCTS soak: {r.cycles} cycles, {r.node_budget} nodes / {r.deadline_s:g} s deadline, "
+        f"seed {r.seed}"
         f"{', with supervisor' if r.supervisor else ''}: {verdict}",
-        f"wall time:        {r.wall_s:.1f} s ({1e3 * r.wall_s / max(1, r.cycles):.2f} ms per cycle)",
+        f"wall time:        {r.wall_s:.1f} s ({1e3 * r.wall_s / max(1, r.cycles):.2f} ms per "
+        f"cycle)",
         f"crashes:          {r.crashes}" + "".join(f"\n  {m}" for m in r.crash_messages),
         f"RSS:              {r.rss_start_mib:.1f} MiB after {r.warmup_cycles} warm-up cycles -> "
         f"{r.rss_end_mib:.1f} MiB at the end ({r.rss_growth_pct:+.2f} %, target < "
@@ -181,25 +197,37 @@ def format_report(r: SoakResult) -> str:
         f"peak (getrusage) {r.rss_peak_mib:.1f} MiB",
         f"RSS samples:      {', '.join(f'{x:.1f}' for x in r.rss_samples_mib)} MiB",
         f"deadline:         max elapsed - deadline = {r.max_overrun_s * 1e3:.1f} ms "
-        f"({r.max_overrun_over_expansion:.1f} expansions); overruns beyond one expansion: {r.overruns}",
-        f"plan time:        median {r.plan_median_ms:.2f} ms, p99 {r.plan_p99_ms:.2f} ms, max {r.plan_max_ms:.2f} ms",
+        f"({r.max_overrun_over_expansion:.1f} expansions); overruns beyond one expansion: "
+        f"{r.overruns}",
+        f"plan time:        median {r.plan_median_ms:.2f} ms, p99 {r.plan_p99_ms:.2f} ms, max "
+        f"{r.plan_max_ms:.2f} ms",
         f"stop reasons:     {', '.join(f'{k} {v}' for k, v in sorted(r.stop_reasons.items()))}",
     ]
     return "\n".join(lines)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m cormcts_ros.tools.soak", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m cormcts_ros.tools.soak", description=__doc__.split("\n\n")[0]
+    )
     parser.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="planning cycles")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene generator")
-    parser.add_argument("--supervisor", action="store_true", help="also step the TacticalSupervisor every cycle")
-    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
+    parser.add_argument(
+        "--supervisor", action="store_true", help="also step the TacticalSupervisor every cycle"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object instead of the report"
+    )
     args = parser.parse_args(argv)
     if args.cycles < 1:
         print("error: --cycles must be >= 1", file=sys.stderr)
         return 2
     result = run_soak(args.cycles, args.seed, args.supervisor)
-    print(json.dumps(result.as_dict(), indent=2, sort_keys=True) if args.json else format_report(result))
+    print(
+        json.dumps(result.as_dict(), indent=2, sort_keys=True)
+        if args.json
+        else format_report(result)
+    )
     return 0 if result.passed else 1
 
 

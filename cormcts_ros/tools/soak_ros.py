@@ -30,7 +30,8 @@ from cormcts_ros.ros import env as ros_env
 from cormcts_ros.ros.env import node_command
 
 DISCOVERY_DEADLINE_S = 30.0  # [s] for the first decision
-WARMUP_CYCLES = 50  # planned cycles before the start RSS is taken (imports, DDS pools, caches settle)
+# planned cycles before the start RSS is taken (imports, DDS pools, caches settle)
+WARMUP_CYCLES = 50
 RSS_SAMPLE_PERIOD_S = 5.0  # [s]
 GAP_FACTOR = 1.5  # a tick gap longer than this many periods is an overrun
 STOP_TIMEOUT_S = 10.0  # [s]
@@ -73,8 +74,14 @@ class NodeProc:
 
     def start(self) -> None:
         log = open(self.log_dir / f"{self.name}-{self.starts}.log", "wb")  # noqa: SIM115 - closed after start
-        self.process = subprocess.Popen(self.argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                        stdin=subprocess.DEVNULL, start_new_session=True)
+        self.process = subprocess.Popen(
+            self.argv,
+            env=self.env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         log.close()
         self.starts += 1
 
@@ -115,7 +122,9 @@ class Tally:
     last_stamp_ns: int | None = None
     last_node_overruns: int = 0
     worst: dict[str, Any] = field(default_factory=dict)  # the cycle with the longest planning time
-    non_ok: list[dict[str, Any]] = field(default_factory=list)  # the first non-OK cycles (cycle, level, problems)
+    non_ok: list[dict[str, Any]] = field(
+        default_factory=list
+    )  # the first non-OK cycles (cycle, level, problems)
 
     def add(self, v: dict[str, Any]) -> None:
         self.cycles += 1
@@ -130,7 +139,10 @@ class Tally:
         self.node_overruns += overruns - self.last_node_overruns
         self.last_node_overruns = overruns
         stamp = int(v["stamp_ns"])
-        if self.last_stamp_ns is not None and (stamp - self.last_stamp_ns) / 1e9 > GAP_FACTOR * self.period_s:
+        if (
+            self.last_stamp_ns is not None
+            and (stamp - self.last_stamp_ns) / 1e9 > GAP_FACTOR * self.period_s
+        ):
             self.gap_overruns += 1
         self.last_stamp_ns = stamp
         planning_ms = float(v.get("planning_time_ms") or 0.0)
@@ -138,10 +150,21 @@ class Tally:
         if planning_ms > 1000.0 * self.budget_s + planning_ms / nodes:
             self.deadline_overruns += 1
         if planning_ms > self.max_planning_ms:
-            self.worst = {k: v.get(k) for k in ("cycle", "planning_time_ms", "latency_ms", "nodes", "stop_reason",
-                                                "level")}
+            self.worst = {
+                k: v.get(k)
+                for k in (
+                    "cycle",
+                    "planning_time_ms",
+                    "latency_ms",
+                    "nodes",
+                    "stop_reason",
+                    "level",
+                )
+            }
         if v["level"] != "OK" and len(self.non_ok) < MAX_NON_OK_LISTED:
-            self.non_ok.append({"cycle": v.get("cycle"), "level": v["level"], "problems": v.get("problems")})
+            self.non_ok.append(
+                {"cycle": v.get("cycle"), "level": v["level"], "problems": v.get("problems")}
+            )
         self.max_planning_ms = max(self.max_planning_ms, planning_ms)
         self.max_latency_ms = max(self.max_latency_ms, float(v.get("latency_ms") or 0.0))
 
@@ -158,21 +181,51 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     domain_id = ros_env.claim_domain_id()
     env = ros_env.ros_child_env(domain_id)
     logs = Path(tempfile.mkdtemp(prefix="cormcts_soak_ros_"))
-    perception = NodeProc("fake_perception", node_command("fake_perception", "cormcts_ros.ros.fake_perception") + [
-        "--ros-args", "-p", f"scenario:={args.scenario}", "-p", "publish_rate_hz:=20.0", "-p", "on_finish:=loop",
-        "-p", f"extra_vehicles:={max(0, args.objects - 1)}"], env, logs)
-    planner = NodeProc("planner_node", node_command("planner_node", "cormcts_ros.ros.planner_node") + [
-        "--ros-args", "-p", f"scenario:={args.scenario}", "-p", f"planning_rate_hz:={args.rate_hz}",
-        "-p", f"core.search.time_budget_s:={args.budget_s}", "-p", "stale_timeout_s:=0.3",
-        "-p", "log_decisions:=false"], env, logs)
+    perception = NodeProc(
+        "fake_perception",
+        node_command("fake_perception", "cormcts_ros.ros.fake_perception")
+        + [
+            "--ros-args",
+            "-p",
+            f"scenario:={args.scenario}",
+            "-p",
+            "publish_rate_hz:=20.0",
+            "-p",
+            "on_finish:=loop",
+            "-p",
+            f"extra_vehicles:={max(0, args.objects - 1)}",
+        ],
+        env,
+        logs,
+    )
+    planner = NodeProc(
+        "planner_node",
+        node_command("planner_node", "cormcts_ros.ros.planner_node")
+        + [
+            "--ros-args",
+            "-p",
+            f"scenario:={args.scenario}",
+            "-p",
+            f"planning_rate_hz:={args.rate_hz}",
+            "-p",
+            f"core.search.time_budget_s:={args.budget_s}",
+            "-p",
+            "stale_timeout_s:=0.3",
+            "-p",
+            "log_decisions:=false",
+        ],
+        env,
+        logs,
+    )
     tally = Tally(1.0 / args.rate_hz, args.budget_s)
     rss: dict[str, Any] = {"start_kib": None, "end_kib": None, "peak_kib": 0, "samples": []}
     crashes: list[str] = []
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = Node("cormcts_soak_monitor", context=context)
-    node.create_subscription(String, topics.VALUES_TOPIC, lambda m: tally.add(json.loads(m.data)),
-                             topics.DECISION_QOS)
+    node.create_subscription(
+        String, topics.VALUES_TOPIC, lambda m: tally.add(json.loads(m.data)), topics.DECISION_QOS
+    )
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     perception.start()
@@ -185,9 +238,15 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             executor.spin_once(timeout_sec=0.1)
             for proc in (planner, perception):
                 if proc.check():
-                    crashes.append(f"{proc.name} exited with {proc.exit_codes[-1]} at "
-                                   f"{time.monotonic() - started:.0f} s")
-            if tally.planned >= WARMUP_CYCLES and rss["start_kib"] is None and planner.process is not None:
+                    crashes.append(
+                        f"{proc.name} exited with {proc.exit_codes[-1]} at "
+                        f"{time.monotonic() - started:.0f} s"
+                    )
+            if (
+                tally.planned >= WARMUP_CYCLES
+                and rss["start_kib"] is None
+                and planner.process is not None
+            ):
                 rss["start_kib"] = rss_kib(planner.process.pid)
             if time.monotonic() >= next_sample and planner.process is not None:
                 value = rss_kib(planner.process.pid)
@@ -215,34 +274,54 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if rss["start_kib"] and rss["end_kib"]:
         growth = 100.0 * (rss["end_kib"] - rss["start_kib"]) / rss["start_kib"]
     return {
-        "minutes": round(elapsed_s / 60.0, 2), "rate_hz": args.rate_hz, "budget_s": args.budget_s,
-        "objects": args.objects, "scenario": args.scenario, "cycles": tally.cycles,
-        "expected_cycles": int(elapsed_s * args.rate_hz), "planned": tally.planned, "fallback": tally.fallback,
-        "levels": tally.levels, "overruns": tally.node_overruns, "gap_overruns": tally.gap_overruns,
+        "minutes": round(elapsed_s / 60.0, 2),
+        "rate_hz": args.rate_hz,
+        "budget_s": args.budget_s,
+        "objects": args.objects,
+        "scenario": args.scenario,
+        "cycles": tally.cycles,
+        "expected_cycles": int(elapsed_s * args.rate_hz),
+        "planned": tally.planned,
+        "fallback": tally.fallback,
+        "levels": tally.levels,
+        "overruns": tally.node_overruns,
+        "gap_overruns": tally.gap_overruns,
         "deadline_overruns_beyond_one_expansion": tally.deadline_overruns,
-        "max_planning_ms": round(tally.max_planning_ms, 2), "max_latency_ms": round(tally.max_latency_ms, 2),
-        "planner_rss_start_kib": rss["start_kib"], "planner_rss_end_kib": rss["end_kib"],
-        "planner_rss_peak_kib": rss["peak_kib"], "planner_rss_growth_pct": None if growth is None else round(growth, 2),
-        "worst_cycle": tally.worst, "non_ok_cycles": tally.non_ok, "crashes": crashes, "logs": str(logs),
+        "max_planning_ms": round(tally.max_planning_ms, 2),
+        "max_latency_ms": round(tally.max_latency_ms, 2),
+        "planner_rss_start_kib": rss["start_kib"],
+        "planner_rss_end_kib": rss["end_kib"],
+        "planner_rss_peak_kib": rss["peak_kib"],
+        "planner_rss_growth_pct": None if growth is None else round(growth, 2),
+        "worst_cycle": tally.worst,
+        "non_ok_cycles": tally.non_ok,
+        "crashes": crashes,
+        "logs": str(logs),
     }
 
 
 def _table(s: dict[str, Any]) -> str:
-    return "\n".join([
-        f"DDS soak: {s['minutes']} min, planner {s['rate_hz']:g} Hz / {1000 * s['budget_s']:g} ms, "
-        f"{s['objects']} vehicles, scenario {s['scenario']}",
-        f"  cycles {s['cycles']} (expected ~{s['expected_cycles']}): planned {s['planned']}, fallback "
-        f"{s['fallback']}, levels {s['levels']}",
-        f"  overruns {s['overruns']} (node), tick gaps > {GAP_FACTOR} periods {s['gap_overruns']}, deadline "
-        f"overruns beyond one expansion {s['deadline_overruns_beyond_one_expansion']}",
-        f"  max planning {s['max_planning_ms']} ms, max latency {s['max_latency_ms']} ms; worst cycle "
-        f"{s['worst_cycle']}",
-        f"  non-OK cycles (first {MAX_NON_OK_LISTED}): {s['non_ok_cycles']}",
-        f"  planner RSS start {s['planner_rss_start_kib']} KiB, end {s['planner_rss_end_kib']} KiB, peak "
-        f"{s['planner_rss_peak_kib']} KiB, growth {s['planner_rss_growth_pct']} %",
-        f"  crashes: {len(s['crashes'])} {s['crashes'] or ''}".rstrip(),
-        f"  logs: {s['logs']}",
-    ])
+    return "\n".join(
+        [
+            f"DDS soak: {s['minutes']} min, planner {s['rate_hz']:g} Hz / "
+            f"{1000 * s['budget_s']:g} ms, {s['objects']} vehicles, scenario {s['scenario']}",
+            f"  cycles {s['cycles']} (expected ~{s['expected_cycles']}): planned {s['planned']}, "
+            f"fallback "
+            f"{s['fallback']}, levels {s['levels']}",
+            f"  overruns {s['overruns']} (node), tick gaps > {GAP_FACTOR} periods "
+            f"{s['gap_overruns']}, deadline "
+            f"overruns beyond one expansion {s['deadline_overruns_beyond_one_expansion']}",
+            f"  max planning {s['max_planning_ms']} ms, max latency {s['max_latency_ms']} ms; "
+            f"worst cycle "
+            f"{s['worst_cycle']}",
+            f"  non-OK cycles (first {MAX_NON_OK_LISTED}): {s['non_ok_cycles']}",
+            f"  planner RSS start {s['planner_rss_start_kib']} KiB, end "
+            f"{s['planner_rss_end_kib']} KiB, peak "
+            f"{s['planner_rss_peak_kib']} KiB, growth {s['planner_rss_growth_pct']} %",
+            f"  crashes: {len(s['crashes'])} {s['crashes'] or ''}".rstrip(),
+            f"  logs: {s['logs']}",
+        ]
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

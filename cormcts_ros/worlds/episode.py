@@ -44,8 +44,12 @@ def decision_digest(plans: Sequence[PlanRecord]) -> str:
     return hashlib.sha256(json.dumps(rows).encode()).hexdigest()[:16]
 
 
-def plan_once(world: World, planner: Planner, supervisor: TacticalSupervisor | None,
-              time_budget_s: float | None = None) -> PlanRecord:
+def plan_once(
+    world: World,
+    planner: Planner,
+    supervisor: TacticalSupervisor | None,
+    time_budget_s: float | None = None,
+) -> PlanRecord:
     """Plan on the world's scene now, supervise, command; the record of it."""
     scene = world.scene()
     now_s = world.time_s
@@ -56,14 +60,28 @@ def plan_once(world: World, planner: Planner, supervisor: TacticalSupervisor | N
         executed, rule = supervised.maneuver, supervised.rule
         note_executed(planner, executed)
     started = world.command(executed)
-    return PlanRecord(now_s, int(executed), 1000.0 * decision.elapsed_s, decision.nodes, decision.depth,
-                      decision.fallback, started, int(decision.maneuver), rule,
-                      str(decision.extra.get("tree_reuse", "")))
+    return PlanRecord(
+        now_s,
+        int(executed),
+        1000.0 * decision.elapsed_s,
+        decision.nodes,
+        decision.depth,
+        decision.fallback,
+        started,
+        int(decision.maneuver),
+        rule,
+        str(decision.extra.get("tree_reuse", "")),
+    )
 
 
-def drive(world: World, planner: Planner | None, decision_every_steps: int,
-          supervisor: TacticalSupervisor | None = None, time_budget_s: float | None = None,
-          before_step: Callable[[World], None] | None = None) -> tuple[EpisodeOutcome, list[PlanRecord]]:
+def drive(
+    world: World,
+    planner: Planner | None,
+    decision_every_steps: int,
+    supervisor: TacticalSupervisor | None = None,
+    time_budget_s: float | None = None,
+    before_step: Callable[[World], None] | None = None,
+) -> tuple[EpisodeOutcome, list[PlanRecord]]:
     """Run the episode until the world reports an outcome; returns it and the plan records.
 
     ``planner`` None: the world's own driver drives (no decisions). ``before_step`` is

@@ -32,15 +32,26 @@ from cormcts_ros.worlds.sim.config import IdmParams
 from cormcts_ros.worlds.sim.idm import idm_accel_scalar
 
 _M = ManeuverConfig()
-FAKE_TRAFFIC_IDM = IdmParams(time_headway_s=1.5, min_gap_m=2.0, max_accel_mps2=1.0, comfort_decel_mps2=2.0,
-                             delta=4.0, max_decel_mps2=8.0)  # calm traffic, the core's prediction defaults
+FAKE_TRAFFIC_IDM = IdmParams(
+    time_headway_s=1.5,
+    min_gap_m=2.0,
+    max_accel_mps2=1.0,
+    comfort_decel_mps2=2.0,
+    delta=4.0,
+    max_decel_mps2=8.0,
+)  # calm traffic, the core's prediction defaults
 NEAR_LANE_END_M = 30.0  # [m] a stop this close to a lane end is "stuck at the lane end"
 EXTRA_VEHICLE_SPACING_M = 25.0  # [m] spacing of the extra vehicles along the road
 EXTRA_VEHICLE_FIRST_GAP_M = 45.0  # [m] first extra vehicle this far ahead of the ego
 EXTRA_VEHICLE_SPEED_FACTOR = 0.8  # [-] extra vehicles drive at this fraction of the limit
 EXTRA_VEHICLE_ID_BASE = 1000  # ids of extra vehicles start here
 
-RUNNING, SUCCESS, FAILURE, TIMEOUT = "running", "success", "failure", "timeout"  # WorldOutcome.status
+RUNNING, SUCCESS, FAILURE, TIMEOUT = (
+    "running",
+    "success",
+    "failure",
+    "timeout",
+)  # WorldOutcome.status
 
 
 @dataclass(frozen=True)
@@ -134,21 +145,34 @@ class FakeWorld:
         self.refused_lane_changes = 0
         self.outcome = WorldOutcome()
         specs = list(inst.vehicles) + self._extra_specs(inst)
-        self.vehicles = [_Vehicle(v.vehicle_id, v.s_m, self.road.lane_center_d_m(v.lane), v.speed_mps, v.speed_mps,
-                                  v.length_m, v.width_m) for v in specs]
+        self.vehicles = [
+            _Vehicle(
+                v.vehicle_id,
+                v.s_m,
+                self.road.lane_center_d_m(v.lane),
+                v.speed_mps,
+                v.speed_mps,
+                v.length_m,
+                v.width_m,
+            )
+            for v in specs
+        ]
 
     def _extra_specs(self, inst: ScenarioInstance) -> list[VehicleSpec]:
         """``extra_vehicles`` placed every EXTRA_VEHICLE_SPACING_M ahead, alternating lanes."""
         specs: list[VehicleSpec] = []
         k = 0
         s_m = inst.ego_s_m + EXTRA_VEHICLE_FIRST_GAP_M
-        while len(specs) < self.config.extra_vehicles and k < 100 * max(1, self.config.extra_vehicles):
+        while len(specs) < self.config.extra_vehicles and k < 100 * max(
+            1, self.config.extra_vehicles
+        ):
             lane = k % self.road.lane_count
             k += 1
             if lane == 0 and k > 1:
                 s_m += EXTRA_VEHICLE_SPACING_M
             if not self.road.lane_exists(lane, s_m + 30.0) or any(
-                    v.lane == lane and abs(v.s_m - s_m) < 10.0 for v in inst.vehicles):
+                v.lane == lane and abs(v.s_m - s_m) < 10.0 for v in inst.vehicles
+            ):
                 continue
             speed = EXTRA_VEHICLE_SPEED_FACTOR * self.road.speed_limit_mps(lane)
             specs.append(VehicleSpec(EXTRA_VEHICLE_ID_BASE + len(specs), s_m, lane, speed))
@@ -163,7 +187,10 @@ class FakeWorld:
         return EgoState(self.ego_s_m, self.ego_d_m, self.ego_speed_mps, 0.0, heading)
 
     def agents(self) -> list[Agent]:
-        return [Agent(v.vehicle_id, v.s_m, v.d_m, v.speed_mps, v.length_m, v.width_m) for v in self.vehicles]
+        return [
+            Agent(v.vehicle_id, v.s_m, v.d_m, v.speed_mps, v.length_m, v.width_m)
+            for v in self.vehicles
+        ]
 
     @property
     def accepts_decisions(self) -> bool:
@@ -178,8 +205,8 @@ class FakeWorld:
     # --- commands ---------------------------------------------------------------------
 
     def command(self, maneuver: Maneuver) -> bool:
-        """The planner's newest maneuver (a lane change starts at most once per command, at the next
-        step); True when it asks for a lane change that can start."""
+        """The planner's newest maneuver (a lane change starts at most once per command, at
+        the next step); True when it asks for a lane change that can start."""
         self.maneuver = Maneuver(maneuver)
         self._command_seq += 1
         if self._lane_change is not None or not self.maneuver.is_lane_change:
@@ -201,15 +228,23 @@ class FakeWorld:
         return self.outcome.outcome
 
     def _step_ego(self, dt: float) -> None:
-        if self._lane_change is None and self.maneuver.is_lane_change and self._command_seq > self._lane_change_seq:
+        if (
+            self._lane_change is None
+            and self.maneuver.is_lane_change
+            and self._command_seq > self._lane_change_seq
+        ):
             self._lane_change_seq = self._command_seq
             target = self.ego_lane + self.maneuver.lane_offset
             if 0 <= target < self.road.lane_count and self.road.lane_exists(target, self.ego_s_m):
-                self._lane_change = _LaneChange(self.ego_d_m, self.road.lane_center_d_m(target), target)
+                self._lane_change = _LaneChange(
+                    self.ego_d_m, self.road.lane_center_d_m(target), target
+                )
                 self.lane_changes += 1
             else:
                 self.refused_lane_changes += 1
-        limit = self.road.speed_limit_mps(self._lane_change.target_lane if self._lane_change else self.ego_lane)
+        limit = self.road.speed_limit_mps(
+            self._lane_change.target_lane if self._lane_change else self.ego_lane
+        )
         accel, bound = self._longitudinal(limit)
         speed = self.ego_speed_mps + accel * dt
         speed = min(speed, bound) if accel > 0.0 else max(speed, bound) if accel < 0.0 else speed
@@ -237,7 +272,9 @@ class FakeWorld:
         lc.elapsed_s += dt
         duration = self.config.lane_change_duration_s
         phase = min(lc.elapsed_s / duration, 1.0)
-        new_d = lc.start_d_m + (lc.target_d_m - lc.start_d_m) * 0.5 * (1.0 - math.cos(math.pi * phase))
+        new_d = lc.start_d_m + (lc.target_d_m - lc.start_d_m) * 0.5 * (
+            1.0 - math.cos(math.pi * phase)
+        )
         self.ego_lateral_mps = (new_d - self.ego_d_m) / dt
         self.ego_d_m = new_d
         if phase >= 1.0:
@@ -253,8 +290,11 @@ class FakeWorld:
                 accels.append(0.0)
                 continue
             gap, leader_speed = self._leader_gap(i, lanes, ego_lane)
-            accels.append(idm_accel_scalar(vehicle.speed_mps, vehicle.desired_mps, gap, leader_speed,
-                                           FAKE_TRAFFIC_IDM))
+            accels.append(
+                idm_accel_scalar(
+                    vehicle.speed_mps, vehicle.desired_mps, gap, leader_speed, FAKE_TRAFFIC_IDM
+                )
+            )
         kept = []
         for vehicle, accel, lane in zip(self.vehicles, accels, lanes):
             speed = max(0.0, vehicle.speed_mps + accel * dt)
@@ -291,32 +331,72 @@ class FakeWorld:
         lane = self.ego_lane
         front_m = self.ego_s_m + 0.5 * cfg.ego_length_m
         for vehicle in self.vehicles:
-            if (abs(vehicle.s_m - self.ego_s_m) < 0.5 * (vehicle.length_m + cfg.ego_length_m)
-                    and abs(vehicle.d_m - self.ego_d_m) < 0.5 * (vehicle.width_m + cfg.ego_width_m)):
-                return self._finish(EpisodeOutcome.COLLISION, f"collision with vehicle {vehicle.vehicle_id} in lane {lane}")
+            if abs(vehicle.s_m - self.ego_s_m) < 0.5 * (
+                vehicle.length_m + cfg.ego_length_m
+            ) and abs(vehicle.d_m - self.ego_d_m) < 0.5 * (vehicle.width_m + cfg.ego_width_m):
+                return self._finish(
+                    EpisodeOutcome.COLLISION,
+                    f"collision with vehicle {vehicle.vehicle_id} in lane {lane}",
+                )
         self._record_lane_ends(lane)
         mission = inst.mission
         if mission.kind is not MissionKind.DRIVE_ON and mission.target_lane is not None:
-            if lane == mission.target_lane and mission.open_s_m <= self.ego_s_m <= mission.close_s_m:
-                what = "took the exit" if mission.kind is MissionKind.TAKE_EXIT else "reached the left-turn lane"
-                return self._finish(EpisodeOutcome.mission_done(mission.kind), f"ego {what} in lane {lane}, not stuck")
+            if (
+                lane == mission.target_lane
+                and mission.open_s_m <= self.ego_s_m <= mission.close_s_m
+            ):
+                what = (
+                    "took the exit"
+                    if mission.kind is MissionKind.TAKE_EXIT
+                    else "reached the left-turn lane"
+                )
+                return self._finish(
+                    EpisodeOutcome.mission_done(mission.kind),
+                    f"ego {what} in lane {lane}, not stuck",
+                )
             if lane != mission.target_lane and self.ego_s_m > mission.close_s_m:
-                what = "missed the exit" if mission.kind is MissionKind.TAKE_EXIT else "missed the left turn"
-                return self._finish(EpisodeOutcome.mission_missed(mission.kind), f"ego {what} (in lane {lane})")
+                what = (
+                    "missed the exit"
+                    if mission.kind is MissionKind.TAKE_EXIT
+                    else "missed the left turn"
+                )
+                return self._finish(
+                    EpisodeOutcome.mission_missed(mission.kind), f"ego {what} (in lane {lane})"
+                )
         if front_m > road.lane_end_s_m(lane) and self._lane_change is None:
-            return self._finish(EpisodeOutcome.OFF_ROAD, f"ego ran off the end of lane {lane} at s={road.lane_end_s_m(lane):.0f} m "
-                                         f"(stuck in the ending lane)")
-        self._standing_s = self._standing_s + dt if self.ego_speed_mps < cfg.stuck_speed_mps else 0.0
+            return self._finish(
+                EpisodeOutcome.OFF_ROAD,
+                f"ego ran off the end of lane {lane} at s={road.lane_end_s_m(lane):.0f} m "
+                f"(stuck in the ending lane)",
+            )
+        self._standing_s = (
+            self._standing_s + dt if self.ego_speed_mps < cfg.stuck_speed_mps else 0.0
+        )
         if self._standing_s >= cfg.stuck_time_s:
             near_end = road.lane_end_s_m(lane) - front_m < NEAR_LANE_END_M
-            where = f"at the end of lane {lane}" if near_end else f"in lane {lane} at s={self.ego_s_m:.0f} m"
-            return self._finish(EpisodeOutcome.STUCK, f"ego stuck {where} (standing for {self._standing_s:.0f} s)")
+            where = (
+                f"at the end of lane {lane}"
+                if near_end
+                else f"in lane {lane} at s={self.ego_s_m:.0f} m"
+            )
+            return self._finish(
+                EpisodeOutcome.STUCK, f"ego stuck {where} (standing for {self._standing_s:.0f} s)"
+            )
         if mission.kind is MissionKind.DRIVE_ON and self.ego_s_m >= inst.goal_s_m:
-            passed = "; ".join(f"passed the lane end in lane {int(e['ego_lane'])}" for e in self.outcome.lane_ends_passed)
+            passed = "; ".join(
+                f"passed the lane end in lane {int(e['ego_lane'])}"
+                for e in self.outcome.lane_ends_passed
+            )
             prefix = f"ego {passed}, not stuck; " if passed else "ego "
-            return self._finish(EpisodeOutcome.GOAL_REACHED, f"{prefix}reached s={inst.goal_s_m:.0f} m in lane {lane}")
+            return self._finish(
+                EpisodeOutcome.GOAL_REACHED,
+                f"{prefix}reached s={inst.goal_s_m:.0f} m in lane {lane}",
+            )
         if self.time_s >= inst.duration_s:
-            return self._finish(EpisodeOutcome.TIMEOUT, f"timeout after {inst.duration_s:.0f} s at s={self.ego_s_m:.0f} m")
+            return self._finish(
+                EpisodeOutcome.TIMEOUT,
+                f"timeout after {inst.duration_s:.0f} s at s={self.ego_s_m:.0f} m",
+            )
         return None
 
     def _record_lane_ends(self, lane: int) -> None:
@@ -325,7 +405,15 @@ class FakeWorld:
         rear_m = self.ego_s_m - 0.5 * self.config.ego_length_m
         for index, spec in enumerate(self.road.lanes):
             if index not in done and math.isfinite(spec.end_s_m) and rear_m > spec.end_s_m:
-                self.outcome.lane_ends_passed.append({"lane": index, "end_s_m": spec.end_s_m, "ego_lane": lane,
-                                                      "t_s": round(self.time_s, 2)})
-                self.outcome.events.append(f"t={self.time_s:.1f} s: passed the end of lane {index} "
-                                           f"(s={spec.end_s_m:.0f} m) in lane {lane}")
+                self.outcome.lane_ends_passed.append(
+                    {
+                        "lane": index,
+                        "end_s_m": spec.end_s_m,
+                        "ego_lane": lane,
+                        "t_s": round(self.time_s, 2),
+                    }
+                )
+                self.outcome.events.append(
+                    f"t={self.time_s:.1f} s: passed the end of lane {index} "
+                    f"(s={spec.end_s_m:.0f} m) in lane {lane}"
+                )

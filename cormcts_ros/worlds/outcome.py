@@ -24,7 +24,11 @@ class EpisodeOutcome(str, enum.Enum):
 
     @property
     def success(self) -> bool:
-        return self in (EpisodeOutcome.GOAL_REACHED, EpisodeOutcome.EXIT_TAKEN, EpisodeOutcome.TURN_MADE)
+        return self in (
+            EpisodeOutcome.GOAL_REACHED,
+            EpisodeOutcome.EXIT_TAKEN,
+            EpisodeOutcome.TURN_MADE,
+        )
 
     @property
     def terminal(self) -> bool:
@@ -37,10 +41,16 @@ class EpisodeOutcome(str, enum.Enum):
     @staticmethod
     def mission_done(kind: MissionKind) -> "EpisodeOutcome":
         """The success outcome of a mission of this kind."""
-        return {MissionKind.TAKE_EXIT: EpisodeOutcome.EXIT_TAKEN,
-                MissionKind.TURN_LEFT: EpisodeOutcome.TURN_MADE}.get(kind, EpisodeOutcome.GOAL_REACHED)
+        return {
+            MissionKind.TAKE_EXIT: EpisodeOutcome.EXIT_TAKEN,
+            MissionKind.TURN_LEFT: EpisodeOutcome.TURN_MADE,
+        }.get(kind, EpisodeOutcome.GOAL_REACHED)
 
     @staticmethod
     def mission_missed(kind: MissionKind) -> "EpisodeOutcome":
         """The failure outcome of a mission of this kind that was not accomplished in time."""
-        return EpisodeOutcome.MISSED_TURN if kind is MissionKind.TURN_LEFT else EpisodeOutcome.MISSED_EXIT
+        return (
+            EpisodeOutcome.MISSED_TURN
+            if kind is MissionKind.TURN_LEFT
+            else EpisodeOutcome.MISSED_EXIT
+        )

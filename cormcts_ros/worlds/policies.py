@@ -22,13 +22,39 @@ from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
 from cormcts_ros.planner.scene import Scene
 
 
-def rule_decision(maneuver: Maneuver, planner: str, elapsed_s: float, reason: str = "",
-                  feasible: frozenset[Maneuver] | None = None) -> Decision:
+def rule_decision(
+    maneuver: Maneuver,
+    planner: str,
+    elapsed_s: float,
+    reason: str = "",
+    feasible: frozenset[Maneuver] | None = None,
+) -> Decision:
     """A Decision for a rule-based choice: value 1 for the chosen maneuver, 0 for the others."""
     allowed = feasible if feasible is not None else frozenset(ALL_MANEUVERS)
-    values = tuple(ManeuverValue(m, m in allowed, float(m is maneuver), float(m is maneuver),
-                                 float(m is maneuver), int(m is maneuver)) for m in ALL_MANEUVERS)
-    return Decision(maneuver, values, planner, 1, 1, 1, elapsed_s, (maneuver,), "single_step", 0.0, reason=reason)
+    values = tuple(
+        ManeuverValue(
+            m,
+            m in allowed,
+            float(m is maneuver),
+            float(m is maneuver),
+            float(m is maneuver),
+            int(m is maneuver),
+        )
+        for m in ALL_MANEUVERS
+    )
+    return Decision(
+        maneuver,
+        values,
+        planner,
+        1,
+        1,
+        1,
+        elapsed_s,
+        (maneuver,),
+        "single_step",
+        0.0,
+        reason=reason,
+    )
 
 
 class ScriptedPolicy:
@@ -38,9 +64,12 @@ class ScriptedPolicy:
         self.rule = rule
         self.name = name
         self._calls = 0
-        self.period_s = 0.2  # [s] assumed replanning period, for ``time_s`` (set by the caller if different)
+        # [s] assumed replanning period, for ``time_s`` (set by the caller if different)
+        self.period_s = 0.2
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
+    def plan(
+        self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None
+    ) -> Decision:
         start = time.perf_counter()
         maneuver = self.rule(scene, self._calls * self.period_s)
         self._calls += 1
@@ -63,7 +92,8 @@ EGO_LENGTH_M = 4.5  # [m] the scripted follower's own length
 
 
 def leader_gap_m(scene: Scene) -> tuple[float, float]:
-    """(bumper gap [m], speed [m/s]) of the nearest agent ahead in the ego's lane; (inf, 0) if none."""
+    """(bumper gap [m], speed [m/s]) of the nearest agent ahead in the ego's lane; (inf, 0) if
+    none."""
     ego, agents, road = scene.ego, scene.agents, scene.road
     if len(agents) == 0:
         return float("inf"), 0.0
@@ -92,12 +122,14 @@ def follow_rule(scene: Scene, time_s: float = 0.0) -> Maneuver:
 
 def change_lane_rule(offset: int) -> Callable[[Scene, float], Maneuver]:
     """Change lanes toward ``offset`` whenever that lane exists, else accelerate."""
+
     def rule(scene: Scene, time_s: float = 0.0) -> Maneuver:
         road, ego = scene.road, scene.ego
         target = road.lane_at_d(ego.d_m) + offset
         if road.lane_exists(target, ego.s_m):
             return Maneuver.CHANGE_LANE_LEFT if offset > 0 else Maneuver.CHANGE_LANE_RIGHT
         return Maneuver.KEEP_LANE_ACCELERATE
+
     return rule
 
 

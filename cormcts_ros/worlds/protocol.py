@@ -23,7 +23,8 @@ class World(Protocol):
 
     @property
     def accepts_decisions(self) -> bool:
-        """Whether the ego is under the planner's control (SUMO hands the last metres to its own model)."""
+        """Whether the ego is under the planner's control (SUMO hands the last metres to its own
+        model)."""
 
     def scene(self) -> Scene:
         """The planner's input now, in road coordinates."""

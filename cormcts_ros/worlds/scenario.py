@@ -67,8 +67,17 @@ class ScenarioInstance:
         return EgoState(self.ego_s_m, self.road.lane_center_d_m(self.ego_lane), self.ego_speed_mps)
 
     def agents(self) -> list[Agent]:
-        return [Agent(v.vehicle_id, v.s_m, self.road.lane_center_d_m(v.lane), v.speed_mps, v.length_m, v.width_m)
-                for v in self.vehicles]
+        return [
+            Agent(
+                v.vehicle_id,
+                v.s_m,
+                self.road.lane_center_d_m(v.lane),
+                v.speed_mps,
+                v.length_m,
+                v.width_m,
+            )
+            for v in self.vehicles
+        ]
 
 
 @dataclass(frozen=True)
@@ -85,11 +94,14 @@ class Scenario:
         return build_instance(self.name, self.data, seed=None)
 
 
-SOURCE_TREE_SCENARIO_DIR = Path(__file__).resolve().parents[2] / "config" / "scenarios"  # a source checkout
+SOURCE_TREE_SCENARIO_DIR = (
+    Path(__file__).resolve().parents[2] / "config" / "scenarios"
+)  # a source checkout
 
 
 def scenario_dirs() -> list[Path]:
-    """Where scenario files are looked up: $CORMCTS_SCENARIO_DIR, the ament share, the source tree."""
+    """Where scenario files are looked up: $CORMCTS_SCENARIO_DIR, the ament share, the source
+    tree."""
     dirs: list[Path] = []
     env = os.environ.get("CORMCTS_SCENARIO_DIR")
     if env:
@@ -113,8 +125,10 @@ def scenario_path(name_or_path: str) -> Path:
         path = directory / f"{name_or_path}.yaml"
         if path.is_file():
             return path
-    raise ConfigError(f"scenario: {name_or_path!r} is neither a file nor a shipped scenario "
-                      f"(shipped: {', '.join(SCENARIO_NAMES)})")
+    raise ConfigError(
+        f"scenario: {name_or_path!r} is neither a file nor a shipped scenario "
+        f"(shipped: {', '.join(SCENARIO_NAMES)})"
+    )
 
 
 def load_scenario(name_or_path: str) -> Scenario:
@@ -133,6 +147,7 @@ def load_scenario(name_or_path: str) -> Scenario:
 
 # --- building instances -----------------------------------------------------------------
 
+
 def road_from_dict(data: Mapping[str, Any]) -> Road:
     """Build a :class:`Road` from the ``road`` mapping of a scenario file or ROS parameters."""
     lanes_data = data.get("lanes")
@@ -144,8 +159,11 @@ def road_from_dict(data: Mapping[str, Any]) -> Road:
     intersection = None
     if inter:
         _known_keys(inter, {"stop_line_s_m", "left_turn_lane", "name"}, "road.intersection")
-        intersection = Intersection(float(inter["stop_line_s_m"]), int(inter["left_turn_lane"]),
-                                    str(inter.get("name", "intersection")))
+        intersection = Intersection(
+            float(inter["stop_line_s_m"]),
+            int(inter["left_turn_lane"]),
+            str(inter.get("name", "intersection")),
+        )
     return Road(lanes, exits, intersection)
 
 
@@ -163,17 +181,28 @@ def _opt_float(data: Mapping[str, Any], key: str, default: float) -> float:
 
 
 def _lane(data: Mapping[str, Any], index: int) -> Lane:
-    _known_keys(data, {"width_m", "speed_limit_kph", "start_s_m", "end_s_m"}, f"road.lanes[{index}]")
-    return Lane(width_m=float(data.get("width_m", 3.5)),
-                speed_limit_mps=float(data.get("speed_limit_kph", 50.0)) / KPH_PER_MPS,
-                start_s_m=_opt_float(data, "start_s_m", -INF_M), end_s_m=_opt_float(data, "end_s_m", INF_M))
+    _known_keys(
+        data, {"width_m", "speed_limit_kph", "start_s_m", "end_s_m"}, f"road.lanes[{index}]"
+    )
+    return Lane(
+        width_m=float(data.get("width_m", 3.5)),
+        speed_limit_mps=float(data.get("speed_limit_kph", 50.0)) / KPH_PER_MPS,
+        start_s_m=_opt_float(data, "start_s_m", -INF_M),
+        end_s_m=_opt_float(data, "end_s_m", INF_M),
+    )
 
 
 def _exit(data: Mapping[str, Any], index: int) -> ExitRamp:
-    _known_keys(data, {"from_lane", "diverge_start_s_m", "length_m", "name"}, f"road.exits[{index}]")
+    _known_keys(
+        data, {"from_lane", "diverge_start_s_m", "length_m", "name"}, f"road.exits[{index}]"
+    )
     start = float(data["diverge_start_s_m"])
-    return ExitRamp(int(data.get("from_lane", 0)), start, start + float(data.get("length_m", 60.0)),
-                    str(data.get("name", f"exit{index}")))
+    return ExitRamp(
+        int(data.get("from_lane", 0)),
+        start,
+        start + float(data.get("length_m", 60.0)),
+        str(data.get("name", f"exit{index}")),
+    )
 
 
 def mission_from_dict(data: Mapping[str, Any] | None, road: Road) -> Mission:
@@ -192,11 +221,18 @@ def mission_from_dict(data: Mapping[str, Any] | None, road: Road) -> Mission:
         if road.intersection is None:
             raise ConfigError("mission.kind: turn_left needs road.intersection")
         return Mission.turn_left(road.intersection, float(data.get("window_m", 5.0)))
-    raise ConfigError(f"mission.kind: unknown kind {kind!r} (known: drive_on, take_exit, turn_left)")
+    raise ConfigError(
+        f"mission.kind: unknown kind {kind!r} (known: drive_on, take_exit, turn_left)"
+    )
 
 
-def build_instance(name: str, data: Mapping[str, Any], seed: int | None,
-                   rng: np.random.Generator | None = None, extra_traffic: int = 0) -> ScenarioInstance:
+def build_instance(
+    name: str,
+    data: Mapping[str, Any],
+    seed: int | None,
+    rng: np.random.Generator | None = None,
+    extra_traffic: int = 0,
+) -> ScenarioInstance:
     """Build a concrete instance from scenario data (already sampled, if from a family)."""
     road = road_from_dict(data.get("road") or {})
     mission = mission_from_dict(data.get("mission"), road)
@@ -212,8 +248,18 @@ def build_instance(name: str, data: Mapping[str, Any], seed: int | None,
         vehicles.extend(_extra_traffic(road, ego_s, vehicles, extra_traffic, rng, data))
     goal = data.get("goal_s_m")
     goal_s_m = float(goal) if goal is not None else default_goal_s_m(road, mission, ego_s)
-    return ScenarioInstance(name, road, mission, ego_s, ego_lane, float(ego.get("speed_kph", 20.0)) / KPH_PER_MPS,
-                            tuple(vehicles), goal_s_m, float(data.get("duration_s", 60.0)), seed)
+    return ScenarioInstance(
+        name,
+        road,
+        mission,
+        ego_s,
+        ego_lane,
+        float(ego.get("speed_kph", 20.0)) / KPH_PER_MPS,
+        tuple(vehicles),
+        goal_s_m,
+        float(data.get("duration_s", 60.0)),
+        seed,
+    )
 
 
 def default_goal_s_m(road: Road, mission: Mission, ego_s_m: float) -> float:
@@ -231,17 +277,33 @@ def default_goal_s_m(road: Road, mission: Mission, ego_s_m: float) -> float:
 
 
 def _vehicle(data: Mapping[str, Any], index: int, road: Road) -> VehicleSpec:
-    _known_keys(data, {"id", "s_m", "lane", "speed_kph", "length_m", "width_m", "role"}, f"vehicles[{index}]")
+    _known_keys(
+        data,
+        {"id", "s_m", "lane", "speed_kph", "length_m", "width_m", "role"},
+        f"vehicles[{index}]",
+    )
     lane = int(data.get("lane", 0))
     if not 0 <= lane < road.lane_count:
         raise ConfigError(f"vehicles[{index}].lane: lane {lane} does not exist")
-    return VehicleSpec(int(data.get("id", index + 1)), float(data["s_m"]), lane,
-                       float(data.get("speed_kph", 20.0)) / KPH_PER_MPS, float(data.get("length_m", 4.5)),
-                       float(data.get("width_m", 1.8)), str(data.get("role", "traffic")))
+    return VehicleSpec(
+        int(data.get("id", index + 1)),
+        float(data["s_m"]),
+        lane,
+        float(data.get("speed_kph", 20.0)) / KPH_PER_MPS,
+        float(data.get("length_m", 4.5)),
+        float(data.get("width_m", 1.8)),
+        str(data.get("role", "traffic")),
+    )
 
 
-def _extra_traffic(road: Road, ego_s_m: float, existing: list[VehicleSpec], count: int,
-                   rng: np.random.Generator, data: Mapping[str, Any]) -> list[VehicleSpec]:
+def _extra_traffic(
+    road: Road,
+    ego_s_m: float,
+    existing: list[VehicleSpec],
+    count: int,
+    rng: np.random.Generator,
+    data: Mapping[str, Any],
+) -> list[VehicleSpec]:
     """Insert up to ``count`` vehicles at free spots, near the limit, none overlapping."""
     span = data.get("traffic_span_m", [-80.0, 300.0])
     placed: list[VehicleSpec] = []
@@ -255,7 +317,10 @@ def _extra_traffic(road: Road, ego_s_m: float, existing: list[VehicleSpec], coun
             continue
         if abs(s - ego_s_m) < EXTRA_TRAFFIC_EGO_CLEARANCE_M:
             continue
-        if any(v.lane == lane and abs(v.s_m - s) < EXTRA_TRAFFIC_MIN_SPACING_M for v in existing + placed):
+        if any(
+            v.lane == lane and abs(v.s_m - s) < EXTRA_TRAFFIC_MIN_SPACING_M
+            for v in existing + placed
+        ):
             continue
         limit_mps = road.speed_limit_mps(lane)
         speed = float(rng.uniform(0.6, 1.0)) * limit_mps

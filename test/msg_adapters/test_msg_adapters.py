@@ -57,14 +57,22 @@ def _decision() -> Decision:
 
 # --- stamps -----------------------------------------------------------------------------
 
+
 def test_stamp_round_trip() -> None:
     assert ns_from_time(time_from_ns(1_700_000_000_123_456_789)) == 1_700_000_000_123_456_789
 
 
 # --- ego --------------------------------------------------------------------------------
 
+
 @settings(max_examples=60, deadline=None)
-@given(s=finite, d=st.floats(-10, 10), v=st.floats(0, 60), heading=st.floats(-0.5, 0.5), lat=st.floats(-3, 3))
+@given(
+    s=finite,
+    d=st.floats(-10, 10),
+    v=st.floats(0, 60),
+    heading=st.floats(-0.5, 0.5),
+    lat=st.floats(-3, 3),
+)
 def test_ego_round_trip(s: float, d: float, v: float, heading: float, lat: float) -> None:
     ego = EgoState(s, d, v, 0.0, heading)
     back = odometry_to_ego(ego_to_odometry(ego, FRAME, STAMP, lateral_speed_mps=lat), FRAME)
@@ -94,8 +102,12 @@ def test_ego_wrong_frame_rejected() -> None:
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_ego_non_finite_rejected(field: str, bad: float) -> None:
     msg = ego_to_odometry(EgoState(10.0, 0.0, 5.0), FRAME, STAMP)
-    target = {"x": (msg.pose.pose.position, "x"), "y": (msg.pose.pose.position, "y"),
-              "vx": (msg.twist.twist.linear, "x"), "qz": (msg.pose.pose.orientation, "z")}[field]
+    target = {
+        "x": (msg.pose.pose.position, "x"),
+        "y": (msg.pose.pose.position, "y"),
+        "vx": (msg.twist.twist.linear, "x"),
+        "qz": (msg.pose.pose.orientation, "z"),
+    }[field]
     setattr(target[0], target[1], bad)
     with pytest.raises(AdapterError, match="non-finite"):
         odometry_to_ego(msg, FRAME)
@@ -103,8 +115,15 @@ def test_ego_non_finite_rejected(field: str, bad: float) -> None:
 
 # --- objects ----------------------------------------------------------------------------
 
-agent_st = st.builds(Agent, agent_id=st.integers(0, 2**31 - 1), s_m=finite, d_m=st.floats(-10, 10),
-                     speed_mps=st.floats(-5, 60), length_m=st.floats(0.5, 20), width_m=st.floats(0.5, 4))
+agent_st = st.builds(
+    Agent,
+    agent_id=st.integers(0, 2**31 - 1),
+    s_m=finite,
+    d_m=st.floats(-10, 10),
+    speed_mps=st.floats(-5, 60),
+    length_m=st.floats(0.5, 20),
+    width_m=st.floats(0.5, 4),
+)
 
 
 @settings(max_examples=60, deadline=None)
@@ -148,7 +167,9 @@ def test_objects_wrong_frame_rejected() -> None:
 def test_objects_non_finite_rejects_whole_message(where: str, bad: float) -> None:
     msg = encode_objects([Agent(1, 30.0, 0.0, 5.0), Agent(2, 60.0, 3.5, 5.0)], FRAME, STAMP)
     cube = msg.markers[2]
-    target = {"position": cube.pose.position, "scale": cube.scale, "velocity": cube.points[0]}[where]
+    target = {"position": cube.pose.position, "scale": cube.scale, "velocity": cube.points[0]}[
+        where
+    ]
     target.x = bad
     with pytest.raises(AdapterError, match="object 2 has a non-finite"):
         decode_objects(msg, FRAME)
@@ -183,6 +204,7 @@ def test_objects_other_namespaces_and_types_ignored() -> None:
 
 # --- decisions --------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("maneuver", list(Maneuver))
 def test_maneuver_round_trip(maneuver: Maneuver) -> None:
     msg = maneuver_to_msg(maneuver)
@@ -211,15 +233,24 @@ def test_values_non_finite_numbers_travel_as_null() -> None:
     decision = _decision()
     values = list(decision.values)
     values[0] = ManeuverValue(Maneuver.CHANGE_LANE_LEFT, True, math.nan, math.inf, 1.0, 1)
-    bad = Decision(decision.maneuver, tuple(values), "cor_mcts", 1, 1, 1, 0.0, (), "node_budget", 3.0)
+    bad = Decision(
+        decision.maneuver, tuple(values), "cor_mcts", 1, 1, 1, 0.0, (), "node_budget", 3.0
+    )
     text = decision_to_values_msg(bad).data
     assert "NaN" not in text and "Infinity" not in text
     entry = json.loads(text)["maneuvers"][0]
     assert entry["immediate_value"] is None and entry["mean_value"] is None
 
 
-@pytest.mark.parametrize("data", ["not json", "[]", json.dumps({"schema": "other"}),
-                                  json.dumps({"schema": "cormcts_ros/maneuver_values/1", "maneuvers": []})])
+@pytest.mark.parametrize(
+    "data",
+    [
+        "not json",
+        "[]",
+        json.dumps({"schema": "other"}),
+        json.dumps({"schema": "cormcts_ros/maneuver_values/1", "maneuvers": []}),
+    ],
+)
 def test_values_malformed_rejected(data: str) -> None:
     with pytest.raises(AdapterError):
         values_from_msg(String(data=data))
@@ -240,9 +271,19 @@ def test_decision_markers_one_arrow_and_label_per_maneuver() -> None:
 
 # --- diagnostics ------------------------------------------------------------------------
 
+
 def test_diagnostics_levels_and_values() -> None:
-    status = status_msg("cormcts_ros: planner", "/planner", Level.ERROR, "ego odometry: stale",
-                        {"planning_time_ms": 12.3456789, "fallback": True, "nodes": 50})
+    status = status_msg(
+        "cormcts_ros: planner",
+        "/planner",
+        Level.ERROR,
+        "ego odometry: stale",
+        {"planning_time_ms": 12.3456789, "fallback": True, "nodes": 50},
+    )
     msg = diagnostics_msg(STAMP, [status])
     assert status_level(msg.status[0]) is Level.ERROR
-    assert status_values(msg.status[0]) == {"planning_time_ms": "12.3457", "fallback": "true", "nodes": "50"}
+    assert status_values(msg.status[0]) == {
+        "planning_time_ms": "12.3457",
+        "fallback": "true",
+        "nodes": "50",
+    }

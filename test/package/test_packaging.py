@@ -7,8 +7,15 @@ import xml.etree.ElementTree as ET
 
 from support.paths import REPO_ROOT as ROOT
 
-RUNTIME_DEPENDS = {"rclpy", "std_msgs", "nav_msgs", "geometry_msgs", "visualization_msgs", "diagnostic_msgs",
-                   "python3-numpy"}
+RUNTIME_DEPENDS = {
+    "rclpy",
+    "std_msgs",
+    "nav_msgs",
+    "geometry_msgs",
+    "visualization_msgs",
+    "diagnostic_msgs",
+    "python3-numpy",
+}
 
 
 def test_package_xml_is_format_3_ament_python_with_real_dependencies() -> None:
@@ -29,4 +36,6 @@ def test_package_xml_parses_with_catkin_pkg() -> None:
 
 def test_launch_file_is_valid_python_with_a_launch_description() -> None:
     tree = ast.parse((ROOT / "launch" / "cormcts_ros.launch.py").read_text(encoding="utf-8"))
-    assert "generate_launch_description" in {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    assert "generate_launch_description" in {
+        n.name for n in tree.body if isinstance(n, ast.FunctionDef)
+    }

@@ -24,16 +24,19 @@ MOVING_LEFT_RAD = 0.1  # [rad] clearly a lateral move to the left
 LANE_WIDTH_M = 3.5
 
 
-@pytest.mark.parametrize("d_m, heading_rad, expected", [
-    (0.0, 0.0, 0),  # centred, no lateral move
-    (1.0, 0.0, 0),  # off centre without a lateral move: the nearest lane
-    (0.3, MOVING_LEFT_RAD, 1),  # just left lane 0's centre, moving left: entering lane 1
-    (2.2, MOVING_LEFT_RAD, 1),  # past the boundary, moving left: lane 1
-    (3.45, MOVING_LEFT_RAD, 1),  # finishing the change (short of lane 1's centre): lane 1
-    (2.2, -MOVING_LEFT_RAD, 0),  # moving right from lane 1 (or aborting): lane 0
-    (0.3, -MOVING_LEFT_RAD, 0),  # moving right toward lane 0's centre: lane 0
-    (0.3, 0.5 * LANE_CHANGE_HEADING_RAD, 0),  # below the heading threshold: no move
-])
+@pytest.mark.parametrize(
+    "d_m, heading_rad, expected",
+    [
+        (0.0, 0.0, 0),  # centred, no lateral move
+        (1.0, 0.0, 0),  # off centre without a lateral move: the nearest lane
+        (0.3, MOVING_LEFT_RAD, 1),  # just left lane 0's centre, moving left: entering lane 1
+        (2.2, MOVING_LEFT_RAD, 1),  # past the boundary, moving left: lane 1
+        (3.45, MOVING_LEFT_RAD, 1),  # finishing the change (short of lane 1's centre): lane 1
+        (2.2, -MOVING_LEFT_RAD, 0),  # moving right from lane 1 (or aborting): lane 0
+        (0.3, -MOVING_LEFT_RAD, 0),  # moving right toward lane 0's centre: lane 0
+        (0.3, 0.5 * LANE_CHANGE_HEADING_RAD, 0),  # below the heading threshold: no move
+    ],
+)
 def test_reference_lane_is_the_lane_being_entered(d_m, heading_rad, expected):
     assert reference_lane(two_lane_road(), d_m, heading_rad) == expected
 
@@ -105,7 +108,9 @@ def test_a_change_in_progress_is_not_braked_to_a_standstill_between_the_lanes():
     feasible = set(ev.feasible_maneuvers(ev.root_state(), SAMPLES))
     assert not feasible & BRAKING
     assert {Maneuver.KEEP_LANE_ACCELERATE, Maneuver.KEEP_LANE_SAME_SPEED} <= feasible
-    assert make_planner("cor_mcts", config).plan(slow_mid_change_scene(slow)).maneuver not in BRAKING
+    assert (
+        make_planner("cor_mcts", config).plan(slow_mid_change_scene(slow)).maneuver not in BRAKING
+    )
     fast = StepModel(slow_mid_change_scene(2.0 * config.rules.min_lane_change_speed_mps), config)
     assert BRAKING <= set(fast.feasible_maneuvers(fast.root_state(), SAMPLES))
 
@@ -115,7 +120,9 @@ def test_braking_between_the_lanes_stays_possible_when_going_on_is_unsafe():
     continues safely, so braking is offered (and the abort too)."""
     config = PlannerConfig()
     blocker = Agent(7, 8.0, LANE_WIDTH_M, 0.0)
-    ev = StepModel(slow_mid_change_scene(0.5 * config.rules.min_lane_change_speed_mps, [blocker]), config)
+    ev = StepModel(
+        slow_mid_change_scene(0.5 * config.rules.min_lane_change_speed_mps, [blocker]), config
+    )
     assert BRAKING <= set(ev.feasible_maneuvers(ev.root_state(), SAMPLES))
 
 
@@ -136,7 +143,9 @@ def merge_scene(leader_speed_mps: float | None) -> Scene:
 def test_a_lane_change_into_a_slower_lane_merges_behind_its_vehicle():
     ev = StepModel(merge_scene(leader_speed_mps=5.0), PlannerConfig())
     result = ev.step(ev.root_state(), Maneuver.CHANGE_LANE_RIGHT, SAMPLES)
-    assert result.outcome is Outcome.RUNNING  # accelerating at +1 m/s^2 it would run into the vehicle
+    assert (
+        result.outcome is Outcome.RUNNING
+    )  # accelerating at +1 m/s^2 it would run into the vehicle
     assert result.state.speed_mps == pytest.approx(5.0)
     assert result.levels.safety > 0.5
 
@@ -145,7 +154,9 @@ def test_a_lane_change_into_a_free_lane_accelerates_toward_the_limit():
     config = PlannerConfig()
     ev = StepModel(merge_scene(leader_speed_mps=None), config)
     result = ev.step(ev.root_state(), Maneuver.CHANGE_LANE_RIGHT, SAMPLES)
-    expected_mps = min(8.0 + config.maneuver.lane_change_accel_mps2 * config.maneuver.step_duration_s, 50 * KPH)
+    expected_mps = min(
+        8.0 + config.maneuver.lane_change_accel_mps2 * config.maneuver.step_duration_s, 50 * KPH
+    )
     assert result.state.speed_mps == pytest.approx(expected_mps)
 
 
@@ -158,9 +169,13 @@ def test_a_lane_change_into_a_faster_lane_accelerates_only_up_to_its_speed():
 def test_rss_gate_rule_makes_refused_lane_changes_infeasible_at_the_root() -> None:
     """rules.lane_change_rss_gate: a change into a gap the RSS check refuses is not offered."""
     left = two_lane_road().lane_center_d_m(1)
-    crowded = scene([Agent(3, -8.0, left, 12.0)], ego_speed_mps=8.0)  # a fast follower 8 m behind in the left lane
+    crowded = scene(
+        [Agent(3, -8.0, left, 12.0)], ego_speed_mps=8.0
+    )  # a fast follower 8 m behind in the left lane
     config = PlannerConfig()
-    gated = dataclasses.replace(config, rules=dataclasses.replace(config.rules, lane_change_rss_gate=True))
+    gated = dataclasses.replace(
+        config, rules=dataclasses.replace(config.rules, lane_change_rss_gate=True)
+    )
     samples = config.maneuver.samples_per_step
     for cfg, offered in ((config, True), (gated, False)):
         model = StepModel(crowded, cfg)

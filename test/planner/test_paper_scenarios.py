@@ -22,15 +22,20 @@ def mcts_decisions(name, **search):
     out = []
     for seed in SEEDS:
         search_cfg = dataclasses.replace(cfg.search, seed=seed, **search)
-        out.append(make_planner("cor_mcts", dataclasses.replace(cfg, search=search_cfg)).plan(sc).maneuver)
+        out.append(
+            make_planner("cor_mcts", dataclasses.replace(cfg, search=search_cfg)).plan(sc).maneuver
+        )
     return out
 
 
-@pytest.mark.parametrize("name, overtake", [
-    ("lane_end", Maneuver.CHANGE_LANE_LEFT),
-    ("exit", Maneuver.CHANGE_LANE_LEFT),
-    ("intersection_left_turn", Maneuver.CHANGE_LANE_RIGHT),
-])
+@pytest.mark.parametrize(
+    "name, overtake",
+    [
+        ("lane_end", Maneuver.CHANGE_LANE_LEFT),
+        ("exit", Maneuver.CHANGE_LANE_LEFT),
+        ("intersection_left_turn", Maneuver.CHANGE_LANE_RIGHT),
+    ],
+)
 def test_cor_mp_overtakes_but_cor_mcts_keeps_its_lane(name, overtake):
     assert make_planner("cor_mp").plan(nominal_scene(name)).maneuver is overtake
     decisions = mcts_decisions(name)
@@ -39,7 +44,10 @@ def test_cor_mp_overtakes_but_cor_mcts_keeps_its_lane(name, overtake):
 
 @pytest.mark.parametrize("node_budget", [50, 1000])
 def test_cor_mcts_overtakes_on_the_open_road(node_budget):
-    assert make_planner("cor_mp").plan(nominal_scene("open_road")).maneuver is Maneuver.CHANGE_LANE_LEFT
+    assert (
+        make_planner("cor_mp").plan(nominal_scene("open_road")).maneuver
+        is Maneuver.CHANGE_LANE_LEFT
+    )
     decisions = mcts_decisions("open_road", node_budget=node_budget)
     assert all(m is Maneuver.CHANGE_LANE_LEFT for m in decisions), decisions
 

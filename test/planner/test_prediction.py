@@ -21,13 +21,21 @@ from support.scenes import two_lane_road
 
 def arrays(s, d, v):
     n = len(s)
-    return AgentArrays(np.arange(n), np.array(s, float), np.array(d, float), np.array(v, float),
-                       np.full(n, 4.5), np.full(n, 1.8))
+    return AgentArrays(
+        np.arange(n),
+        np.array(s, float),
+        np.array(d, float),
+        np.array(v, float),
+        np.full(n, 4.5),
+        np.full(n, 1.8),
+    )
 
 
 def test_constant_velocity_is_closed_form():
     agents = arrays([10.0, 50.0], [0.0, 3.5], [5.0, 10.0])
-    forecast = AgentForecast(agents, two_lane_road(), PredictionConfig(model="constant_velocity"), 0.5)
+    forecast = AgentForecast(
+        agents, two_lane_road(), PredictionConfig(model="constant_velocity"), 0.5
+    )
     s, v = forecast.window(1, 4)
     assert s[:, 0] == pytest.approx([12.5, 15.0, 17.5, 20.0])
     assert s[:, 1] == pytest.approx([55.0, 60.0, 65.0, 70.0])
@@ -55,14 +63,18 @@ def test_idm_first_step_matches_the_formula():
     forecast = AgentForecast(agents, two_lane_road(), cfg, dt)
     _, v = forecast.window(1, 1)
     gap = 30.0 - 4.5
-    s_star = cfg.idm_min_gap_m + 10.0 * cfg.idm_time_headway_s + 10.0 * 2.0 / (2 * math.sqrt(1.0 * 2.0))
+    s_star = (
+        cfg.idm_min_gap_m + 10.0 * cfg.idm_time_headway_s + 10.0 * 2.0 / (2 * math.sqrt(1.0 * 2.0))
+    )
     accel = cfg.idm_max_accel_mps2 * (1 - (10.0 / 10.0) ** 4 - (s_star / gap) ** 2)
     assert v[0, 0] == pytest.approx(10.0 + accel * dt)
 
 
 def test_select_agents_range_count_and_non_finite():
     ego = EgoState(0.0, 0.0, 10.0)
-    agents = arrays([5.0, -5.0, 300.0, -150.0, 20.0, math.nan], [0.0] * 6, [1.0, 1.0, 1.0, 1.0, -3.0, 1.0])
+    agents = arrays(
+        [5.0, -5.0, 300.0, -150.0, 20.0, math.nan], [0.0] * 6, [1.0, 1.0, 1.0, 1.0, -3.0, 1.0]
+    )
     cfg = PredictionConfig(max_agents=2, range_ahead_m=250.0, range_behind_m=100.0)
     chosen = select_agents(agents, ego, cfg)
     assert sorted(chosen.ids.tolist()) == [0, 1]  # the two nearest finite agents within range
@@ -79,7 +91,10 @@ def test_select_agents_is_linear_time_and_bounded():
     agents = arrays(rng.uniform(-200, 400, n), rng.choice([0.0, 3.5], n), rng.uniform(0, 15, n))
     chosen = select_agents(agents, ego, PredictionConfig(max_agents=32))
     assert len(chosen) == 32
-    assert np.abs(chosen.s_m).max() <= np.sort(np.abs(agents.s_m[(agents.s_m <= 250) & (agents.s_m >= -100)]))[31]
+    assert (
+        np.abs(chosen.s_m).max()
+        <= np.sort(np.abs(agents.s_m[(agents.s_m <= 250) & (agents.s_m >= -100)]))[31]
+    )
 
 
 def test_cut_in_copies_put_a_vehicle_moving_into_the_ego_lane_into_it():
@@ -87,9 +102,14 @@ def test_cut_in_copies_put_a_vehicle_moving_into_the_ego_lane_into_it():
     centre away from it, one centred; a lane 0 agent off centre. Only the first is copied
     into lane 0 (the ego's), with its id, s and speed; the originals stay."""
     road = two_lane_road()
-    agents = AgentArrays(np.array([1, 2, 3, 4]), np.array([30.0, 40.0, 50.0, 60.0]),
-                         np.array([3.5 - 0.6, 3.5 + 0.6, 3.5, 0.6]), np.array([1.0, 2.0, 3.0, 4.0]),
-                         np.full(4, 4.5), np.full(4, 1.8))
+    agents = AgentArrays(
+        np.array([1, 2, 3, 4]),
+        np.array([30.0, 40.0, 50.0, 60.0]),
+        np.array([3.5 - 0.6, 3.5 + 0.6, 3.5, 0.6]),
+        np.array([1.0, 2.0, 3.0, 4.0]),
+        np.full(4, 4.5),
+        np.full(4, 1.8),
+    )
     out = with_cut_in_copies(agents, road, ego_lane=0, offset_m=0.5)
     assert len(out) == 5
     assert (out.ids[:4] == agents.ids).all() and (out.d_m[:4] == agents.d_m).all()
@@ -103,8 +123,14 @@ def test_cut_in_copies_put_a_vehicle_moving_into_the_ego_lane_into_it():
 
 def test_no_cut_in_copy_where_the_ego_lane_has_ended():
     road = two_lane_road(left_end_m=45.0)
-    agents = AgentArrays(np.array([1, 2]), np.array([30.0, 60.0]), np.array([0.6, 0.6]), np.array([5.0, 5.0]),
-                         np.full(2, 4.5), np.full(2, 1.8))
+    agents = AgentArrays(
+        np.array([1, 2]),
+        np.array([30.0, 60.0]),
+        np.array([0.6, 0.6]),
+        np.array([5.0, 5.0]),
+        np.full(2, 4.5),
+        np.full(2, 1.8),
+    )
     out = with_cut_in_copies(agents, road, ego_lane=1, offset_m=0.5)
     assert list(out.ids) == [1, 2, 1]  # the agent at s = 60 m is past the end of lane 1
 

@@ -29,7 +29,9 @@ CFG = ProfitConfig()
 def test_loss_averse_utility_is_identity_above_reference_and_steeper_below():
     assert loss_averse_utility(0.9, 0.8, 2.25) == pytest.approx(0.9)
     assert loss_averse_utility(0.5, 0.8, 2.25) == pytest.approx(0.8 - 2.25 * 0.3)  # 0.125
-    assert loss_averse_utility(0.0, 0.8, 2.25) == pytest.approx(-1.0)  # a lost resource drags v down
+    assert loss_averse_utility(0.0, 0.8, 2.25) == pytest.approx(
+        -1.0
+    )  # a lost resource drags v down
     # a loss of 0.1 below the reference costs 2.25x what a gain of 0.1 above it brings
     gain = loss_averse_utility(0.9, 0.8, 2.25) - 0.8
     loss = 0.8 - loss_averse_utility(0.7, 0.8, 2.25)
@@ -38,10 +40,18 @@ def test_loss_averse_utility_is_identity_above_reference_and_steeper_below():
 
 def test_profit_value_full_resources_is_one_and_hand_case():
     assert profit_value(ResourceLevels(1, 1, 1, 1, 1, 1), CFG) == pytest.approx(1.0)
-    levels = ResourceLevels(safety=1.0, speed=0.4, objective=1.0, comfort=1.0, apriori_lane=1.0, energy=0.9)
+    levels = ResourceLevels(
+        safety=1.0, speed=0.4, objective=1.0, comfort=1.0, apriori_lane=1.0, energy=0.9
+    )
     w = CFG.weights
-    expected = (w.safety * 1.0 + w.speed * (0.8 - 2.25 * 0.4) + w.objective * 1.0 + w.comfort * 1.0
-                + w.apriori_lane * 1.0 + w.energy * 0.9)
+    expected = (
+        w.safety * 1.0
+        + w.speed * (0.8 - 2.25 * 0.4)
+        + w.objective * 1.0
+        + w.comfort * 1.0
+        + w.apriori_lane * 1.0
+        + w.energy * 0.9
+    )
     assert profit_value(levels, CFG) == pytest.approx(expected)
     assert sum(weighted_utilities(levels, CFG).values()) == pytest.approx(expected)
 
@@ -74,10 +84,12 @@ def test_comfort_level():
 
 
 def test_objective_level_and_lane_change_distance():
-    assert lane_change_distance_m(1, 10.0, 3.0, CFG.objective_min_speed_mps, CFG.objective_buffer_m) == \
-        pytest.approx(10.0 * 3.0 + 10.0)
-    assert lane_change_distance_m(-2, 1.0, 3.0, CFG.objective_min_speed_mps, CFG.objective_buffer_m) == \
-        pytest.approx(2 * (3.0 * 3.0 + 10.0))  # speed floor 3
+    assert lane_change_distance_m(
+        1, 10.0, 3.0, CFG.objective_min_speed_mps, CFG.objective_buffer_m
+    ) == pytest.approx(10.0 * 3.0 + 10.0)
+    assert lane_change_distance_m(
+        -2, 1.0, 3.0, CFG.objective_min_speed_mps, CFG.objective_buffer_m
+    ) == pytest.approx(2 * (3.0 * 3.0 + 10.0))  # speed floor 3
     assert objective_level(100.0, 40.0, 20.0) == 1.0
     assert objective_level(50.0, 40.0, 20.0) == pytest.approx(0.5)
     assert objective_level(30.0, 40.0, 20.0) == 0.0
@@ -86,7 +98,9 @@ def test_objective_level_and_lane_change_distance():
 
 def test_pass_or_yield_distance():
     # pass: 10 m/s vs 5 m/s, 20 m to gain -> 4 s -> 40 m; yield: the ego must stop first -> 33.3 m
-    assert pass_or_yield_distance_m(20.0, 5.0, 10.0, 5.0, 1.5) == pytest.approx(0.5 * 10.0 * 10.0 / 1.5)
+    assert pass_or_yield_distance_m(20.0, 5.0, 10.0, 5.0, 1.5) == pytest.approx(
+        0.5 * 10.0 * 10.0 / 1.5
+    )
     # yield without stopping: dv = 0, 1.5 m/s^2, 3 m -> t = 2 s -> 10*2 - 0.5*1.5*4 = 17 m
     assert pass_or_yield_distance_m(30.0, 3.0, 10.0, 10.0, 1.5) == pytest.approx(17.0)
     assert pass_or_yield_distance_m(20.0, -1.0, 10.0, 5.0, 1.5) == 0.0  # already clear behind
@@ -103,7 +117,9 @@ def test_energy_level():
     power = specific_traction_power_w_per_kg(10.0, 0.0, rolling, aero)
     assert power == pytest.approx(10.0 * (0.012 * 9.81 + 2.6e-4 * 100.0))
     assert energy_level(power, CFG.energy_ref_power_w_per_kg) == pytest.approx(1.0 - power / 20.0)
-    assert specific_traction_power_w_per_kg(10.0, -3.0, rolling, aero) == 0.0  # braking costs no traction energy
+    assert (
+        specific_traction_power_w_per_kg(10.0, -3.0, rolling, aero) == 0.0
+    )  # braking costs no traction energy
     assert energy_level(100.0, CFG.energy_ref_power_w_per_kg) == 0.0
 
 

@@ -38,8 +38,13 @@ from support.strategies import ANY_FLOAT, scenes
 TICK_S = 1e-3  # [s] the fake clock advances this much per read
 DEADLINE_S = 0.02  # [s] time budget of every plan (20 ticks)
 PLANNERS = ("cor_mcts", "cor_mcts_no_pruning", "cor_mp")
-SETTINGS = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow],
-                    derandomize=True, database=None)
+SETTINGS = settings(
+    max_examples=100,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    derandomize=True,
+    database=None,
+)
 HUGE_AGENTS = 1000
 
 
@@ -57,7 +62,9 @@ class TickClock:
 
 def planner_config(seed: int) -> PlannerConfig:
     base = PlannerConfig()
-    search = dataclasses.replace(base.search, node_budget=10_000, time_budget_s=DEADLINE_S, seed=seed)
+    search = dataclasses.replace(
+        base.search, node_budget=10_000, time_budget_s=DEADLINE_S, seed=seed
+    )
     return dataclasses.replace(base, search=search)
 
 
@@ -74,7 +81,10 @@ def lane_change_target_exists(scene: Scene, maneuver: Maneuver) -> bool:
 
 
 def describe(scene: Scene) -> str:
-    return f"ego={scene.ego} agents={scene.agents.to_agents()[:5]}... ({len(scene.agents)}) lanes={scene.road.lanes}"
+    return (
+        f"ego={scene.ego} agents={scene.agents.to_agents()[:5]}... ({len(scene.agents)}) "
+        f"lanes={scene.road.lanes}"
+    )
 
 
 def check_plan(planner_name: str, scene: Scene, seed: int) -> Decision:
@@ -83,25 +93,44 @@ def check_plan(planner_name: str, scene: Scene, seed: int) -> Decision:
     assert isinstance(decision, Decision), describe(scene)
     assert isinstance(decision.maneuver, Maneuver)
     assert [v.maneuver for v in decision.values] == list(Maneuver), describe(scene)
-    assert lane_change_target_exists(scene, decision.maneuver), (decision.maneuver, decision.reason, describe(scene))
+    assert lane_change_target_exists(scene, decision.maneuver), (
+        decision.maneuver,
+        decision.reason,
+        describe(scene),
+    )
     # the deadline check reads the clock once per expansion; the end of the plan reads it once more
-    assert decision.elapsed_s <= DEADLINE_S + 2 * TICK_S + 1e-12, (decision.elapsed_s, decision.stop_reason)
+    assert decision.elapsed_s <= DEADLINE_S + 2 * TICK_S + 1e-12, (
+        decision.elapsed_s,
+        decision.stop_reason,
+    )
     return decision
 
 
 @pytest.mark.parametrize("planner_name", PLANNERS)
 @SETTINGS
 @given(scene=scenes(), seed=st.integers(0, 2**31 - 1))
-def test_any_scene_gives_a_valid_decision_within_the_deadline(planner_name: str, scene: Scene, seed: int) -> None:
+def test_any_scene_gives_a_valid_decision_within_the_deadline(
+    planner_name: str, scene: Scene, seed: int
+) -> None:
     check_plan(planner_name, scene, seed)
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
-          database=None)
-@given(scene=scenes(max_agents=0), agent_seed=st.integers(0, 2**31 - 1), with_bad_values=st.booleans())
-def test_a_thousand_agents_give_a_valid_decision_within_the_deadline(scene: Scene, agent_seed: int,
-                                                                     with_bad_values: bool) -> None:
-    rng = np.random.default_rng(agent_seed)  # 1,000 agents drawn by hypothesis would be too much data
+@settings(
+    max_examples=8,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    derandomize=True,
+    database=None,
+)
+@given(
+    scene=scenes(max_agents=0), agent_seed=st.integers(0, 2**31 - 1), with_bad_values=st.booleans()
+)
+def test_a_thousand_agents_give_a_valid_decision_within_the_deadline(
+    scene: Scene, agent_seed: int, with_bad_values: bool
+) -> None:
+    rng = np.random.default_rng(
+        agent_seed
+    )  # 1,000 agents drawn by hypothesis would be too much data
     lanes = np.array([scene.road.lane_center_d_m(i) for i in range(scene.road.lane_count)])
     s = rng.uniform(-150.0, 300.0, HUGE_AGENTS)
     d = lanes[rng.integers(0, lanes.size, HUGE_AGENTS)] + rng.normal(0.0, 0.5, HUGE_AGENTS)
@@ -116,17 +145,29 @@ def test_a_thousand_agents_give_a_valid_decision_within_the_deadline(scene: Scen
 
 
 @SETTINGS
-@given(first=scenes(), second=scenes(), seed=st.integers(0, 1000),
-       now_s=st.one_of(st.floats(0.0, 1e6), ANY_FLOAT))
-def test_supervisor_never_raises_and_never_commands_a_missing_lane(first: Scene, second: Scene, seed: int,
-                                                                    now_s: float) -> None:
+@given(
+    first=scenes(),
+    second=scenes(),
+    seed=st.integers(0, 1000),
+    now_s=st.one_of(st.floats(0.0, 1e6), ANY_FLOAT),
+)
+def test_supervisor_never_raises_and_never_commands_a_missing_lane(
+    first: Scene, second: Scene, seed: int, now_s: float
+) -> None:
     supervisor = TacticalSupervisor()
     planner = make_planner("cor_mcts", planner_config(seed), clock=TickClock())
     for k, scene in enumerate((first, first, second)):  # a repeat exercises commitment and hold
         out = supervisor.step(scene, planner.plan(scene), now_s + 0.2 * k)
         assert isinstance(out.maneuver, Maneuver), describe(scene)
-        if k < 2 or out.rule not in ("commit", "abort"):  # those continue a change begun in another scene
-            assert lane_change_target_exists(scene, out.maneuver), (out.rule, out.reason, describe(scene))
+        if k < 2 or out.rule not in (
+            "commit",
+            "abort",
+        ):  # those continue a change begun in another scene
+            assert lane_change_target_exists(scene, out.maneuver), (
+                out.rule,
+                out.reason,
+                describe(scene),
+            )
 
 
 def test_no_pruning_never_changes_into_an_ended_lane() -> None:

@@ -19,7 +19,12 @@ def test_lane_centres_and_lookup():
     assert road.lane_center_d_m(1) == pytest.approx(3.25)  # half of 3.5 + half of 3.0
     assert road.lane_at_d(0.4) == 0 and road.lane_at_d(2.9) == 1 and road.lane_at_d(40.0) == 1
     assert list(road.lane_index_array(np.array([-1.0, 1.0, 2.0, 5.0]))) == [0, 0, 1, 1]
-    assert road.on_road(-1.7) and not road.on_road(-1.8) and road.on_road(4.75) and not road.on_road(4.8)
+    assert (
+        road.on_road(-1.7)
+        and not road.on_road(-1.8)
+        and road.on_road(4.75)
+        and not road.on_road(4.8)
+    )
 
 
 def test_lane_ends_and_continuation():
@@ -27,7 +32,9 @@ def test_lane_ends_and_continuation():
     assert road.lane_exists(1, 110.0) and not road.lane_exists(1, 110.1)
     assert not road.lane_exists(2, 0.0) and not road.lane_exists(-1, 0.0)
     assert road.continuing_lane_toward(1, 50.0) == 0
-    assert road.continuing_lane_toward(0, 50.0) is None  # lane 0 does not end: nothing continues longer
+    assert (
+        road.continuing_lane_toward(0, 50.0) is None
+    )  # lane 0 does not end: nothing continues longer
 
 
 def test_invalid_roads_are_rejected():

@@ -14,18 +14,41 @@ PC = CONFIG.profit
 HALF_LENGTHS_M, HALF_WIDTHS_M = 4.5, 1.8  # sums of the ego's and the agent's half sizes
 
 
-def one_sample(agent_s_m: float, agent_v_mps: float, agent_d_m: float = 0.0, ego_d_end_m: float = 0.0,
-               lane_change: bool = False, ego_v_mps: float = 10.0):
-    """Ego at s = 0 with speed ``ego_v_mps`` for one sample, one agent (not moving in that sample)."""
+def one_sample(
+    agent_s_m: float,
+    agent_v_mps: float,
+    agent_d_m: float = 0.0,
+    ego_d_end_m: float = 0.0,
+    lane_change: bool = False,
+    ego_v_mps: float = 10.0,
+):
+    """Ego at s = 0 with speed ``ego_v_mps`` for one sample, one agent (not moving in that
+    sample)."""
     road = Road((Lane(), Lane()))
     params = params_record(CONFIG, road, Mission(), 0, 0)
-    agents = agent_table(np.array([agent_d_m]), np.array([HALF_LENGTHS_M]), np.array([HALF_WIDTHS_M]),
-                         np.array([HALF_WIDTHS_M + PC.lateral_margin_m]))
+    agents = agent_table(
+        np.array([agent_d_m]),
+        np.array([HALF_LENGTHS_M]),
+        np.array([HALF_WIDTHS_M]),
+        np.array([HALF_WIDTHS_M + PC.lateral_margin_m]),
+    )
     tables = StepTables(params, None, None, None, None, agents, None)
     fs = np.array([[agent_s_m], [agent_s_m]])
     fv = np.array([[agent_v_mps], [agent_v_mps]])
-    return interaction(tables, fs, fv, 0, 1, np.array([0.0]), np.array([ego_v_mps]), np.array([ego_d_end_m]),
-                       0.0, 0.0, ego_v_mps, lane_change)
+    return interaction(
+        tables,
+        fs,
+        fv,
+        0,
+        1,
+        np.array([0.0]),
+        np.array([ego_v_mps]),
+        np.array([ego_d_end_m]),
+        0.0,
+        0.0,
+        ego_v_mps,
+        lane_change,
+    )
 
 
 def test_overlap_with_a_vehicle_ahead_is_a_collision() -> None:

@@ -31,9 +31,11 @@ GATE = SafetyGateConfig()
 
 def test_rss_distance_hand_case():
     # rear 10 m/s, front 10 m/s: 10*0.5 + 0.5*1.5*0.25 + (10.75)^2/6 - 100/12 + 2
-    expected = 5.0 + 0.1875 + 10.75 ** 2 / 6.0 - 100.0 / 12.0 + 2.0
+    expected = 5.0 + 0.1875 + 10.75**2 / 6.0 - 100.0 / 12.0 + 2.0
     assert rss_safe_distance_m(10.0, 10.0, GATE) == pytest.approx(expected)
-    assert rss_safe_distance_m(0.0, 30.0, GATE) == pytest.approx(2.0)  # never below the minimum gap
+    assert rss_safe_distance_m(0.0, 30.0, GATE) == pytest.approx(
+        2.0
+    )  # never below the minimum gap
 
 
 def test_gate_checks_leader_and_follower_in_the_target_lane():
@@ -45,15 +47,30 @@ def test_gate_checks_leader_and_follower_in_the_target_lane():
     assert not result.safe and "follower 3" in result.reason
     assert result.follower_gap_m == pytest.approx(8.0 - 4.5)
     close_leader = scene([Agent(2, 10.0, left, 2.0)], ego_speed_mps=8.0)
-    assert "leader 2" in check_lane_change(close_leader, Maneuver.CHANGE_LANE_LEFT, GATE, 4.5).reason
-    assert not check_lane_change(scene(), Maneuver.CHANGE_LANE_RIGHT, GATE, 4.5).safe  # no such lane
+    assert (
+        "leader 2" in check_lane_change(close_leader, Maneuver.CHANGE_LANE_LEFT, GATE, 4.5).reason
+    )
+    assert not check_lane_change(
+        scene(), Maneuver.CHANGE_LANE_RIGHT, GATE, 4.5
+    ).safe  # no such lane
 
 
 def fake_decision(chosen, means=None, feasible=None):
     means = means or {}
-    feasible = feasible if feasible is not None else set(ALL_MANEUVERS) - {Maneuver.CHANGE_LANE_RIGHT}
-    values = tuple(ManeuverValue(m, m in feasible, means.get(m, 0.5), means.get(m, 0.5), means.get(m, 0.5) * 5,
-                                 5 if m in feasible else 0) for m in ALL_MANEUVERS)
+    feasible = (
+        feasible if feasible is not None else set(ALL_MANEUVERS) - {Maneuver.CHANGE_LANE_RIGHT}
+    )
+    values = tuple(
+        ManeuverValue(
+            m,
+            m in feasible,
+            means.get(m, 0.5),
+            means.get(m, 0.5),
+            means.get(m, 0.5) * 5,
+            5 if m in feasible else 0,
+        )
+        for m in ALL_MANEUVERS
+    )
     return Decision(chosen, values, "test", 50, 3, 49, 0.001, (chosen,), "node_budget", 5.0)
 
 
@@ -65,7 +82,11 @@ def test_unsafe_lane_change_is_replaced_by_the_best_safe_maneuver():
     sup = TacticalSupervisor()
     left = two_lane_road().lane_center_d_m(1)
     sc = ego_scene(0.0, [Agent(3, -6.0, left, 12.0)])
-    means = {Maneuver.CHANGE_LANE_LEFT: 0.8, Maneuver.KEEP_LANE_SAME_SPEED: 0.6, Maneuver.KEEP_LANE_DECELERATE: 0.55}
+    means = {
+        Maneuver.CHANGE_LANE_LEFT: 0.8,
+        Maneuver.KEEP_LANE_SAME_SPEED: 0.6,
+        Maneuver.KEEP_LANE_DECELERATE: 0.55,
+    }
     out = sup.step(sc, fake_decision(Maneuver.CHANGE_LANE_LEFT, means), 0.0)
     assert out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED and out.rule == "gate"
     assert "follower 3" in out.reason and not out.gate.safe
@@ -78,31 +99,54 @@ def test_lane_change_is_committed_then_held_back():
     assert out.maneuver is Maneuver.CHANGE_LANE_LEFT and out.rule == "planner"
     # mid-change the planner picks a keep-lane maneuver: it passes (it continues the change)
     out = sup.step(ego_scene(1.0), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 1.0)
-    assert out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED and out.rule == "commit" and out.lane_change_active
+    assert (
+        out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED
+        and out.rule == "commit"
+        and out.lane_change_active
+    )
     # ... and its opposite change becomes its best keep-lane maneuver: no flip back
     means = {Maneuver.CHANGE_LANE_RIGHT: 0.9, Maneuver.KEEP_LANE_DECELERATE: 0.7}
-    out = sup.step(ego_scene(1.2), fake_decision(Maneuver.CHANGE_LANE_RIGHT, means, set(ALL_MANEUVERS)), 1.2)
-    assert out.maneuver is Maneuver.KEEP_LANE_DECELERATE and out.rule == "commit" and out.lane_change_active
+    out = sup.step(
+        ego_scene(1.2), fake_decision(Maneuver.CHANGE_LANE_RIGHT, means, set(ALL_MANEUVERS)), 1.2
+    )
+    assert (
+        out.maneuver is Maneuver.KEEP_LANE_DECELERATE
+        and out.rule == "commit"
+        and out.lane_change_active
+    )
     # arrived in the left lane at t = 3 s: done; a new change at t = 4 s is held back
     sup.step(ego_scene(3.5), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 3.0)
     assert not sup.lane_change_active
-    out = sup.step(ego_scene(3.5), fake_decision(Maneuver.CHANGE_LANE_RIGHT,
-                                                 feasible=set(ALL_MANEUVERS)), 4.0)
+    out = sup.step(
+        ego_scene(3.5), fake_decision(Maneuver.CHANGE_LANE_RIGHT, feasible=set(ALL_MANEUVERS)), 4.0
+    )
     assert out.maneuver is not Maneuver.CHANGE_LANE_RIGHT and out.rule == "hold"
-    out = sup.step(ego_scene(3.5), fake_decision(Maneuver.CHANGE_LANE_RIGHT, feasible=set(ALL_MANEUVERS)), 6.5)
+    out = sup.step(
+        ego_scene(3.5), fake_decision(Maneuver.CHANGE_LANE_RIGHT, feasible=set(ALL_MANEUVERS)), 6.5
+    )
     assert out.maneuver is Maneuver.CHANGE_LANE_RIGHT
 
 
 def test_running_lane_change_is_aborted_when_the_gap_closes_before_the_boundary():
     sup = TacticalSupervisor()
-    sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
+    sup.step(
+        ego_scene(0.0),
+        fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}),
+        0.0,
+    )
     left = two_lane_road().lane_center_d_m(1)
     fast_follower = Agent(9, -5.0, left, 15.0)
     out = sup.step(ego_scene(0.8, [fast_follower]), fake_decision(Maneuver.CHANGE_LANE_LEFT), 0.5)
-    assert out.maneuver is Maneuver.CHANGE_LANE_RIGHT and out.rule == "abort" and "follower 9" in out.reason
+    assert (
+        out.maneuver is Maneuver.CHANGE_LANE_RIGHT
+        and out.rule == "abort"
+        and "follower 9" in out.reason
+    )
     out = sup.step(ego_scene(0.5, [fast_follower]), fake_decision(Maneuver.CHANGE_LANE_LEFT), 1.0)
     assert out.maneuver is Maneuver.CHANGE_LANE_RIGHT  # keeps returning until back in its lane
-    out = sup.step(ego_scene(0.05, [fast_follower]), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 1.5)
+    out = sup.step(
+        ego_scene(0.05, [fast_follower]), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 1.5
+    )
     assert not sup.lane_change_active
 
 
@@ -110,7 +154,11 @@ def test_braking_during_a_committed_lane_change_is_passed_on():
     """The planner brakes half-way through a change: the supervisor must not replace the
     braking by the lane change (which executors run at the lane change's acceleration)."""
     sup = TacticalSupervisor()
-    sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
+    sup.step(
+        ego_scene(0.0),
+        fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}),
+        0.0,
+    )
     for maneuver in (Maneuver.KEEP_LANE_DECELERATE, Maneuver.STOP):
         out = sup.step(ego_scene(1.5), fake_decision(maneuver), 1.0)
         assert out.maneuver is maneuver and out.lane_change_active
@@ -121,9 +169,15 @@ def test_an_abort_the_executor_did_not_carry_out_ends_in_the_target_lane():
     started change): the change is over and no new change back is commanded (hold)."""
     sup = TacticalSupervisor()
     left = two_lane_road().lane_center_d_m(1)
-    sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
+    sup.step(
+        ego_scene(0.0),
+        fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}),
+        0.0,
+    )
     fast_follower = Agent(9, -8.0, left, 16.0)
-    out = sup.step(ego_scene(0.5, [fast_follower]), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.5)
+    out = sup.step(
+        ego_scene(0.5, [fast_follower]), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.5
+    )
     assert out.rule == "abort"
     out = sup.step(ego_scene(left), fake_decision(Maneuver.STOP, feasible=set(ALL_MANEUVERS)), 3.0)
     assert not sup.lane_change_active and out.maneuver is Maneuver.STOP
@@ -131,9 +185,15 @@ def test_an_abort_the_executor_did_not_carry_out_ends_in_the_target_lane():
 
 def test_past_the_boundary_a_lane_change_is_completed_not_aborted():
     sup = TacticalSupervisor()
-    sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}), 0.0)
+    sup.step(
+        ego_scene(0.0),
+        fake_decision(Maneuver.CHANGE_LANE_LEFT, {Maneuver.CHANGE_LANE_LEFT: 0.8}),
+        0.0,
+    )
     left = two_lane_road().lane_center_d_m(1)
-    out = sup.step(ego_scene(2.5, [Agent(9, -5.0, left, 15.0)]), fake_decision(Maneuver.CHANGE_LANE_LEFT), 1.5)
+    out = sup.step(
+        ego_scene(2.5, [Agent(9, -5.0, left, 15.0)]), fake_decision(Maneuver.CHANGE_LANE_LEFT), 1.5
+    )
     assert out.maneuver is Maneuver.CHANGE_LANE_LEFT and out.rule == "commit"
 
 
@@ -166,13 +226,21 @@ def test_stuck_at_a_lane_end_recovers_into_a_safe_gap():
     road = Road((Lane(), Lane(end_s_m=15.0)))
     sup = TacticalSupervisor(SupervisorConfig(stuck_time_s=5.0))
     stopped = Scene.build(EgoState(0.0, road.lane_center_d_m(1), 0.0), [], road)
-    out = sup.step(stopped, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 0.0)
+    out = sup.step(
+        stopped, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 0.0
+    )
     assert out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED and not out.stuck
-    out = sup.step(stopped, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 5.5)
+    out = sup.step(
+        stopped, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 5.5
+    )
     assert out.stuck and out.rule == "recovery" and out.maneuver is Maneuver.CHANGE_LANE_RIGHT
-    blocked = Scene.build(EgoState(0.0, road.lane_center_d_m(1), 0.0), [Agent(4, 1.0, 0.0, 0.0)], road)
+    blocked = Scene.build(
+        EgoState(0.0, road.lane_center_d_m(1), 0.0), [Agent(4, 1.0, 0.0, 0.0)], road
+    )
     sup2 = TacticalSupervisor(SupervisorConfig(stuck_time_s=0.0))
-    out = sup2.step(blocked, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 0.0)
+    out = sup2.step(
+        blocked, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED, feasible=set(ALL_MANEUVERS)), 0.0
+    )
     assert out.stuck and out.maneuver is Maneuver.KEEP_LANE_SAME_SPEED  # no safe gap: wait
 
 
@@ -189,7 +257,9 @@ def test_tree_dump_is_plain_data():
     tree = tree_to_dict(planner.last_root)
     text = json.dumps(tree)  # JSON-serialisable
     assert tree["maneuver"] == "ROOT" and tree["m"] > 0
-    assert {c["maneuver"] for c in tree["children"]} == {v.maneuver.name for v in decision.values if v.visits}
+    assert {c["maneuver"] for c in tree["children"]} == {
+        v.maneuver.name for v in decision.values if v.visits
+    }
     assert 1 < text.count('"maneuver"') <= decision.nodes  # pruned nodes are not in the tree
     shallow = tree_to_dict(planner.last_root, max_depth=1)
     assert all("children" not in c for c in shallow["children"])
@@ -206,7 +276,9 @@ def test_a_lane_change_continued_onto_a_road_without_its_origin_lane_does_not_ra
     """Regression (hypothesis): the origin lane's centre was looked up on a road without it."""
     sup = TacticalSupervisor()
     left = ego_scene(3.5)
-    started = sup.step(left, fake_decision(Maneuver.CHANGE_LANE_RIGHT, feasible=set(ALL_MANEUVERS)), 0.0)
+    started = sup.step(
+        left, fake_decision(Maneuver.CHANGE_LANE_RIGHT, feasible=set(ALL_MANEUVERS)), 0.0
+    )
     assert started.maneuver is Maneuver.CHANGE_LANE_RIGHT and sup.lane_change_active
     one_lane = Scene.build(EgoState(5.0, 1.0, 8.0), [], Road((Lane(3.5, 50 / 3.6),)))
     out = sup.step(one_lane, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.2)  # must not raise

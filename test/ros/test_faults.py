@@ -28,36 +28,59 @@ pytestmark = [pytest.mark.ros, pytest.mark.integration]
 
 RATE_HZ = 10.0  # [Hz] planner rate in these tests (vehicle profile)
 STALE_TIMEOUT_S = 0.3  # [s]
-PLANNER_ARGS = ("-p", f"planning_rate_hz:={RATE_HZ}", "-p", "core.search.time_budget_s:=0.05",
-                "-p", f"stale_timeout_s:={STALE_TIMEOUT_S}", "-p", "log_decisions:=false",
-                "-p", "scenario:=open_road")
+PLANNER_ARGS = (
+    "-p",
+    f"planning_rate_hz:={RATE_HZ}",
+    "-p",
+    "core.search.time_budget_s:=0.05",
+    "-p",
+    f"stale_timeout_s:={STALE_TIMEOUT_S}",
+    "-p",
+    "log_decisions:=false",
+    "-p",
+    "scenario:=open_road",
+)
 PERCEPTION_ARGS = ("-p", "scenario:=open_road", "-p", "publish_rate_hz:=20.0")
-# [s] the first ERROR tick after the kill must come within stale timeout + one period + this margin: the margin
-# covers the last message's delivery delay and scheduling on a loaded 2-core machine (it is not a speed goal).
+# [s] the first ERROR tick after the kill must come within stale timeout + one period + this
+# margin: the margin
+# covers the last message's delivery delay and scheduling on a loaded 2-core machine (it is not a
+# speed goal).
 STALE_MARGIN_S = 1.0
 BURST_RATE_HZ = 1000.0  # [Hz]
 BURST_DURATION_S = 2.5  # [s]
-BURST_OBJECTS = 50  # objects per list in the burst (a larger message makes a per-message leak obvious)
-RATE_TOLERANCE = 0.2  # [-] the decision rate during the burst stays within 20 % of the configured rate
-# [KiB] allowed VmRSS growth over the burst. The node keeps only the newest message per topic and DDS keeps at most
-# 5 per reader (keep last 5), so steady state needs no new memory; allocator arenas and DDS pools may still grow a
-# little. A leak of one decoded 50-object list per message (~2,500 lists of >= 20 KiB as Python objects) would be
+# objects per list in the burst (a larger message makes a per-message leak obvious)
+BURST_OBJECTS = 50
+# [-] the decision rate during the burst stays within 20 % of the configured rate
+RATE_TOLERANCE = 0.2
+# [KiB] allowed VmRSS growth over the burst. The node keeps only the newest message per topic and
+# DDS keeps at most
+# 5 per reader (keep last 5), so steady state needs no new memory; allocator arenas and DDS pools
+# may still grow a
+# little. A leak of one decoded 50-object list per message (~2,500 lists of >= 20 KiB as Python
+# objects) would be
 # >= 50 MB, far above this bound.
 RSS_GROWTH_BOUND_KIB = 12 * 1024
 
 
-def _planned(session: Session, at_least: int, since: int = 0, timeout_s: float = DISCOVERY_DEADLINE_S + 20.0) -> None:
+def _planned(
+    session: Session, at_least: int, since: int = 0, timeout_s: float = DISCOVERY_DEADLINE_S + 20.0
+) -> None:
     rec = session.recorder
 
     def enough() -> bool:
-        return sum(1 for _, v in rec.values[since:] if not v["fallback"] and v["level"] == "OK") >= at_least
+        return (
+            sum(1 for _, v in rec.values[since:] if not v["fallback"] and v["level"] == "OK")
+            >= at_least
+        )
 
     assert session.wait_for(enough, timeout_s), session.logs()
 
 
 def test_perception_killed_then_restarted(session: Session) -> None:
     rec = session.recorder
-    perception = session.start("fake_perception", "cormcts_ros.ros.fake_perception", *PERCEPTION_ARGS)
+    perception = session.start(
+        "fake_perception", "cormcts_ros.ros.fake_perception", *PERCEPTION_ARGS
+    )
     planner = session.start("planner_node", "cormcts_ros.ros.planner_node", *PLANNER_ARGS)
     _planned(session, 5)
     assert perception.process is not None
@@ -81,9 +104,16 @@ def test_perception_killed_then_restarted(session: Session) -> None:
         if not v["fallback"]:
             assert v["stamp_ns"] - kill_ns <= 1e9 * (STALE_TIMEOUT_S + STALE_MARGIN_S), v
     assert session.wait_for(lambda: rec.maneuvers[-1:] == ["KEEP_LANE_DECELERATE"], 5.0)
-    assert session.wait_for(lambda: any(status_level(d.status[0]) is Level.ERROR and "stale" in d.status[0].message
-                                        for d in rec.diagnostics), 5.0)
-    assert session.wait_for(lambda: any(d["cycle"] == first_error["cycle"] for d in rec.debug), 5.0)
+    assert session.wait_for(
+        lambda: any(
+            status_level(d.status[0]) is Level.ERROR and "stale" in d.status[0].message
+            for d in rec.diagnostics
+        ),
+        5.0,
+    )
+    assert session.wait_for(
+        lambda: any(d["cycle"] == first_error["cycle"] for d in rec.debug), 5.0
+    )
     debug = next(d for d in rec.debug if d["cycle"] == first_error["cycle"])
     assert debug["rule"] == "fallback" and debug["chosen"] == "KEEP_LANE_DECELERATE"
     # a new perception process: planning resumes by itself
@@ -104,33 +134,47 @@ def test_message_burst_keeps_rate_and_memory(session: Session) -> None:
     planner = session.start("planner_node", "cormcts_ros.ros.planner_node", *PLANNER_ARGS)
     burst = [sys.executable, str(SUPPORT_DIR / "burst_publisher.py")]
     warmup = session.start_argv("warmup", burst + [str(BURST_RATE_HZ), "1.0", str(BURST_OBJECTS)])
-    assert session.wait_for(lambda: not warmup.running() and len(rec.values) > 5, DISCOVERY_DEADLINE_S + 20), \
-        session.logs()
+    assert session.wait_for(
+        lambda: not warmup.running() and len(rec.values) > 5, DISCOVERY_DEADLINE_S + 20
+    ), session.logs()
     assert planner.process is not None
     rss_before_kib = rss_kib(planner.process.pid)
     start_ns = time.time_ns()
     since = len(rec.values)
-    flood = session.start_argv("burst", burst + [str(BURST_RATE_HZ), str(BURST_DURATION_S), str(BURST_OBJECTS)])
-    assert session.wait_for(lambda: not flood.running(), BURST_DURATION_S + DISCOVERY_WAIT_S + DISCOVERY_DEADLINE_S), session.logs()
+    flood = session.start_argv(
+        "burst", burst + [str(BURST_RATE_HZ), str(BURST_DURATION_S), str(BURST_OBJECTS)]
+    )
+    assert session.wait_for(
+        lambda: not flood.running(), BURST_DURATION_S + DISCOVERY_WAIT_S + DISCOVERY_DEADLINE_S
+    ), session.logs()
     end_ns = time.time_ns()
     assert flood.process is not None and flood.process.returncode == 0, flood.output()
     # a few more cycles after the burst, so that the RSS reading is not taken mid-burst
-    assert session.wait_for(lambda: any(v["stamp_ns"] > end_ns + 5e8 for _, v in rec.values[since:]), 10.0)
+    assert session.wait_for(
+        lambda: any(v["stamp_ns"] > end_ns + 5e8 for _, v in rec.values[since:]), 10.0
+    )
     rss_after_kib = rss_kib(planner.process.pid)
     report = flood.output()
     sent = __import__("json").loads(report.strip().splitlines()[-1])
-    print(f"burst: {sent['sent']} messages per topic at {sent['rate_hz']:.0f} Hz; planner VmRSS "
-          f"{rss_before_kib} -> {rss_after_kib} KiB ({rss_after_kib - rss_before_kib:+d} KiB)")
+    print(
+        f"burst: {sent['sent']} messages per topic at {sent['rate_hz']:.0f} Hz; planner VmRSS "
+        f"{rss_before_kib} -> {rss_after_kib} KiB ({rss_after_kib - rss_before_kib:+d} KiB)"
+    )
     assert sent["rate_hz"] >= 0.5 * BURST_RATE_HZ, sent  # the burst really was a burst
     during = [v for _, v in rec.values[since:] if start_ns <= v["stamp_ns"] <= end_ns]
     window_s = (end_ns - start_ns) / 1e9
     assert len(during) >= (1.0 - RATE_TOLERANCE) * RATE_HZ * window_s - 1, (len(during), window_s)
     assert _rate_hz([v["stamp_ns"] for v in during]) == pytest.approx(RATE_HZ, rel=RATE_TOLERANCE)
     assert {v["level"] for v in during} <= {"OK", "WARN", "ERROR"}
-    # the planner still planned on the good messages in the burst (the core's own result may be a fallback when the
+    # the planner still planned on the good messages in the burst (the core's own result may be a
+    # fallback when the
     # loaded machine cuts the search at the deadline, so count cycles that reached the planner)
-    assert any(v["stop_reason"] != "input_fallback" for v in during), [v["problems"] for v in during[-3:]]
-    assert any("frame 'odom'" in p for v in during for p in v["problems"]), "wrong frames went unnoticed"
+    assert any(v["stop_reason"] != "input_fallback" for v in during), [
+        v["problems"] for v in during[-3:]
+    ]
+    assert any("frame 'odom'" in p for v in during for p in v["problems"]), (
+        "wrong frames went unnoticed"
+    )
     assert rss_after_kib - rss_before_kib <= RSS_GROWTH_BOUND_KIB
     assert planner.running(), planner.output()
 
@@ -141,7 +185,9 @@ def _set(session: Session, client: Any, parameters: list[Any]) -> list[Any]:
     return list(future.result().results)
 
 
-def test_invalid_parameter_updates_over_the_service_keep_the_node_planning(session: Session) -> None:
+def test_invalid_parameter_updates_over_the_service_keep_the_node_planning(
+    session: Session,
+) -> None:
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
@@ -155,7 +201,10 @@ def test_invalid_parameter_updates_over_the_service_keep_the_node_planning(sessi
         (Parameter("planning_rate_hz", value=0.0), "planning_rate_hz"),
         (Parameter("core.search.time_budget_s", value=0.5), "less than the planning period"),
         (Parameter("core.profit.weights.safety", value=0.9), "must sum to 1"),
-        (Parameter("supervisor.gate.max_brake_mps2", value=0.0), "braking decelerations must be > 0"),
+        (
+            Parameter("supervisor.gate.max_brake_mps2", value=0.0),
+            "braking decelerations must be > 0",
+        ),
         (Parameter("supervisor.stuck_time_s", value=-1.0), "out of range"),
         (Parameter("debug.dump_tree", value="yes"), "type"),
         (Parameter("scenario", value="exit"), "read-only"),

@@ -42,7 +42,9 @@ def test_lane_end_default_configuration_closed_loop(session: Session) -> None:
     assert outcome["scenario"] == "lane_end"
     assert outcome["status"] in ("running", "success"), outcome
     passed = outcome["lane_ends_passed"][0]
-    assert passed["lane"] == 1 and passed["ego_lane"] == 0, outcome  # left lane ended, ego was in lane 0
+    assert passed["lane"] == 1 and passed["ego_lane"] == 0, (
+        outcome
+    )  # left lane ended, ego was in lane 0
     assert "stuck" not in outcome["message"]
     # decisions came at the configured (default, paper) rate, planned from real inputs
     planned = [(t, v) for t, v in rec.values if not v["fallback"]]
@@ -52,18 +54,34 @@ def test_lane_end_default_configuration_closed_loop(session: Session) -> None:
     for _, v in planned:
         entries = v["maneuvers"]
         assert [e["maneuver"] for e in entries] == list(MANEUVER_NAMES)
-        assert all(isinstance(e["accumulated_value"], float) and isinstance(e["visits"], int) for e in entries)
+        assert all(
+            isinstance(e["accumulated_value"], float) and isinstance(e["visits"], int)
+            for e in entries
+        )
         assert v["chosen"] in MANEUVER_NAMES and v["nodes"] <= 50
     assert set(rec.maneuvers) <= set(MANEUVER_NAMES)
 
 
 def test_vehicle_profile_rate_values_and_clean_sigterm(session: Session) -> None:
     """10 Hz profile: decisions at the configured rate, labelled values; SIGTERM exits cleanly."""
-    session.start("fake_perception", "cormcts_ros.ros.fake_perception", "-p", "publish_rate_hz:=20.0",
-                  "-p", "scenario:=open_road")
-    planner = session.start("planner_node", "cormcts_ros.ros.planner_node",
-                            "--params-file", str(ROOT / "config" / "planner_vehicle.yaml"),
-                            "-p", "scenario:=open_road", "-p", "log_decisions:=false")
+    session.start(
+        "fake_perception",
+        "cormcts_ros.ros.fake_perception",
+        "-p",
+        "publish_rate_hz:=20.0",
+        "-p",
+        "scenario:=open_road",
+    )
+    planner = session.start(
+        "planner_node",
+        "cormcts_ros.ros.planner_node",
+        "--params-file",
+        str(ROOT / "config" / "planner_vehicle.yaml"),
+        "-p",
+        "scenario:=open_road",
+        "-p",
+        "log_decisions:=false",
+    )
     rec = session.recorder
 
     def enough_planned() -> bool:
@@ -82,8 +100,12 @@ def test_vehicle_profile_rate_values_and_clean_sigterm(session: Session) -> None
 
 def test_startup_error_names_the_key(session: Session, tmp_path: Path) -> None:
     params = tmp_path / "bad.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    core.search.node_budgt: 20\n", encoding="utf-8")
-    planner = session.start("planner_node", "cormcts_ros.ros.planner_node", "--params-file", str(params))
+    params.write_text(
+        "/**:\n  ros__parameters:\n    core.search.node_budgt: 20\n", encoding="utf-8"
+    )
+    planner = session.start(
+        "planner_node", "cormcts_ros.ros.planner_node", "--params-file", str(params)
+    )
     assert planner.process is not None
     assert planner.process.wait(timeout=60) == 2
     assert "core.search.node_budgt: unknown parameter" in planner.output()
@@ -92,11 +114,26 @@ def test_startup_error_names_the_key(session: Session, tmp_path: Path) -> None:
 def test_tree_reuse_over_dds_keeps_the_tree_while_the_world_follows_it(session: Session) -> None:
     """core.reuse.enabled: the node anchors steps on the odometry's arrival time and keeps
     the tree across cycles while fake perception's world follows the prediction."""
-    session.start("fake_perception", "cormcts_ros.ros.fake_perception", "-p", "publish_rate_hz:=20.0",
-                  "-p", "scenario:=open_road")
-    session.start("planner_node", "cormcts_ros.ros.planner_node",
-                  "--params-file", str(ROOT / "config" / "planner_vehicle.yaml"),
-                  "-p", "scenario:=open_road", "-p", "log_decisions:=false", "-p", "core.reuse.enabled:=true")
+    session.start(
+        "fake_perception",
+        "cormcts_ros.ros.fake_perception",
+        "-p",
+        "publish_rate_hz:=20.0",
+        "-p",
+        "scenario:=open_road",
+    )
+    session.start(
+        "planner_node",
+        "cormcts_ros.ros.planner_node",
+        "--params-file",
+        str(ROOT / "config" / "planner_vehicle.yaml"),
+        "-p",
+        "scenario:=open_road",
+        "-p",
+        "log_decisions:=false",
+        "-p",
+        "core.reuse.enabled:=true",
+    )
     rec = session.recorder
 
     def kept(v: dict[str, Any]) -> bool:
@@ -106,7 +143,11 @@ def test_tree_reuse_over_dds_keeps_the_tree_while_the_world_follows_it(session: 
         return sum(1 for _, v in rec.values if kept(v)) >= 20
 
     assert session.wait_for(enough_kept, DISCOVERY_DEADLINE_S + 40.0), (
-        [v.get("tree_reuse_reason") for _, v in rec.values[-20:]], session.logs())
+        [v.get("tree_reuse_reason") for _, v in rec.values[-20:]],
+        session.logs(),
+    )
     continued = [v for _, v in rec.values if v.get("tree_reuse") == "continued"]
-    assert continued and max(v["reused_nodes"] for v in continued) > 50  # the tree grew across cycles
+    assert (
+        continued and max(v["reused_nodes"] for v in continued) > 50
+    )  # the tree grew across cycles
     assert all(v["chosen"] in MANEUVER_NAMES for _, v in rec.values)

@@ -17,8 +17,16 @@ from support.ros import make_recorder, spin_until
 
 pytestmark = pytest.mark.ros
 
-FAST = ["-p", "planning_rate_hz:=10.0", "-p", "core.search.time_budget_s:=0.05", "-p", "stale_timeout_s:=0.3",
-        "-p", "log_decisions:=false"]
+FAST = [
+    "-p",
+    "planning_rate_hz:=10.0",
+    "-p",
+    "core.search.time_budget_s:=0.05",
+    "-p",
+    "stale_timeout_s:=0.3",
+    "-p",
+    "log_decisions:=false",
+]
 WAIT_S = 20.0  # [s] deadline for conditions inside one process (generous on a loaded machine)
 FRAME = StraightRoadFrame()
 
@@ -49,8 +57,12 @@ class Harness:
         self.planner = _node(context)
         self.feeder = Node("test_feeder", context=context)
         self.recorder = make_recorder(context)
-        self.ego_pub = self.feeder.create_publisher(Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS)
-        self.objects_pub = self.feeder.create_publisher(MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS)
+        self.ego_pub = self.feeder.create_publisher(
+            Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS
+        )
+        self.objects_pub = self.feeder.create_publisher(
+            MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS
+        )
         self.ego = EgoState(0.0, 0.0, 20.0 / 3.6)
         self.agents = [Agent(1, 30.0, 0.0, 20.0 / 3.6)]
         self.feeding = True
@@ -84,7 +96,9 @@ class Harness:
             tail = [v for _, v in self.recorder.values[start:]]
             return len(tail) >= count and all(v["level"] == level.name for v in tail[-count:])
 
-        assert self.wait_for(done), f"no {count} decisions at {level.name}; last: {self.recorder.values[-1:]}"
+        assert self.wait_for(done), (
+            f"no {count} decisions at {level.name}; last: {self.recorder.values[-1:]}"
+        )
         return [v for _, v in self.recorder.values[-count:]]
 
     def last_status(self) -> Any:
@@ -107,16 +121,29 @@ def harness(ros_context: Any) -> Iterator[Harness]:
 
 # --- parameters -------------------------------------------------------------------------
 
+
 def test_params_file_and_overrides(tmp_path: Path) -> None:
     import rclpy
 
-    path = _write(tmp_path, {"planning_rate_hz": 5.0, "core.search.node_budget": 30, "scenario": "exit",
-                             "core.profit.loss_aversion": 3.0, "core.search.time_budget_s": 0.1})
+    path = _write(
+        tmp_path,
+        {
+            "planning_rate_hz": 5.0,
+            "core.search.node_budget": 30,
+            "scenario": "exit",
+            "core.profit.loss_aversion": 3.0,
+            "core.search.time_budget_s": 0.1,
+        },
+    )
     context = rclpy.Context()
-    rclpy.init(context=context, args=["--ros-args", "--params-file", path, "-p", "planning_rate_hz:=8.0"])
+    rclpy.init(
+        context=context, args=["--ros-args", "--params-file", path, "-p", "planning_rate_hz:=8.0"]
+    )
     try:
         node = _node(context)
-        assert node.get_parameter("planning_rate_hz").value == 8.0  # the override wins over the file
+        assert (
+            node.get_parameter("planning_rate_hz").value == 8.0
+        )  # the override wins over the file
         assert node.settings.planning_rate_hz == 8.0
         assert node.settings.core.search.node_budget == 30
         assert node.settings.core.profit.loss_aversion == 3.0
@@ -130,22 +157,38 @@ def test_params_file_and_overrides(tmp_path: Path) -> None:
 def test_road_and_mission_from_parameters(tmp_path: Path) -> None:
     import rclpy
 
-    path = _write(tmp_path, {"scenario": "", "road.lane_widths_m": [3.5, 3.5, 3.25],
-                             "road.lane_speed_limits_mps": [25.0, 30.0, 30.0],
-                             "road.lane_start_s_m": [-math.inf, -math.inf, -math.inf],
-                             "road.lane_end_s_m": [math.inf, math.inf, 400.0],
-                             "road.exit_from_lanes": [0], "road.exit_diverge_start_s_m": [300.0],
-                             "road.exit_diverge_end_s_m": [350.0], "road.exit_names": ["north"],
-                             "mission.kind": "take_exit", "road_frame.frame_id": "odom",
-                             "road_frame.heading_rad": 1.0})
+    path = _write(
+        tmp_path,
+        {
+            "scenario": "",
+            "road.lane_widths_m": [3.5, 3.5, 3.25],
+            "road.lane_speed_limits_mps": [25.0, 30.0, 30.0],
+            "road.lane_start_s_m": [-math.inf, -math.inf, -math.inf],
+            "road.lane_end_s_m": [math.inf, math.inf, 400.0],
+            "road.exit_from_lanes": [0],
+            "road.exit_diverge_start_s_m": [300.0],
+            "road.exit_diverge_end_s_m": [350.0],
+            "road.exit_names": ["north"],
+            "mission.kind": "take_exit",
+            "road_frame.frame_id": "odom",
+            "road_frame.heading_rad": 1.0,
+        },
+    )
     context = rclpy.Context()
     rclpy.init(context=context, args=["--ros-args", "--params-file", path])
     try:
         node = _node(context)
         road = node.road_settings.road
-        assert road.lane_count == 3 and road.lane_end_s_m(2) == 400.0 and road.speed_limit_mps(0) == 25.0
+        assert (
+            road.lane_count == 3
+            and road.lane_end_s_m(2) == 400.0
+            and road.speed_limit_mps(0) == 25.0
+        )
         assert road.exits[0].name == "north" and node.road_settings.mission.open_s_m == 300.0
-        assert node.road_settings.frame.frame_id == "odom" and node.road_settings.frame.heading_rad == 1.0
+        assert (
+            node.road_settings.frame.frame_id == "odom"
+            and node.road_settings.frame.heading_rad == 1.0
+        )
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
@@ -172,29 +215,58 @@ def test_shipped_params_files_load(name: str) -> None:
 
         defaults = {s.name: s.default for s in planner_specs()}
         assert {k: defaults[k] for k in given} == given
-        assert (given["planner_name"], given["core.search.node_budget"], given["core.search.time_budget_s"]) == \
-            ("cor_mcts", 50, 1.0)
+        assert (
+            given["planner_name"],
+            given["core.search.node_budget"],
+            given["core.search.time_budget_s"],
+        ) == ("cor_mcts", 50, 1.0)
 
 
-@pytest.mark.parametrize("params, key", [
-    ({"core.search.node_budgt": 40}, "core.search.node_budgt"),  # unknown key
-    ({"planning_rate_hz": "fast"}, "planning_rate_hz"),  # wrong type
-    ({"planning_rate_hz": 5}, "planning_rate_hz"),  # integer for a double
-    ({"core.search.node_budget": 1}, "core.search.node_budget"),  # out of range
-    ({"core.search.time_budget_s": 0.9, "planning_rate_hz": 2.0}, "core.search.time_budget_s"),  # >= period
-    ({"core.profit.weights.safety": 0.9}, "core.profit.weights"),  # core validation: weights sum to 1
-    ({"scenario": "no_such_scenario"}, "scenario"),
-    ({"road.lane_end_s_m": [0.0, 10.0]}, "road.lane_end_s_m"),  # road given together with a scenario
-    ({"scenario": "", "road.lane_widths_m": [3.5], "road.lane_speed_limits_mps": [10.0, 10.0]},
-     "road.lane_speed_limits_mps"),
-    ({"planner_name": "alpha_zero"}, "planner_name"),
-    ({"supervisor.hysterisis": 0.1}, "supervisor.hysterisis"),  # unknown supervisor key
-    ({"supervisor.enabled": 1}, "supervisor.enabled"),  # integer for a bool
-    ({"supervisor.gate.reaction_time_s": "slow"}, "supervisor.gate.reaction_time_s"),  # wrong type
-    ({"supervisor.gate.min_brake_mps2": 0.0}, "supervisor.gate"),  # core validation: braking must be > 0
-    ({"debug.tree_max_depth": 1000}, "debug.tree_max_depth"),  # out of range
-])
-def test_bad_params_file_is_a_clear_startup_error(tmp_path: Path, params: dict[str, Any], key: str) -> None:
+@pytest.mark.parametrize(
+    "params, key",
+    [
+        ({"core.search.node_budgt": 40}, "core.search.node_budgt"),  # unknown key
+        ({"planning_rate_hz": "fast"}, "planning_rate_hz"),  # wrong type
+        ({"planning_rate_hz": 5}, "planning_rate_hz"),  # integer for a double
+        ({"core.search.node_budget": 1}, "core.search.node_budget"),  # out of range
+        (
+            {"core.search.time_budget_s": 0.9, "planning_rate_hz": 2.0},
+            "core.search.time_budget_s",
+        ),  # >= period
+        (
+            {"core.profit.weights.safety": 0.9},
+            "core.profit.weights",
+        ),  # core validation: weights sum to 1
+        ({"scenario": "no_such_scenario"}, "scenario"),
+        (
+            {"road.lane_end_s_m": [0.0, 10.0]},
+            "road.lane_end_s_m",
+        ),  # road given together with a scenario
+        (
+            {
+                "scenario": "",
+                "road.lane_widths_m": [3.5],
+                "road.lane_speed_limits_mps": [10.0, 10.0],
+            },
+            "road.lane_speed_limits_mps",
+        ),
+        ({"planner_name": "alpha_zero"}, "planner_name"),
+        ({"supervisor.hysterisis": 0.1}, "supervisor.hysterisis"),  # unknown supervisor key
+        ({"supervisor.enabled": 1}, "supervisor.enabled"),  # integer for a bool
+        (
+            {"supervisor.gate.reaction_time_s": "slow"},
+            "supervisor.gate.reaction_time_s",
+        ),  # wrong type
+        (
+            {"supervisor.gate.min_brake_mps2": 0.0},
+            "supervisor.gate",
+        ),  # core validation: braking must be > 0
+        ({"debug.tree_max_depth": 1000}, "debug.tree_max_depth"),  # out of range
+    ],
+)
+def test_bad_params_file_is_a_clear_startup_error(
+    tmp_path: Path, params: dict[str, Any], key: str
+) -> None:
     import rclpy
 
     path = _write(tmp_path, params)
@@ -224,7 +296,10 @@ def test_invalid_updates_rejected_with_reason_and_old_values_kept(ros_context: A
             (Parameter("fallback_maneuver", value="CHANGE_LANE_LEFT"), "fallback_maneuver"),
             (Parameter("scenario", value="exit"), "read-only"),
             (Parameter("planning_rate_hz", value="fast"), "type"),
-            (Parameter("supervisor.gate.min_brake_mps2", value=0.0), "braking decelerations must be > 0"),
+            (
+                Parameter("supervisor.gate.min_brake_mps2", value=0.0),
+                "braking decelerations must be > 0",
+            ),
             (Parameter("supervisor.hysteresis", value=-0.5), "out of range"),
             (Parameter("supervisor.commit_lane_changes", value="yes"), "type"),
             (Parameter("debug.tree_max_depth", value=-1), "out of range"),
@@ -237,24 +312,40 @@ def test_invalid_updates_rejected_with_reason_and_old_values_kept(ros_context: A
         assert node.get_parameter("core.search.time_budget_s").value == 0.05
         # a valid supervisor update is applied (and builds a new supervisor with the new rules)
         old_supervisor = node._supervisor
-        assert node.set_parameters([Parameter("supervisor.lane_change_hold_s", value=1.5)])[0].successful
-        assert node.settings.supervisor.lane_change_hold_s == 1.5 and node._supervisor is not old_supervisor
+        assert node.set_parameters([Parameter("supervisor.lane_change_hold_s", value=1.5)])[
+            0
+        ].successful
+        assert (
+            node.settings.supervisor.lane_change_hold_s == 1.5
+            and node._supervisor is not old_supervisor
+        )
         assert node._supervisor.config.lane_change_hold_s == 1.5
         # a valid update is applied: a new planner config and a new timer period
-        result = node.set_parameters([Parameter("planning_rate_hz", value=4.0),
-                                      Parameter("core.search.node_budget", value=20)])
+        result = node.set_parameters(
+            [
+                Parameter("planning_rate_hz", value=4.0),
+                Parameter("core.search.node_budget", value=20),
+            ]
+        )
         assert all(r.successful for r in result)
-        assert node.settings.planning_rate_hz == 4.0 and node.settings.core.search.node_budget == 20
+        assert (
+            node.settings.planning_rate_hz == 4.0 and node.settings.core.search.node_budget == 20
+        )
         assert node._timer.timer_period_ns == 250_000_000
         # an atomic update that is only valid as a whole is accepted
-        result = node.set_parameters_atomically([Parameter("planning_rate_hz", value=0.5),
-                                                 Parameter("core.search.time_budget_s", value=1.0)])
+        result = node.set_parameters_atomically(
+            [
+                Parameter("planning_rate_hz", value=0.5),
+                Parameter("core.search.time_budget_s", value=1.0),
+            ]
+        )
         assert result.successful, result.reason
     finally:
         node.destroy_node()
 
 
 # --- planning, fallback and diagnostics ----------------------------------------------------
+
 
 @pytest.mark.ros_args(FAST)
 def test_plans_with_good_inputs(harness: Harness) -> None:
@@ -296,12 +387,17 @@ def test_stale_inputs_fall_back_with_error_then_resume(harness: Harness) -> None
 
 
 @pytest.mark.ros_args(FAST)
-@pytest.mark.parametrize("spoil, reason", [
-    (lambda m: setattr(m.pose.pose.position, "x", math.nan), "non-finite"),
-    (lambda m: setattr(m.twist.twist.linear, "x", math.inf), "non-finite"),
-    (lambda m: setattr(m.header, "frame_id", "odom"), "frame 'odom'"),
-])
-def test_invalid_ego_falls_back_with_error_then_resumes(harness: Harness, spoil: Any, reason: str) -> None:
+@pytest.mark.parametrize(
+    "spoil, reason",
+    [
+        (lambda m: setattr(m.pose.pose.position, "x", math.nan), "non-finite"),
+        (lambda m: setattr(m.twist.twist.linear, "x", math.inf), "non-finite"),
+        (lambda m: setattr(m.header, "frame_id", "odom"), "frame 'odom'"),
+    ],
+)
+def test_invalid_ego_falls_back_with_error_then_resumes(
+    harness: Harness, spoil: Any, reason: str
+) -> None:
     harness.wait_level(Level.OK)
     harness.corrupt = spoil
     values = harness.wait_level(Level.ERROR)
@@ -316,40 +412,70 @@ def test_invalid_objects_fall_back_to_the_configured_maneuver(harness: Harness) 
     harness.wait_level(Level.OK)
     harness.agents = [Agent(3, 30.0, 0.0, 5.0), Agent(3, 60.0, 0.0, 5.0)]  # duplicate id
     values = harness.wait_level(Level.ERROR)
-    assert values[-1]["chosen"] == "STOP" and any("duplicate object id 3" in p for p in values[-1]["problems"])
+    assert values[-1]["chosen"] == "STOP" and any(
+        "duplicate object id 3" in p for p in values[-1]["problems"]
+    )
     harness.ego = EgoState(0.0, 0.0, 0.0)  # standing: the fallback holds instead of braking
-    assert harness.wait_for(lambda: harness.recorder.values[-1][1]["chosen"] == "KEEP_LANE_SAME_SPEED")
+    assert harness.wait_for(
+        lambda: harness.recorder.values[-1][1]["chosen"] == "KEEP_LANE_SAME_SPEED"
+    )
 
 
 # --- supervisor and planner/debug ---------------------------------------------------------
 
+
 @pytest.mark.ros_args(FAST + ["-p", "debug.dump_tree:=true", "-p", "debug.tree_max_depth:=1"])
 def test_debug_topic_explains_the_supervised_choice(harness: Harness) -> None:
     harness.wait_level(Level.OK, count=3)
-    assert harness.wait_for(lambda: any(not d["fallback"] and d["level"] == "OK" for d in harness.recorder.debug))
+    assert harness.wait_for(
+        lambda: any(not d["fallback"] and d["level"] == "OK" for d in harness.recorder.debug)
+    )
     debug = [d for d in harness.recorder.debug if not d["fallback"] and d["level"] == "OK"][-1]
     assert debug["schema"] == "cormcts_ros/debug/1"
-    assert debug["rule"] in ("planner", "commit", "abort", "gate", "hold", "hysteresis", "recovery")
+    assert debug["rule"] in (
+        "planner",
+        "commit",
+        "abort",
+        "gate",
+        "hold",
+        "hysteresis",
+        "recovery",
+    )
     assert debug["decided_by"] and isinstance(debug["rule_reason"], str)
     assert debug["planner_maneuver"] in {e["maneuver"] for e in debug["maneuvers"]}
-    assert sum(e["visits"] for e in debug["maneuvers"]) > 0 and debug["nodes"] > 1 and debug["depth"] >= 1
+    assert (
+        sum(e["visits"] for e in debug["maneuvers"]) > 0
+        and debug["nodes"] > 1
+        and debug["depth"] >= 1
+    )
     assert debug["stop_reason"] and isinstance(debug["stuck"], bool)
     tree = debug["tree"]  # tree dump limited to one level below the root
     assert tree["maneuver"] == "ROOT" and tree["m"] > 0 and tree["children"]
     assert all("children" not in child for child in tree["children"])
     # the published maneuver is the supervised one, and the values message says so too
     values = [v for _, v in harness.recorder.values if v["cycle"] == debug["cycle"]][0]
-    assert values["chosen"] == debug["chosen"] and values["planner_maneuver"] == debug["planner_maneuver"]
+    assert (
+        values["chosen"] == debug["chosen"]
+        and values["planner_maneuver"] == debug["planner_maneuver"]
+    )
     assert debug["chosen"] in harness.recorder.maneuvers
     diag = status_values(harness.last_status())
-    for key in ("supervisor_rule", "supervisor_reason", "planner_maneuver", "stuck", "lane_change_active"):
+    for key in (
+        "supervisor_rule",
+        "supervisor_reason",
+        "planner_maneuver",
+        "stuck",
+        "lane_change_active",
+    ):
         assert key in diag, key
 
 
 @pytest.mark.ros_args(FAST + ["-p", "supervisor.enabled:=false"])
 def test_supervisor_disabled_publishes_the_planners_choice(harness: Harness) -> None:
     harness.wait_level(Level.OK, count=3)
-    assert harness.wait_for(lambda: len([d for d in harness.recorder.debug if not d["fallback"]]) >= 3)
+    assert harness.wait_for(
+        lambda: len([d for d in harness.recorder.debug if not d["fallback"]]) >= 3
+    )
     planned = [d for d in harness.recorder.debug if not d["fallback"]]
     assert all(d["rule"] == "disabled" and d["chosen"] == d["planner_maneuver"] for d in planned)
     assert planned[-1]["tree"] is None  # debug.dump_tree defaults to false
@@ -357,16 +483,24 @@ def test_supervisor_disabled_publishes_the_planners_choice(harness: Harness) -> 
 
 @pytest.mark.ros_args(FAST + ["-p", "scenario:=open_road"])
 def test_gate_blocks_a_lane_change_into_an_occupied_gap(harness: Harness) -> None:
-    """A slow leader invites an overtake; a faster car close behind in the left lane makes it unsafe (RSS)."""
+    """A slow leader invites an overtake; a faster car close behind in the left lane makes it
+    unsafe (RSS)."""
     harness.ego = EgoState(0.0, 0.0, 8.0)
     harness.agents = [Agent(1, 30.0, 0.0, 20.0 / 3.6), Agent(2, -15.0, 3.5, 12.0)]
     harness.wait_level(Level.OK, count=3)
-    wanted = lambda: [d for d in harness.recorder.debug if d["planner_maneuver"] == "CHANGE_LANE_LEFT"]  # noqa: E731
+
+    def wanted() -> list[dict]:
+        return [d for d in harness.recorder.debug if d["planner_maneuver"] == "CHANGE_LANE_LEFT"]
+
     assert harness.wait_for(lambda: len(wanted()) >= 3), harness.recorder.debug[-1:]
     for d in wanted():
-        assert d["chosen"] != "CHANGE_LANE_LEFT" and d["rule"] == "gate", d  # never into the unsafe gap
+        assert d["chosen"] != "CHANGE_LANE_LEFT" and d["rule"] == "gate", (
+            d
+        )  # never into the unsafe gap
         gate = d["gate"]
-        assert gate["safe"] is False and gate["target_lane"] == 1 and "follower 2" in gate["reason"]
+        assert (
+            gate["safe"] is False and gate["target_lane"] == 1 and "follower 2" in gate["reason"]
+        )
         assert gate["follower_gap_m"] < gate["follower_required_m"]
     assert "CHANGE_LANE_LEFT" not in harness.recorder.maneuvers
     assert status_values(harness.last_status())["supervisor_rule"] == "gate"

@@ -29,9 +29,16 @@ pytestmark = [pytest.mark.sumo, pytest.mark.ros, pytest.mark.integration]
 
 FEATURE_S_M = 60.0  # [m] diverge window 60-120 m (split ~116 m): about 20 s of simulated time
 REAL_TIME_FACTOR = 2.0  # [-] SUMO runs twice as fast as the wall clock
-EPISODE_DEADLINE_S = DISCOVERY_DEADLINE_S + 60.0  # [s] wall clock, generous for a loaded 2-core machine
-PLANNER_OVERRIDES = {"planner_name": "cor_mp", "planning_rate_hz": 2.0, "core.search.time_budget_s": 0.3,
-                     "stale_timeout_s": 1.0, "log_decisions": False}
+EPISODE_DEADLINE_S = (
+    DISCOVERY_DEADLINE_S + 60.0
+)  # [s] wall clock, generous for a loaded 2-core machine
+PLANNER_OVERRIDES = {
+    "planner_name": "cor_mp",
+    "planning_rate_hz": 2.0,
+    "core.search.time_budget_s": 0.3,
+    "stale_timeout_s": 1.0,
+    "log_decisions": False,
+}
 
 
 class SumoSession(Session):
@@ -45,9 +52,12 @@ class SumoSession(Session):
 
         super().__init__(domain_id, tmp_path)
         self.bridge_outcomes: list[dict[str, Any]] = []
-        self.recorder.create_subscription(String, OUTCOME_TOPIC,
-                                          lambda m: self.bridge_outcomes.append(json.loads(m.data)),
-                                          topics.OUTCOME_QOS)
+        self.recorder.create_subscription(
+            String,
+            OUTCOME_TOPIC,
+            lambda m: self.bridge_outcomes.append(json.loads(m.data)),
+            topics.OUTCOME_QOS,
+        )
 
 
 @pytest.fixture
@@ -60,19 +70,39 @@ def session(ros_domain: int, tmp_path: Path, sumo_cache: Path) -> Iterator[SumoS
         s.close()
 
 
-def test_planner_node_takes_the_exit_in_sumo_over_dds(session: SumoSession, tmp_path: Path) -> None:
+def test_planner_node_takes_the_exit_in_sumo_over_dds(
+    session: SumoSession, tmp_path: Path
+) -> None:
     network = build_network(NetworkParams("exit", FEATURE_S_M))
     params = write_params_file(tmp_path / "planner_exit.yaml", network, PLANNER_OVERRIDES)
-    bridge = session.start("sumo_bridge", "cormcts_ros.ros.sumo_bridge", "-p", "scenario:=exit", "-p", "ego_lane:=1",
-                           "-p", f"feature_s_m:={FEATURE_S_M}", "-p", f"real_time_factor:={REAL_TIME_FACTOR}")
-    planner = session.start("planner_node", "cormcts_ros.ros.planner_node", "--params-file", str(params))
+    bridge = session.start(
+        "sumo_bridge",
+        "cormcts_ros.ros.sumo_bridge",
+        "-p",
+        "scenario:=exit",
+        "-p",
+        "ego_lane:=1",
+        "-p",
+        f"feature_s_m:={FEATURE_S_M}",
+        "-p",
+        f"real_time_factor:={REAL_TIME_FACTOR}",
+    )
+    planner = session.start(
+        "planner_node", "cormcts_ros.ros.planner_node", "--params-file", str(params)
+    )
 
     def finished() -> bool:
-        return bool(session.bridge_outcomes) and session.bridge_outcomes[-1].get("status") == "finished"
+        return (
+            bool(session.bridge_outcomes)
+            and session.bridge_outcomes[-1].get("status") == "finished"
+        )
 
     assert spin_until(session.executor, finished, EPISODE_DEADLINE_S), session.logs()
     result = session.bridge_outcomes[-1]
-    assert result["outcome"] == "exit_taken" and result["final_edge"] == "ramp", (result, session.logs())
+    assert result["outcome"] == "exit_taken" and result["final_edge"] == "ramp", (
+        result,
+        session.logs(),
+    )
     assert result["lane_changes"] >= 1, "the ego started in lane 1: it must have changed right"
     assert result["maneuvers_applied"] >= 5 and "CHANGE_LANE_RIGHT" in session.recorder.maneuvers
     assert result["ego_collisions"] == 0

@@ -39,15 +39,17 @@ def main(rate_hz: float, duration_s: float, n_objects: int) -> dict:
     node = rclpy.create_node("burst_publisher")
     frame = StraightRoadFrame()
     ego = ego_to_odometry(EgoState(0.0, 0.0, 8.0), frame, Time())
-    objects = encode_objects([Agent(i + 1, 20.0 + 8.0 * i, 3.5 * (i % 2), 6.0) for i in range(n_objects)],
-                             frame, Time())
+    objects = encode_objects(
+        [Agent(i + 1, 20.0 + 8.0 * i, 3.5 * (i % 2), 6.0) for i in range(n_objects)], frame, Time()
+    )
     ego_pub = node.create_publisher(type(ego), topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS)
     objects_pub = node.create_publisher(type(objects), topics.OBJECTS_TOPIC, topics.SENSOR_QOS)
     # Discovery takes up to ~3 s here: wait (with a deadline) until the planner's
     # subscriptions are matched, so that the burst is not sent into the void.
     deadline = time.monotonic() + DISCOVERY_WAIT_S
-    while (ego_pub.get_subscription_count() == 0 or objects_pub.get_subscription_count() == 0) \
-            and time.monotonic() < deadline:
+    while (
+        ego_pub.get_subscription_count() == 0 or objects_pub.get_subscription_count() == 0
+    ) and time.monotonic() < deadline:
         time.sleep(0.01)
     counts = {k: 0 for k in PATTERN}
     period_s = 1.0 / rate_hz
@@ -58,8 +60,12 @@ def main(rate_hz: float, duration_s: float, n_objects: int) -> dict:
     while time.perf_counter() - start < duration_s:
         kind = PATTERN[sent % len(PATTERN)]
         now_ns = node.get_clock().now().nanoseconds
-        stamp_ns = {"in_order": now_ns, "out_of_order": now_ns - PAST_NS, "duplicate": last_ns,
-                    "wrong_frame": now_ns}[kind]
+        stamp_ns = {
+            "in_order": now_ns,
+            "out_of_order": now_ns - PAST_NS,
+            "duplicate": last_ns,
+            "wrong_frame": now_ns,
+        }[kind]
         last_ns = stamp_ns if kind == "in_order" else last_ns
         stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
         _restamp(ego, objects, stamp, WRONG_FRAME if kind == "wrong_frame" else frame.frame_id)

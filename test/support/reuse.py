@@ -13,11 +13,18 @@ CYCLE_S = 0.2  # [s] replanning period of these tests
 
 
 def reuse_config(commit_share: float = 0.0) -> PlannerConfig:
-    """Reuse on; it commits to any choice (also steps ending slowly), so that the mechanics are exercised."""
+    """Reuse on; it commits to any choice (also steps ending slowly), so that the mechanics are
+    exercised."""
     config = PlannerConfig()
-    return dataclasses.replace(config, reuse=dataclasses.replace(config.reuse, enabled=True,
-                                                                 min_commit_visit_share=commit_share,
-                                                                 min_commit_speed_mps=0.0))
+    return dataclasses.replace(
+        config,
+        reuse=dataclasses.replace(
+            config.reuse,
+            enabled=True,
+            min_commit_visit_share=commit_share,
+            min_commit_speed_mps=0.0,
+        ),
+    )
 
 
 def planner(commit_share: float = 0.0) -> CorMctsPlanner:
@@ -26,8 +33,14 @@ def planner(commit_share: float = 0.0) -> CorMctsPlanner:
     return p
 
 
-def scene_as_predicted(p: CorMctsPlanner, base: Scene, now_s: float, ego_shift_m: float = 0.0,
-                       drop_agent: int | None = None, extra_agent: Agent | None = None) -> Scene:
+def scene_as_predicted(
+    p: CorMctsPlanner,
+    base: Scene,
+    now_s: float,
+    ego_shift_m: float = 0.0,
+    drop_agent: int | None = None,
+    extra_agent: Agent | None = None,
+) -> Scene:
     """The scene at ``now_s`` exactly as the kept tree predicted it (optionally disturbed)."""
     anchor = p.kept_tree
     assert anchor is not None
@@ -36,11 +49,21 @@ def scene_as_predicted(p: CorMctsPlanner, base: Scene, now_s: float, ego_shift_m
     predicted = anchor.model.agents
     agents = []
     if len(predicted):
-        pred_s, pred_v = forecast_at(anchor.model, anchor.start_state.sample + elapsed / anchor.model.dt_s)
+        pred_s, pred_v = forecast_at(
+            anchor.model, anchor.start_state.sample + elapsed / anchor.model.dt_s
+        )
         for k in range(len(predicted)):
             if int(predicted.ids[k]) != drop_agent:
-                agents.append(Agent(int(predicted.ids[k]), float(pred_s[k]), float(predicted.d_m[k]), float(pred_v[k]),
-                                    float(predicted.length_m[k]), float(predicted.width_m[k])))
+                agents.append(
+                    Agent(
+                        int(predicted.ids[k]),
+                        float(pred_s[k]),
+                        float(predicted.d_m[k]),
+                        float(pred_v[k]),
+                        float(predicted.length_m[k]),
+                        float(predicted.width_m[k]),
+                    )
+                )
     if extra_agent is not None:
         agents.append(extra_agent)
     return Scene.build(EgoState(s_m + ego_shift_m, d_m, speed), agents, base.road, base.mission)

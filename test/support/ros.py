@@ -19,7 +19,8 @@ STOP_TIMEOUT_S = 10.0  # [s] a node must exit this soon after SIGINT/SIGTERM
 
 
 def spin_until(executor: Any, predicate: Callable[[], bool], timeout_s: float) -> bool:
-    """Spin ``executor`` until ``predicate()`` holds or ``timeout_s`` passes; returns the predicate."""
+    """Spin ``executor`` until ``predicate()`` holds or ``timeout_s`` passes; returns the
+    predicate."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if predicate():
@@ -28,7 +29,9 @@ def spin_until(executor: Any, predicate: Callable[[], bool], timeout_s: float) -
     return predicate()
 
 
-def child_env(domain_id: int, extra_prefixes: list[str] | None = None, **extra: str) -> dict[str, str]:
+def child_env(
+    domain_id: int, extra_prefixes: list[str] | None = None, **extra: str
+) -> dict[str, str]:
     """Environment of a child node process (full environment, LOCALHOST, own domain)."""
     env = ros_env.ros_child_env(domain_id, extra_prefixes)
     env.update(extra)
@@ -46,19 +49,30 @@ class NodeProcess:
 
     def start(self) -> "NodeProcess":
         log = open(self.log_path, "wb")  # noqa: SIM115 - closed with the process
-        self.process = subprocess.Popen(self.argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                        stdin=subprocess.DEVNULL, start_new_session=True)
+        self.process = subprocess.Popen(
+            self.argv,
+            env=self.env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         log.close()
         return self
 
     def output(self) -> str:
-        return self.log_path.read_text(encoding="utf-8", errors="replace") if self.log_path.exists() else ""
+        return (
+            self.log_path.read_text(encoding="utf-8", errors="replace")
+            if self.log_path.exists()
+            else ""
+        )
 
     def running(self) -> bool:
         return self.process is not None and self.process.poll() is None
 
     def stop(self, sig: int = signal.SIGINT) -> int | None:
-        """Ask the node to exit (SIGINT by default); kill it if it does not. Returns its exit code."""
+        """Ask the node to exit (SIGINT by default); kill it if it does not. Returns its exit
+        code."""
         if self.process is None:
             return None
         if self.process.poll() is None:
@@ -95,17 +109,36 @@ def make_recorder(context: Any) -> Any:
             self.outcomes: list[dict[str, Any]] = []
             self.diagnostics: list[Any] = []
             self.debug: list[dict[str, Any]] = []
-            self.create_subscription(String, topics.MANEUVER_TOPIC, lambda m: self.maneuvers.append(m.data),
-                                     topics.DECISION_QOS)
-            self.create_subscription(String, topics.VALUES_TOPIC,
-                                     lambda m: self.values.append((time.time(), json.loads(m.data))),
-                                     topics.DECISION_QOS)
-            self.create_subscription(String, topics.OUTCOME_TOPIC,
-                                     lambda m: self.outcomes.append(json.loads(m.data)), topics.OUTCOME_QOS)
-            self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, self.diagnostics.append,
-                                     topics.DIAGNOSTICS_QOS)
-            self.create_subscription(String, topics.DEBUG_TOPIC, lambda m: self.debug.append(json.loads(m.data)),
-                                     topics.DECISION_QOS)
+            self.create_subscription(
+                String,
+                topics.MANEUVER_TOPIC,
+                lambda m: self.maneuvers.append(m.data),
+                topics.DECISION_QOS,
+            )
+            self.create_subscription(
+                String,
+                topics.VALUES_TOPIC,
+                lambda m: self.values.append((time.time(), json.loads(m.data))),
+                topics.DECISION_QOS,
+            )
+            self.create_subscription(
+                String,
+                topics.OUTCOME_TOPIC,
+                lambda m: self.outcomes.append(json.loads(m.data)),
+                topics.OUTCOME_QOS,
+            )
+            self.create_subscription(
+                DiagnosticArray,
+                topics.DIAGNOSTICS_TOPIC,
+                self.diagnostics.append,
+                topics.DIAGNOSTICS_QOS,
+            )
+            self.create_subscription(
+                String,
+                topics.DEBUG_TOPIC,
+                lambda m: self.debug.append(json.loads(m.data)),
+                topics.DECISION_QOS,
+            )
 
     return Recorder()
 
@@ -132,7 +165,9 @@ class Session:
 
     def start_argv(self, label: str, argv: list[str]) -> NodeProcess:
         """Start any command on this session's domain (log: ``<label>-<n>.log``)."""
-        process = NodeProcess(argv, self.env, self.tmp_path / f"{label}-{len(self.processes)}.log").start()
+        process = NodeProcess(
+            argv, self.env, self.tmp_path / f"{label}-{len(self.processes)}.log"
+        ).start()
         self.processes.append(process)
         return process
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-SUMO_SKIP_REASON = "the SUMO extra is not installed (pip install -e '.[sumo]': eclipse-sumo, libsumo, sumolib)"
+SUMO_SKIP_REASON = (
+    "the SUMO extra is not installed (pip install -e '.[sumo]': eclipse-sumo, libsumo, sumolib)"
+)
 
 
 def require_sumo() -> None:

@@ -24,6 +24,8 @@ def test_replayed_steps_reproduce_every_node_of_the_tree():
     nodes = tree_nodes(root)
     assert len(steps) == len(nodes) > 20
     model = StepModel(scene, config)
-    replayed = {(state, maneuver): model.step(state, maneuver, config.maneuver.samples_per_step).state
-                for state, maneuver in steps}
+    replayed = {
+        (state, maneuver): model.step(state, maneuver, config.maneuver.samples_per_step).state
+        for state, maneuver in steps
+    }
     assert all(replayed[(node.parent.state, node.maneuver)] == node.state for node in nodes)

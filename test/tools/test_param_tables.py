@@ -14,5 +14,7 @@ DOC = REPO_ROOT / "docs" / "ros_interface.md"
 def test_every_parameter_is_documented_with_its_current_default(group: str, specs) -> None:
     text = DOC.read_text(encoding="utf-8")
     stale = [spec.name for spec in specs if markdown_row(spec) not in text]
-    assert not stale, (f"{group} parameters missing or stale in {DOC.name}: {stale}; "
-                       "regenerate with `python -m cormcts_ros.tools.param_tables --write docs/ros_interface.md`")
+    assert not stale, (
+        f"{group} parameters missing or stale in {DOC.name}: {stale}; "
+        "regenerate with `python -m cormcts_ros.tools.param_tables --write docs/ros_interface.md`"
+    )

@@ -50,22 +50,37 @@ def test_lane_change_into_a_missing_lane_is_refused() -> None:
     assert world.refused_lane_changes == 1 and world.ego_lane == 0
 
 
-@pytest.mark.parametrize("maneuver, sign", [(Maneuver.KEEP_LANE_ACCELERATE, 1), (Maneuver.KEEP_LANE_DECELERATE, -1),
-                                            (Maneuver.STOP, -1), (Maneuver.KEEP_LANE_SAME_SPEED, 0)])
+@pytest.mark.parametrize(
+    "maneuver, sign",
+    [
+        (Maneuver.KEEP_LANE_ACCELERATE, 1),
+        (Maneuver.KEEP_LANE_DECELERATE, -1),
+        (Maneuver.STOP, -1),
+        (Maneuver.KEEP_LANE_SAME_SPEED, 0),
+    ],
+)
 def test_keep_lane_maneuvers_set_the_acceleration(maneuver: Maneuver, sign: int) -> None:
     world = _world("open_road")
     v0 = world.ego_speed_mps
     world.command(maneuver)
     _run(world, 1.0)
-    assert (world.ego_speed_mps > v0 + 0.5) if sign > 0 else (world.ego_speed_mps < v0 - 0.5) if sign < 0 \
+    assert (
+        (world.ego_speed_mps > v0 + 0.5)
+        if sign > 0
+        else (world.ego_speed_mps < v0 - 0.5)
+        if sign < 0
         else world.ego_speed_mps == pytest.approx(v0)
+    )
 
 
 def test_staying_in_lane_passes_the_lane_end_not_stuck() -> None:
     world = _world("lane_end")
     _run(world, 200.0)
     assert world.outcome.status == SUCCESS
-    assert world.outcome.lane_ends_passed[0]["lane"] == 1 and world.outcome.lane_ends_passed[0]["ego_lane"] == 0
+    assert (
+        world.outcome.lane_ends_passed[0]["lane"] == 1
+        and world.outcome.lane_ends_passed[0]["ego_lane"] == 0
+    )
     assert "passed the lane end in lane 0, not stuck" in world.outcome.message
 
 

@@ -87,8 +87,15 @@ def python_kernels() -> Kernels:
     """The shared functions themselves."""
     from cormcts_ros.planner import prediction, step_kernel
 
-    return Kernels("python", step_kernel.simulate_step, step_kernel.feasible_mask, step_kernel.merge_speed_mps,
-                   step_kernel.preferred_lane, prediction.idm_extend, None)
+    return Kernels(
+        "python",
+        step_kernel.simulate_step,
+        step_kernel.feasible_mask,
+        step_kernel.merge_speed_mps,
+        step_kernel.preferred_lane,
+        prediction.idm_extend,
+        None,
+    )
 
 
 def warm_up(name: str = "auto") -> Kernels:

@@ -58,24 +58,31 @@ jit = numba.njit(cache=True, nogil=True)
 def clock_available() -> bool:
     """Whether compiled code can read ``time.perf_counter``'s clock itself (64-bit Linux)."""
     info = time.get_clock_info("perf_counter")
-    return (sys.platform.startswith("linux") and sys.maxsize > 2**32 and hasattr(time, "CLOCK_MONOTONIC")
-            and "CLOCK_MONOTONIC" in info.implementation)
+    return (
+        sys.platform.startswith("linux")
+        and sys.maxsize > 2**32
+        and hasattr(time, "CLOCK_MONOTONIC")
+        and "CLOCK_MONOTONIC" in info.implementation
+    )
 
 
 @intrinsic
 def _monotonic_ns(typingctx):
     """clock_gettime(CLOCK_MONOTONIC) in ns, called by symbol from compiled code (cacheable;
     a 64-bit ``struct timespec``, see :func:`clock_available`)."""
+
     def codegen(context, builder, signature, args):
         i64, i32 = ir.IntType(64), ir.IntType(32)
         timespec = ir.LiteralStructType([i64, i64])
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(i32, [i32, timespec.as_pointer()]),
-                                            "clock_gettime")
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(i32, [i32, timespec.as_pointer()]), "clock_gettime"
+        )
         ts = cgutils.alloca_once(builder, timespec)
         builder.call(fn, [ir.Constant(i32, time.CLOCK_MONOTONIC), ts])
         sec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 0))
         nsec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 1))
         return builder.add(builder.mul(sec, ir.Constant(i64, NS_PER_S)), nsec)
+
     return types.int64(), codegen
 
 
@@ -96,17 +103,29 @@ def _weight(weights, steps):
 
 @jit
 def _is_leaf(node, search):
-    return is_leaf_state(node["outcome"], node["depth"], search["max_depth"], node["has_levels"], node["safety"],
-                         search["unsafe_safety_level"])
+    return is_leaf_state(
+        node["outcome"],
+        node["depth"],
+        search["max_depth"],
+        node["has_levels"],
+        node["safety"],
+        search["unsafe_safety_level"],
+    )
 
 
 @jit
 def _maneuvers_to_try(tree, slot, tables, search):
     """``CorMctsPlanner._maneuvers_to_try`` (pruning), as a mask."""
     node = tree.nodes[slot]
-    if node["depth"] >= search["max_depth"] or node["outcome"] != STEP_RUNNING or _is_leaf(node, search):
+    if (
+        node["depth"] >= search["max_depth"]
+        or node["outcome"] != STEP_RUNNING
+        or _is_leaf(node, search)
+    ):
         return 0
-    return feasible_mask(tables, node["s_m"], node["speed_mps"], node["lane"], tables.params[0]["samples_per_step"])
+    return feasible_mask(
+        tables, node["s_m"], node["speed_mps"], node["lane"], tables.params[0]["samples_per_step"]
+    )
 
 
 @jit
@@ -147,8 +166,12 @@ def _close_upward(tree, slot):
 @jit
 def _leaf_return(nodes, leaf, dead_end, weights, discount, horizon):
     """``tree.leaf_return``."""
-    return leaf_return_value(nodes[leaf]["value"], is_failure(nodes[leaf]["outcome"]) or dead_end, discount,
-                             _weight(weights, horizon - nodes[leaf]["depth"]))
+    return leaf_return_value(
+        nodes[leaf]["value"],
+        is_failure(nodes[leaf]["outcome"]) or dead_end,
+        discount,
+        _weight(weights, horizon - nodes[leaf]["depth"]),
+    )
 
 
 @jit
@@ -173,8 +196,13 @@ def _backup_mixed_return(tree, leaf, dead_end, weights, max_weight, search):
                 for k in range(1, count):
                     best = max(best, nodes[tree.children[slot, k]]["best_return"])
                 nodes[slot]["best_return"] = nodes[slot]["value"] + discount * best
-            nodes[slot]["accumulated"] = mixed_accumulated(nodes[slot]["return_sum"], nodes[slot]["visits"],
-                                                           nodes[slot]["best_return"], weight, max_weight)
+            nodes[slot]["accumulated"] = mixed_accumulated(
+                nodes[slot]["return_sum"],
+                nodes[slot]["visits"],
+                nodes[slot]["best_return"],
+                weight,
+                max_weight,
+            )
             if nodes[parent]["parent"] >= 0:
                 raw = nodes[parent]["value"] + discount * raw
         slot = parent
@@ -191,7 +219,9 @@ def _backup_horizon_return(tree, leaf, dead_end, weights, search):
     while slot >= 0:
         parent = nodes[slot]["parent"]
         if parent >= 0:
-            nodes[slot]["accumulated"] += raw / _weight(weights, horizon - nodes[slot]["depth"] + 1)
+            nodes[slot]["accumulated"] += raw / _weight(
+                weights, horizon - nodes[slot]["depth"] + 1
+            )
         nodes[slot]["visits"] += 1
         if parent >= 0 and nodes[parent]["parent"] >= 0:
             raw = nodes[parent]["value"] + discount * raw
@@ -268,13 +298,24 @@ def _prune(tree, leaf, child, weights, bounds, search):
 
 @jit
 def _expand(tree, leaf, child, m, tables, fs, fv):
-    """Simulate maneuver ``m`` from ``leaf`` into the new slot ``child`` (``CorMctsPlanner._expand``)."""
+    """Simulate maneuver ``m`` from ``leaf`` into the new slot ``child``
+    (``CorMctsPlanner._expand``)."""
     nodes = tree.nodes
     parent = nodes[leaf]
     origin_row = tables.params[0]["lane_count"] if parent["sample"] == 0 else parent["lane"]
     code, s_m, d_m, v_mps, a_mps2, lane, sample, value, levels = simulate_step(
-        tables, fs, fv, parent["s_m"], parent["d_m"], parent["speed_mps"], parent["lane"], parent["sample"],
-        origin_row, m, tables.params[0]["samples_per_step"])
+        tables,
+        fs,
+        fv,
+        parent["s_m"],
+        parent["d_m"],
+        parent["speed_mps"],
+        parent["lane"],
+        parent["sample"],
+        origin_row,
+        m,
+        tables.params[0]["samples_per_step"],
+    )
     node = nodes[child]
     node["parent"], node["maneuver"], node["depth"] = leaf, m, parent["depth"] + 1
     node["visits"], node["children"], node["failed"] = 0, 0, 0
@@ -297,7 +338,11 @@ def search_loop(tree, counters, bounds, tables, fs, fv, weights, search_params, 
     search = search_params[0]
     nodes = tree.nodes
     capacity = nodes.shape[0]
-    count, iterations, max_depth = counters[COUNT_NODES], counters[COUNT_ITERATIONS], counters[COUNT_MAX_DEPTH]
+    count, iterations, max_depth = (
+        counters[COUNT_NODES],
+        counters[COUNT_ITERATIONS],
+        counters[COUNT_MAX_DEPTH],
+    )
     stop = STOP_EXHAUSTED
     while True:
         if count >= search["node_limit"]:
@@ -317,8 +362,13 @@ def search_loop(tree, counters, bounds, tables, fs, fv, weights, search_params, 
             break
         iterations += 1
         parent_maneuver = nodes[leaf]["maneuver"]
-        after_lane_change = parent_maneuver == Maneuver.CHANGE_LANE_LEFT or parent_maneuver == Maneuver.CHANGE_LANE_RIGHT
-        m = draw_from_mask(nodes[leaf]["untried"], after_lane_change, search["keep_lane_bias"], rng.random())
+        after_lane_change = (
+            parent_maneuver == Maneuver.CHANGE_LANE_LEFT
+            or parent_maneuver == Maneuver.CHANGE_LANE_RIGHT
+        )
+        m = draw_from_mask(
+            nodes[leaf]["untried"], after_lane_change, search["keep_lane_bias"], rng.random()
+        )
         nodes[leaf]["untried"] &= ~(1 << m)
         child = count
         _expand(tree, leaf, child, m, tables, fs, fv)
@@ -336,5 +386,9 @@ def search_loop(tree, counters, bounds, tables, fs, fv, weights, search_params, 
             max_depth = nodes[child]["depth"]
         if nodes[child]["closed"]:
             _close_upward(tree, leaf)
-    counters[COUNT_NODES], counters[COUNT_ITERATIONS], counters[COUNT_MAX_DEPTH] = count, iterations, max_depth
+    counters[COUNT_NODES], counters[COUNT_ITERATIONS], counters[COUNT_MAX_DEPTH] = (
+        count,
+        iterations,
+        max_depth,
+    )
     return stop

@@ -26,7 +26,9 @@ from cormcts_ros.planner.backends import Kernels, shared
 
 _LOG = logging.getLogger(__name__)
 
-shared.on_mark(register_jitable)  # every shared function, now and later, is callable from compiled code
+shared.on_mark(
+    register_jitable
+)  # every shared function, now and later, is callable from compiled code
 
 from cormcts_ros.planner import prediction, step_kernel  # noqa: E402 - after the registration hook
 from cormcts_ros.planner.backends import compiled_tree  # noqa: E402
@@ -45,12 +47,17 @@ DEPENDENCY_STAMP_NAME = "cormcts_ros_kernels.deps"
 
 def _dispatchers() -> list:
     entry = [simulate_step, feasible_mask, merge_speed_mps, preferred_lane, idm_extend]
-    loop = [f for f in vars(compiled_tree).values() if isinstance(f, numba.core.registry.CPUDispatcher)]
+    loop = [
+        f for f in vars(compiled_tree).values() if isinstance(f, numba.core.registry.CPUDispatcher)
+    ]
     return entry + loop
 
 
 def _dependency_digest() -> str:
-    modules = {func.__module__ for func in shared.SHARED_FUNCTIONS} | {__name__, compiled_tree.__name__}
+    modules = {func.__module__ for func in shared.SHARED_FUNCTIONS} | {
+        __name__,
+        compiled_tree.__name__,
+    }
     digest = hashlib.sha256(numba.__version__.encode())
     for name in sorted(modules):
         digest.update(Path(sys.modules[name].__file__).read_bytes())
@@ -79,7 +86,15 @@ _flush_if_stale()
 
 def numba_kernels() -> Kernels:
     """The compiled kernels (compiled on first call)."""
-    return Kernels("numba", simulate_step, feasible_mask, merge_speed_mps, preferred_lane, idm_extend, search_loop)
+    return Kernels(
+        "numba",
+        simulate_step,
+        feasible_mask,
+        merge_speed_mps,
+        preferred_lane,
+        idm_extend,
+        search_loop,
+    )
 
 
 def compile_all() -> float:
@@ -93,8 +108,12 @@ def compile_all() -> float:
     from cormcts_ros.planner.step_model import StepModel
 
     start = time.perf_counter()
-    scene = Scene.build(EgoState(0.0, 0.0, 10.0), [Agent(1, 30.0, 0.0, 8.0), Agent(2, -20.0, 3.5, 12.0)],
-                        Road((Lane(), Lane())), Mission.drive_on())
+    scene = Scene.build(
+        EgoState(0.0, 0.0, 10.0),
+        [Agent(1, 30.0, 0.0, 8.0), Agent(2, -20.0, 3.5, 12.0)],
+        Road((Lane(), Lane())),
+        Mission.drive_on(),
+    )
     config = PlannerConfig()
     CorMctsPlanner(config).plan(scene)  # the compiled loop, where this machine has it
     model = StepModel(scene, config, numba_kernels())

@@ -104,22 +104,32 @@ class CorMctsPlanner:
     and executed maneuvers (see :mod:`.reuse`).
     """
 
-    def __init__(self, config: PlannerConfig, clock: Clock = time.perf_counter, compiled_loop: bool = True) -> None:
+    def __init__(
+        self, config: PlannerConfig, clock: Clock = time.perf_counter, compiled_loop: bool = True
+    ) -> None:
         self.config = config
         self.clock = clock
         self.kernels = kernels_for(config.search.backend)
         self.name = "cor_mcts" if config.search.pruning else "cor_mcts_no_pruning"
-        self.uses_compiled_loop = (compiled_loop and self.kernels.search_loop is not None and clock is time.perf_counter
-                                   and array_tree.implements(config))
+        self.uses_compiled_loop = (
+            compiled_loop
+            and self.kernels.search_loop is not None
+            and clock is time.perf_counter
+            and array_tree.implements(config)
+        )
         self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
         self.last_root: TreeNode | None = None  # the tree of the last plan, for tree_to_dict
         self._bounds = ValueBounds()
         self._anchor: ReuseAnchor | None = None  # the kept tree (reuse enabled)
         self._rng = np.random.default_rng(config.search.seed)
         self._drop_reason = "no tree yet"
-        self._last_output = Maneuver.KEEP_LANE_SAME_SPEED  # the maneuver of the last decision (reuse)
+        self._last_output = (
+            Maneuver.KEEP_LANE_SAME_SPEED
+        )  # the maneuver of the last decision (reuse)
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
+    def plan(
+        self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None
+    ) -> Decision:
         """Search within the time budget (default: config) and the node budget.
 
         ``now_s`` is the time of the scene on the caller's clock [s]; with tree reuse on,
@@ -137,11 +147,21 @@ class CorMctsPlanner:
             else:
                 verdict, why = check_reuse(self._anchor, scene, now_s, self.config.reuse)
                 if verdict is ReuseVerdict.CONTINUE:
-                    return self._continue_step(start, deadline, why, now_s - self._anchor.start_time_s)
-                decision = self._advance_step(start, deadline) if verdict is ReuseVerdict.BOUNDARY else None
+                    return self._continue_step(
+                        start, deadline, why, now_s - self._anchor.start_time_s
+                    )
+                decision = (
+                    self._advance_step(start, deadline)
+                    if verdict is ReuseVerdict.BOUNDARY
+                    else None
+                )
                 if decision is not None:
                     return decision
-                self.drop_tree(why if verdict is ReuseVerdict.REBUILD else "nothing to continue at the boundary")
+                self.drop_tree(
+                    why
+                    if verdict is ReuseVerdict.REBUILD
+                    else "nothing to continue at the boundary"
+                )
         return self._fresh_plan(scene, start, deadline, now_s)
 
     @property
@@ -165,7 +185,9 @@ class CorMctsPlanner:
 
     # --- one cycle ----------------------------------------------------------------------
 
-    def _fresh_plan(self, scene: Scene, start: float, deadline: float, now_s: float | None) -> Decision:
+    def _fresh_plan(
+        self, scene: Scene, start: float, deadline: float, now_s: float | None
+    ) -> Decision:
         """A new tree rooted at the scene (the paper's algorithm)."""
         sc = self.config.search
         self._rng = np.random.default_rng(sc.seed)
@@ -185,11 +207,15 @@ class CorMctsPlanner:
             decision = _with_reuse_info(decision, "rebuilt", rebuilt_because, 0)
         return decision
 
-    def _continue_step(self, start: float, deadline: float, why: str, elapsed_s: float) -> Decision:
+    def _continue_step(
+        self, start: float, deadline: float, why: str, elapsed_s: float
+    ) -> Decision:
         """Mid-step: keep executing the running maneuver, grow the plan beyond its end."""
         anchor = self._anchor
         assert anchor is not None
-        command = continuation_maneuver(anchor.model, anchor.start_state, anchor.maneuver, elapsed_s)
+        command = continuation_maneuver(
+            anchor.model, anchor.start_state, anchor.maneuver, elapsed_s
+        )
         carried = anchor.tree_nodes
         stats = self._grow_pending(anchor, deadline)
         root = anchor.pending_root
@@ -197,10 +223,18 @@ class CorMctsPlanner:
         sequence = (anchor.maneuver,) + tuple(n.maneuver for n in self._best_path(root))
         step_s = self.config.maneuver.step_duration_s
         decision = dataclasses.replace(
-            anchor.decision, maneuver=command, nodes=stats.nodes, depth=stats.max_depth + 1, iterations=stats.iterations,
-            elapsed_s=self.clock() - start, best_sequence=sequence, stop_reason=stats.stop_reason,
+            anchor.decision,
+            maneuver=command,
+            nodes=stats.nodes,
+            depth=stats.max_depth + 1,
+            iterations=stats.iterations,
+            elapsed_s=self.clock() - start,
+            best_sequence=sequence,
+            stop_reason=stats.stop_reason,
             horizon_s=step_s * len(sequence),
-            reason=f"{anchor.maneuver.name}: {why}, planning the next step ({stats.nodes} nodes)", extra={})
+            reason=f"{anchor.maneuver.name}: {why}, planning the next step ({stats.nodes} nodes)",
+            extra={},
+        )
         self._last_output = command
         return _with_reuse_info(decision, "continued", why, carried)
 
@@ -231,13 +265,20 @@ class CorMctsPlanner:
         """Run the search loop on the kept tree: up to ``node_budget - 1`` new nodes."""
         sc = self.config.search
         limit = min(anchor.tree_nodes + sc.node_budget - 1, self.config.reuse.max_tree_nodes)
-        stats = self._search(anchor.pending_root, anchor.model, deadline, anchor.tree_nodes,
-                             max(limit, anchor.tree_nodes))
+        stats = self._search(
+            anchor.pending_root,
+            anchor.model,
+            deadline,
+            anchor.tree_nodes,
+            max(limit, anchor.tree_nodes),
+        )
         anchor.tree_nodes = stats.nodes
         anchor.max_depth = max(anchor.max_depth, stats.max_depth)
         return dataclasses.replace(stats, max_depth=anchor.max_depth)
 
-    def _anchor_on(self, decision: Decision, root: TreeNode, model: StepModel, now_s: float | None) -> None:
+    def _anchor_on(
+        self, decision: Decision, root: TreeNode, model: StepModel, now_s: float | None
+    ) -> None:
         """Keep the subtree under the chosen maneuver for the next cycles (reuse enabled)."""
         chosen = next((c for c in root.children if c.maneuver is decision.maneuver), None)
         if now_s is None or decision.fallback or chosen is None:
@@ -260,8 +301,16 @@ class CorMctsPlanner:
         for node in nodes:
             if node is not chosen:
                 self._bounds.include(node.mean)
-        self._anchor = ReuseAnchor(model, root.state, decision.maneuver, now_s, chosen, decision, len(nodes),
-                                   max(node.depth for node in nodes))
+        self._anchor = ReuseAnchor(
+            model,
+            root.state,
+            decision.maneuver,
+            now_s,
+            chosen,
+            decision,
+            len(nodes),
+            max(node.depth for node in nodes),
+        )
 
     def _expandable_after_reroot(self, node: TreeNode) -> bool:
         """Whether a leaf could be expanded at its (new, smaller) depth."""
@@ -279,13 +328,22 @@ class CorMctsPlanner:
         sc = self.config.search
         if not self.uses_compiled_loop:
             return self._search(root, model, deadline, 1, sc.node_budget)
-        nodes, iterations, max_depth, stop_reason, self._bounds.low, self._bounds.high = array_tree.run_search(
-            self.kernels.search_loop, root, model, deadline, sc.node_budget, self._rng,
-            MAX_ITERATIONS_PER_NODE * sc.node_budget)
+        nodes, iterations, max_depth, stop_reason, self._bounds.low, self._bounds.high = (
+            array_tree.run_search(
+                self.kernels.search_loop,
+                root,
+                model,
+                deadline,
+                sc.node_budget,
+                self._rng,
+                MAX_ITERATIONS_PER_NODE * sc.node_budget,
+            )
+        )
         return SearchStats(nodes, iterations, max_depth, stop_reason)
 
-    def _search(self, root: TreeNode, model: StepModel, deadline: float, nodes: int,
-                node_limit: int) -> SearchStats:
+    def _search(
+        self, root: TreeNode, model: StepModel, deadline: float, nodes: int, node_limit: int
+    ) -> SearchStats:
         """Iterate select / expand / simulate / backpropagate until a budget is used up."""
         sc = self.config.search
         samples = self.config.maneuver.samples_per_step
@@ -330,7 +388,9 @@ class CorMctsPlanner:
                 node.untried = self._maneuvers_to_try(node, model, samples)
             if node.untried or (not node.children and not self.config.search.pruning):
                 return node
-            best = select_child(node, c, self._bounds if self.config.search.normalize_ucb else None)
+            best = select_child(
+                node, c, self._bounds if self.config.search.normalize_ucb else None
+            )
             if best is None:
                 node.closed = True
                 if node.parent is None:
@@ -356,7 +416,9 @@ class CorMctsPlanner:
         """With pruning: terminal, unsafe and maximum-depth states are not expanded."""
         return is_leaf_node(node, self.config.search.max_depth)
 
-    def _expand(self, leaf: TreeNode, model: StepModel, samples: int, rng: np.random.Generator) -> TreeNode:
+    def _expand(
+        self, leaf: TreeNode, model: StepModel, samples: int, rng: np.random.Generator
+    ) -> TreeNode:
         sc = self.config.search
         assert leaf.untried
         after_lane_change = leaf.maneuver is not None and leaf.maneuver.is_lane_change
@@ -377,7 +439,9 @@ class CorMctsPlanner:
         elif sc.backup == "horizon_return":
             backpropagate_horizon_return(node, sc.discount, sc.max_depth, dead_end)
         elif sc.backup == "mixed_return":
-            backpropagate_mixed_return(node, sc.discount, sc.max_depth, sc.mixed_max_weight, dead_end)
+            backpropagate_mixed_return(
+                node, sc.discount, sc.max_depth, sc.mixed_max_weight, dead_end
+            )
         else:
             backpropagate_max_return(node, sc.discount, sc.max_depth, dead_end)
         self._bounds.update_path(node)
@@ -403,8 +467,12 @@ class CorMctsPlanner:
     @staticmethod
     def _close_upward(node: TreeNode | None) -> None:
         """Mark nodes closed while they have nothing untried and only closed children."""
-        while node is not None and node.untried is not None and not node.untried \
-                and all(child.closed for child in node.children):
+        while (
+            node is not None
+            and node.untried is not None
+            and not node.untried
+            and all(child.closed for child in node.children)
+        ):
             node.closed = True
             node = node.parent
 
@@ -424,42 +492,93 @@ class CorMctsPlanner:
             return node.mean * max(sibling.visits for sibling in node.parent.children)
         return node.accumulated
 
-    def _best_child(self, node: TreeNode, allowed: Callable[[TreeNode], bool] | None = None) -> TreeNode | None:
+    def _best_child(
+        self, node: TreeNode, allowed: Callable[[TreeNode], bool] | None = None
+    ) -> TreeNode | None:
         best: TreeNode | None = None
         for child in node.children:  # ties go to the first maneuver in Maneuver order
             if allowed is not None and not allowed(child):
                 continue
-            if best is None or self._score(child) > self._score(best) or (
-                    self._score(child) == self._score(best) and child.maneuver < best.maneuver):
+            if (
+                best is None
+                or self._score(child) > self._score(best)
+                or (self._score(child) == self._score(best) and child.maneuver < best.maneuver)
+            ):
                 best = child
         return best
 
-    def _decide(self, root: TreeNode, root_feasible: dict[Maneuver, bool], stats: SearchStats,
-                elapsed_s: float) -> Decision:
-        nodes, depth, iterations, stop_reason = stats.nodes, stats.max_depth, stats.iterations, stats.stop_reason
+    def _decide(
+        self,
+        root: TreeNode,
+        root_feasible: dict[Maneuver, bool],
+        stats: SearchStats,
+        elapsed_s: float,
+    ) -> Decision:
+        nodes, depth, iterations, stop_reason = (
+            stats.nodes,
+            stats.max_depth,
+            stats.iterations,
+            stats.stop_reason,
+        )
         by_maneuver = {child.maneuver: child for child in root.children}
         values = tuple(
-            ManeuverValue(m, False, 0.0, 0.0, 0.0, 0, True) if m in root.failed
-            else self._maneuver_value(m, by_maneuver.get(m), root_feasible[m]) for m in ALL_MANEUVERS)
+            ManeuverValue(m, False, 0.0, 0.0, 0.0, 0, True)
+            if m in root.failed
+            else self._maneuver_value(m, by_maneuver.get(m), root_feasible[m])
+            for m in ALL_MANEUVERS
+        )
         # Without pruning the search also tries infeasible maneuvers; the decision never
         # picks one, nor a maneuver whose first step fails.
-        best = self._best_child(root, lambda c: root_feasible[c.maneuver] and not c.outcome.failure)
+        best = self._best_child(
+            root, lambda c: root_feasible[c.maneuver] and not c.outcome.failure
+        )
         step_s = self.config.maneuver.step_duration_s
         if best is None:
             chosen = fallback_maneuver(root.state.speed_mps)
-            return Decision(chosen, values, self.name, nodes, depth, iterations, elapsed_s, (chosen,),
-                            stop_reason, step_s, fallback=True, reason="no feasible maneuver: fallback")
+            return Decision(
+                chosen,
+                values,
+                self.name,
+                nodes,
+                depth,
+                iterations,
+                elapsed_s,
+                (chosen,),
+                stop_reason,
+                step_s,
+                fallback=True,
+                reason="no feasible maneuver: fallback",
+            )
         sequence = [best] + self._best_path(best)
-        return Decision(best.maneuver, values, self.name, nodes, depth, iterations, elapsed_s,
-                        tuple(n.maneuver for n in sequence), stop_reason, step_s * len(sequence),
-                        reason=self._explain(root, best))
+        return Decision(
+            best.maneuver,
+            values,
+            self.name,
+            nodes,
+            depth,
+            iterations,
+            elapsed_s,
+            tuple(n.maneuver for n in sequence),
+            stop_reason,
+            step_s * len(sequence),
+            reason=self._explain(root, best),
+        )
 
     @staticmethod
-    def _maneuver_value(maneuver: Maneuver, child: TreeNode | None, feasible: bool) -> ManeuverValue:
+    def _maneuver_value(
+        maneuver: Maneuver, child: TreeNode | None, feasible: bool
+    ) -> ManeuverValue:
         if child is None:
             return ManeuverValue(maneuver, feasible, 0.0, 0.0, 0.0, 0)
-        return ManeuverValue(maneuver, feasible, child.value, child.mean, child.accumulated, child.visits,
-                             child.outcome.terminal)
+        return ManeuverValue(
+            maneuver,
+            feasible,
+            child.value,
+            child.mean,
+            child.accumulated,
+            child.visits,
+            child.outcome.terminal,
+        )
 
     def _best_path(self, root: TreeNode) -> list[TreeNode]:
         """The most promising path below ``root`` (``root`` excluded)."""
@@ -479,10 +598,15 @@ class CorMctsPlanner:
         chosen_u = _path_utilities(best, self)
         other_u = _path_utilities(runner_up, self)
         if chosen_u is None or other_u is None:
-            return f"{best.maneuver.name} over {runner_up.maneuver.name}: {runner_up.maneuver.name} fails"
+            return (
+                f"{best.maneuver.name} over {runner_up.maneuver.name}: {runner_up.maneuver.name} "
+                f"fails"
+            )
         name = max(chosen_u, key=lambda k: chosen_u[k] - other_u[k])
-        return (f"{best.maneuver.name} over {runner_up.maneuver.name}: {name} "
-                f"(+{chosen_u[name] - other_u[name]:.3f} weighted utility along the best path)")
+        return (
+            f"{best.maneuver.name} over {runner_up.maneuver.name}: {name} "
+            f"(+{chosen_u[name] - other_u[name]:.3f} weighted utility along the best path)"
+        )
 
 
 def _with_reuse_info(decision: Decision, mode: str, reason: str, carried_nodes: int) -> Decision:
@@ -509,11 +633,25 @@ def _path_utilities(node: TreeNode, planner: CorMctsPlanner) -> dict[str, float]
 
 def non_finite_ego_decision(planner: str, scene: Scene, horizon_s: float) -> Decision:
     """The fallback decision for an ego state with NaN or inf: nothing can be planned."""
-    speed = scene.ego.speed_mps if math.isfinite(scene.ego.speed_mps) else 1.0  # unknown: assume moving
+    speed = (
+        scene.ego.speed_mps if math.isfinite(scene.ego.speed_mps) else 1.0
+    )  # unknown: assume moving
     chosen = fallback_maneuver(speed)
     values = tuple(ManeuverValue(m, False, 0.0, 0.0, 0.0, 0) for m in ALL_MANEUVERS)
-    return Decision(chosen, values, planner, 0, 0, 0, 0.0, (chosen,), "invalid_input", horizon_s,
-                    fallback=True, reason="non-finite ego state: fallback")
+    return Decision(
+        chosen,
+        values,
+        planner,
+        0,
+        0,
+        0,
+        0.0,
+        (chosen,),
+        "invalid_input",
+        horizon_s,
+        fallback=True,
+        reason="non-finite ego state: fallback",
+    )
 
 
 def fallback_maneuver(speed_mps: float) -> Maneuver:

@@ -38,8 +38,10 @@ SPEED_REACHED_MPS = 0.05  # [m/s] a predicted speed this close to its bound has 
 class ReuseVerdict(Enum):
     """What a cycle does with the kept tree."""
 
-    CONTINUE = "continue"  # mid-step and the world matches: keep executing, grow the next step's plan
-    BOUNDARY = "boundary"  # at the step boundary and the world matches: re-root and choose the next maneuver
+    # mid-step and the world matches: keep executing, grow the next step's plan
+    CONTINUE = "continue"
+    # at the step boundary and the world matches: re-root and choose the next maneuver
+    BOUNDARY = "boundary"
     REBUILD = "rebuild"  # the tree no longer describes the world: plan from scratch
 
 
@@ -63,8 +65,9 @@ class ReuseAnchor:
     max_depth: int  # deepest level below pending_root
 
 
-def predicted_ego(model: StepModel, start: EgoNodeState, maneuver: Maneuver,
-                  elapsed_s: float) -> tuple[float, float, float]:
+def predicted_ego(
+    model: StepModel, start: EgoNodeState, maneuver: Maneuver, elapsed_s: float
+) -> tuple[float, float, float]:
     """(s, d, speed) of the ego ``elapsed_s`` after starting ``maneuver`` at ``start``.
 
     The same closed-form motion as :meth:`StepModel.step`; past the step's end it
@@ -82,8 +85,9 @@ def forecast_at(model: StepModel, sample_position: float) -> tuple[np.ndarray, n
     return s[0] + fraction * (s[1] - s[0]), v[0] + fraction * (v[1] - v[0])
 
 
-def agents_mismatch(model: StepModel, sample_position: float, scene: Scene, ego_s_m: float,
-                    config: ReuseConfig) -> str | None:
+def agents_mismatch(
+    model: StepModel, sample_position: float, scene: Scene, ego_s_m: float, config: ReuseConfig
+) -> str | None:
     """Why the agents near the ego differ from the forecast, or None when they match.
 
     Near = within ``agent_range_behind_m`` .. ``agent_range_ahead_m`` of the ego, observed
@@ -91,7 +95,9 @@ def agents_mismatch(model: StepModel, sample_position: float, scene: Scene, ego_
     the position, lateral and speed tolerances of its prediction.
     """
     predicted = model.agents
-    pred_s, pred_v = forecast_at(model, sample_position) if len(predicted) else (np.zeros(0), np.zeros(0))
+    pred_s, pred_v = (
+        forecast_at(model, sample_position) if len(predicted) else (np.zeros(0), np.zeros(0))
+    )
     observed = scene.agents
     low, high = ego_s_m - config.agent_range_behind_m, ego_s_m + config.agent_range_ahead_m
     near_observed = np.flatnonzero((observed.s_m >= low) & (observed.s_m <= high))
@@ -103,9 +109,12 @@ def agents_mismatch(model: StepModel, sample_position: float, scene: Scene, ego_
         if k >= sorted_ids.size or sorted_ids[k] != agent_id:
             return f"agent {int(agent_id)} appeared"
         column = order[k]
-        if not (abs(observed.s_m[index] - pred_s[column]) <= config.agent_position_tolerance_m
-                and abs(observed.d_m[index] - predicted.d_m[column]) <= config.agent_lateral_tolerance_m
-                and abs(observed.speed_mps[index] - pred_v[column]) <= config.agent_speed_tolerance_mps):
+        if not (
+            abs(observed.s_m[index] - pred_s[column]) <= config.agent_position_tolerance_m
+            and abs(observed.d_m[index] - predicted.d_m[column])
+            <= config.agent_lateral_tolerance_m
+            and abs(observed.speed_mps[index] - pred_v[column]) <= config.agent_speed_tolerance_mps
+        ):
             return f"agent {int(agent_id)} left its forecast"
     near_predicted = predicted.ids[(pred_s >= low) & (pred_s <= high)]
     missing = np.setdiff1d(near_predicted, observed.ids)
@@ -114,7 +123,9 @@ def agents_mismatch(model: StepModel, sample_position: float, scene: Scene, ego_
     return None
 
 
-def check_reuse(anchor: ReuseAnchor, scene: Scene, now_s: float, config: ReuseConfig) -> tuple[ReuseVerdict, str]:
+def check_reuse(
+    anchor: ReuseAnchor, scene: Scene, now_s: float, config: ReuseConfig
+) -> tuple[ReuseVerdict, str]:
     """Whether the kept tree still describes ``scene`` at ``now_s``, and why not."""
     model = anchor.model
     step_s = model.config.maneuver.step_duration_s
@@ -127,9 +138,11 @@ def check_reuse(anchor: ReuseAnchor, scene: Scene, now_s: float, config: ReuseCo
         return ReuseVerdict.REBUILD, "road or mission changed"
     s_m, d_m, speed_mps = predicted_ego(model, anchor.start_state, anchor.maneuver, elapsed_s)
     ego = scene.ego
-    if not (abs(ego.s_m - s_m) <= config.ego_position_tolerance_m
-            and abs(ego.d_m - d_m) <= config.ego_lateral_tolerance_m
-            and abs(ego.speed_mps - speed_mps) <= config.ego_speed_tolerance_mps):
+    if not (
+        abs(ego.s_m - s_m) <= config.ego_position_tolerance_m
+        and abs(ego.d_m - d_m) <= config.ego_lateral_tolerance_m
+        and abs(ego.speed_mps - speed_mps) <= config.ego_speed_tolerance_mps
+    ):
         return ReuseVerdict.REBUILD, "ego left its predicted motion"
     sample_position = anchor.start_state.sample + elapsed_s / model.dt_s
     reason = agents_mismatch(model, sample_position, scene, ego.s_m, config)
@@ -140,8 +153,9 @@ def check_reuse(anchor: ReuseAnchor, scene: Scene, now_s: float, config: ReuseCo
     return ReuseVerdict.CONTINUE, f"step running ({elapsed_s:.1f} of {step_s:g} s)"
 
 
-def continuation_maneuver(model: StepModel, start: EgoNodeState, maneuver: Maneuver,
-                          elapsed_s: float) -> Maneuver:
+def continuation_maneuver(
+    model: StepModel, start: EgoNodeState, maneuver: Maneuver, elapsed_s: float
+) -> Maneuver:
     """What to command ``elapsed_s`` into a running step of ``maneuver`` begun at ``start``.
 
     A lane change moves laterally for ``lane_change_duration_s`` and then holds the new
@@ -186,7 +200,13 @@ def detach_subtree(node: "TreeNode", expandable: Callable[["TreeNode"], bool]) -
         n.depth -= shift
     for n in nodes:
         dead_end = bool(n.failed)  # every maneuver from it failed: nothing to reopen
-        if n.untried is not None and not n.untried and not n.children and not dead_end and expandable(n):
+        if (
+            n.untried is not None
+            and not n.untried
+            and not n.children
+            and not dead_end
+            and expandable(n)
+        ):
             n.untried = None
             n.closed = False
     return nodes
@@ -195,4 +215,6 @@ def detach_subtree(node: "TreeNode", expandable: Callable[["TreeNode"], bool]) -
 def recompute_closed(nodes: "list[TreeNode]") -> None:
     """Closed = nothing left to try and every child closed (``nodes`` parents first)."""
     for n in reversed(nodes):
-        n.closed = n.untried is not None and not n.untried and all(child.closed for child in n.children)
+        n.closed = (
+            n.untried is not None and not n.untried and all(child.closed for child in n.children)
+        )

@@ -23,10 +23,13 @@ from cormcts_ros.planner.step_model import EgoNodeState, Outcome
 
 UNSAFE_SAFETY_LEVEL = 0.25  # [-] with pruning, states below this safety level are not expanded
 SPAN_EPSILON = 1e-12  # a smaller range of U/m over the tree counts as none (normalised UCB)
-KEEP_LANE_MASK = sum(1 << int(m) for m in KEEP_LANE_MANEUVERS)  # maneuvers favoured after a lane change
+KEEP_LANE_MASK = sum(
+    1 << int(m) for m in KEEP_LANE_MANEUVERS
+)  # maneuvers favoured after a lane change
 
 
 # --- shared scalar rules -------------------------------------------------------------------
+
 
 @jitable
 def normalized_mean(mean: float, low: float, span: float) -> float:
@@ -35,7 +38,9 @@ def normalized_mean(mean: float, low: float, span: float) -> float:
 
 
 @jitable
-def ucb_score(exploit: float, exploration_c: float, log_parent_visits: float, visits: int) -> float:
+def ucb_score(
+    exploit: float, exploration_c: float, log_parent_visits: float, visits: int
+) -> float:
     """exploit + c sqrt(ln M / m)."""
     return exploit + exploration_c * math.sqrt(log_parent_visits / visits)
 
@@ -49,14 +54,17 @@ def leaf_return_value(value: float, no_tail: bool, discount: float, tail_weight:
 
 
 @jitable
-def mixed_accumulated(return_sum: float, visits: int, best_return: float, weight: float,
-                      max_weight: float) -> float:
+def mixed_accumulated(
+    return_sum: float, visits: int, best_return: float, weight: float, max_weight: float
+) -> float:
     """U of the mixed backup: U/m = (1 - w) mean normalised return + w best return / W."""
     return (1.0 - max_weight) * return_sum + max_weight * visits * best_return / weight
 
 
 @jitable
-def draw_from_mask(untried_mask: int, after_lane_change: bool, keep_lane_bias: float, uniform: float) -> int:
+def draw_from_mask(
+    untried_mask: int, after_lane_change: bool, keep_lane_bias: float, uniform: float
+) -> int:
     """The maneuver drawn from the untried ones (bit mask): uniform, keep-lane favoured after
     a lane change. ``uniform`` is the generator's draw in [0, 1)."""
     total = 0.0
@@ -77,11 +85,16 @@ def draw_from_mask(untried_mask: int, after_lane_change: bool, keep_lane_bias: f
 
 
 @jitable
-def is_leaf_state(outcome_code: int, depth: int, max_depth: int, has_levels: bool, safety: float,
-                  unsafe_safety_level: float) -> bool:
+def is_leaf_state(
+    outcome_code: int,
+    depth: int,
+    max_depth: int,
+    has_levels: bool,
+    safety: float,
+    unsafe_safety_level: float,
+) -> bool:
     """With pruning: terminal, unsafe and maximum-depth states are not expanded."""
-    return (outcome_code != 0 or depth >= max_depth
-            or (has_levels and safety < unsafe_safety_level))
+    return outcome_code != 0 or depth >= max_depth or (has_levels and safety < unsafe_safety_level)
 
 
 def discounted_weight(steps: int, discount: float) -> float:
@@ -93,23 +106,56 @@ def discounted_weight(steps: int, discount: float) -> float:
         return 0.0
     if discount == 1.0:
         return float(steps)
-    return (1.0 - discount ** steps) / (1.0 - discount)
+    return (1.0 - discount**steps) / (1.0 - discount)
 
 
-OUTCOME_CODES = {outcome: code for code, outcome in enumerate(
-    (Outcome.RUNNING, Outcome.MISSION_DONE, Outcome.OFF_ROAD, Outcome.MISSION_FAILED, Outcome.COLLISION))}
+OUTCOME_CODES = {
+    outcome: code
+    for code, outcome in enumerate(
+        (
+            Outcome.RUNNING,
+            Outcome.MISSION_DONE,
+            Outcome.OFF_ROAD,
+            Outcome.MISSION_FAILED,
+            Outcome.COLLISION,
+        )
+    )
+}
 
 
 # --- the node -------------------------------------------------------------------------------
 
+
 class TreeNode:
     """One node of the search tree (a state reached by a maneuver)."""
 
-    __slots__ = ("maneuver", "parent", "children", "untried", "depth", "state", "value", "visits",
-                 "accumulated", "outcome", "levels", "closed", "best_return", "return_sum", "failed")
+    __slots__ = (
+        "maneuver",
+        "parent",
+        "children",
+        "untried",
+        "depth",
+        "state",
+        "value",
+        "visits",
+        "accumulated",
+        "outcome",
+        "levels",
+        "closed",
+        "best_return",
+        "return_sum",
+        "failed",
+    )
 
-    def __init__(self, maneuver: Maneuver | None, parent: "TreeNode | None", state: EgoNodeState,
-                 value: float, levels: ResourceLevels | None, outcome: Outcome) -> None:
+    def __init__(
+        self,
+        maneuver: Maneuver | None,
+        parent: "TreeNode | None",
+        state: EgoNodeState,
+        value: float,
+        levels: ResourceLevels | None,
+        outcome: Outcome,
+    ) -> None:
         self.maneuver = maneuver
         self.parent = parent
         self.children: list[TreeNode] = []
@@ -124,7 +170,9 @@ class TreeNode:
         self.closed = False
         self.best_return = 0.0  # raw discounted return of the best known path (max/mixed backups)
         self.return_sum = 0.0  # sum of the normalised path returns backed up here (mixed backup)
-        self.failed: list[Maneuver] = []  # maneuvers whose step failed from here (pruned from the tree)
+        self.failed: list[
+            Maneuver
+        ] = []  # maneuvers whose step failed from here (pruned from the tree)
 
     @property
     def mean(self) -> float:
@@ -135,11 +183,19 @@ class TreeNode:
 def is_leaf_node(node: TreeNode, max_depth: int) -> bool:
     """:func:`is_leaf_state` of a node."""
     levels = node.levels
-    return is_leaf_state(OUTCOME_CODES[node.outcome], node.depth, max_depth, levels is not None,
-                         levels.safety if levels is not None else 0.0, UNSAFE_SAFETY_LEVEL)
+    return is_leaf_state(
+        OUTCOME_CODES[node.outcome],
+        node.depth,
+        max_depth,
+        levels is not None,
+        levels.safety if levels is not None else 0.0,
+        UNSAFE_SAFETY_LEVEL,
+    )
 
 
-def ucb(child: TreeNode, parent_visits: int, exploration_c: float, exploit: float | None = None) -> float:
+def ucb(
+    child: TreeNode, parent_visits: int, exploration_c: float, exploit: float | None = None
+) -> float:
     """UCB(n) = U(n)/m(n) + c sqrt(ln M / m(n)); unvisited children come first.
 
     ``exploit`` replaces U/m (the normalised value, see :func:`select_child`).
@@ -177,7 +233,9 @@ class ValueBounds:
         return normalized_mean(mean, self.low, self.high - self.low)
 
 
-def select_child(node: TreeNode, exploration_c: float, bounds: ValueBounds | None) -> TreeNode | None:
+def select_child(
+    node: TreeNode, exploration_c: float, bounds: ValueBounds | None
+) -> TreeNode | None:
     """The open child with the largest UCB; None when every child is closed.
 
     With ``bounds`` the exploitation term U/m is rescaled to [0, 1] by the smallest and
@@ -206,6 +264,7 @@ def select_child(node: TreeNode, exploration_c: float, bounds: ValueBounds | Non
 
 # --- backups ----------------------------------------------------------------------------------
 
+
 def backpropagate(leaf: TreeNode, value: float, discount: float) -> None:
     """The paper's backup (eq. 2): U(n) <- U(n) + gamma^t v and m(n) <- m(n) + 1 from
     ``leaf`` (t = 0) to the root."""
@@ -221,8 +280,12 @@ def backpropagate(leaf: TreeNode, value: float, discount: float) -> None:
 def leaf_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool) -> float:
     """The raw return of the path ending at ``leaf``: its value, held to ``horizon_depth``
     unless the step failed or the leaf is a dead end."""
-    return leaf_return_value(leaf.value, leaf.outcome.failure or dead_end, discount,
-                             discounted_weight(horizon_depth - leaf.depth, discount))
+    return leaf_return_value(
+        leaf.value,
+        leaf.outcome.failure or dead_end,
+        discount,
+        discounted_weight(horizon_depth - leaf.depth, discount),
+    )
 
 
 def refresh_best_return(node: TreeNode, discount: float) -> None:
@@ -230,14 +293,16 @@ def refresh_best_return(node: TreeNode, discount: float) -> None:
     node.best_return = node.value + discount * max(c.best_return for c in node.children)
 
 
-def backpropagate_horizon_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False) -> None:
+def backpropagate_horizon_return(
+    leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False
+) -> None:
     """U(n) <- U(n) + normalised discounted return of the path below n.
 
-    The return of node n at depth k along the path to the leaf at depth D is
-    sum_{j=k..D} gamma^(j-k) v_j, plus the leaf's value held until ``horizon_depth``
-    (0 after a failure or at a dead end), divided by the total weight sum_{j=k..H} gamma^(j-k) so that it
-    stays in [0, 1]. Every path is thus valued over the same horizon, which removes the
-    paper backup's preference for shallow subtrees. m(n) <- m(n) + 1 as in the paper.
+    The return of node n at depth k along the path to the leaf at depth D is sum_{j=k..D}
+    gamma^(j-k) v_j, plus the leaf's value held until ``horizon_depth`` (0 after a failure or at a
+    dead end), divided by the total weight sum_{j=k..H} gamma^(j-k) so that it stays in [0, 1].
+    Every path is thus valued over the same horizon, which removes the paper backup's preference
+    for shallow subtrees. m(n) <- m(n) + 1 as in the paper.
     """
     raw = leaf_return(leaf, discount, horizon_depth, dead_end)
     node: TreeNode | None = leaf
@@ -251,7 +316,9 @@ def backpropagate_horizon_return(leaf: TreeNode, discount: float, horizon_depth:
         node = parent
 
 
-def backpropagate_max_return(leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False) -> None:
+def backpropagate_max_return(
+    leaf: TreeNode, discount: float, horizon_depth: int, dead_end: bool = False
+) -> None:
     """The value of the best path (for deterministic predictions): the mixed backup with w = 1.
 
     Q*(n) = (v_n + gamma max_child R*(child)) / W_n, where a leaf's R* is its value held
@@ -263,8 +330,9 @@ def backpropagate_max_return(leaf: TreeNode, discount: float, horizon_depth: int
     backpropagate_mixed_return(leaf, discount, horizon_depth, 1.0, dead_end)
 
 
-def backpropagate_mixed_return(leaf: TreeNode, discount: float, horizon_depth: int, max_weight: float,
-                               dead_end: bool = False) -> None:
+def backpropagate_mixed_return(
+    leaf: TreeNode, discount: float, horizon_depth: int, max_weight: float, dead_end: bool = False
+) -> None:
     """U/m = (1 - w) mean path return + w best path return.
 
     The mean (``return_sum / m``, what :func:`backpropagate_horizon_return` keeps) is
@@ -284,7 +352,9 @@ def backpropagate_mixed_return(leaf: TreeNode, discount: float, horizon_depth: i
             node.return_sum += raw / weight
             if node is not leaf and node.children:
                 refresh_best_return(node, discount)
-            node.accumulated = mixed_accumulated(node.return_sum, node.visits, node.best_return, weight, max_weight)
+            node.accumulated = mixed_accumulated(
+                node.return_sum, node.visits, node.best_return, weight, max_weight
+            )
             if parent.parent is not None:
                 raw = parent.value + discount * raw
         node = parent
@@ -292,8 +362,13 @@ def backpropagate_mixed_return(leaf: TreeNode, discount: float, horizon_depth: i
 
 # --- expansion --------------------------------------------------------------------------------
 
-def draw_maneuver(untried: list[Maneuver], after_lane_change: bool, keep_lane_bias: float,
-                  rng: np.random.Generator) -> Maneuver:
+
+def draw_maneuver(
+    untried: list[Maneuver],
+    after_lane_change: bool,
+    keep_lane_bias: float,
+    rng: np.random.Generator,
+) -> Maneuver:
     """Draw (and remove) one untried maneuver (:func:`draw_from_mask`)."""
     mask = 0
     for maneuver in untried:
@@ -325,8 +400,30 @@ def tree_to_dict(node: TreeNode, max_depth: int = 100, depth: int = 0) -> dict:
     return out
 
 
-__all__ = ["KEEP_LANE_MASK", "OUTCOME_CODES", "SPAN_EPSILON", "TreeNode", "UNSAFE_SAFETY_LEVEL", "ValueBounds",
-           "backpropagate", "backpropagate_horizon_return", "backpropagate_max_return",
-           "backpropagate_mixed_return", "discounted_weight", "draw_from_mask", "draw_maneuver", "is_failure",
-           "is_leaf_node", "is_leaf_state", "leaf_return", "leaf_return_value", "mixed_accumulated",
-           "normalized_mean", "refresh_best_return", "select_child", "tree_to_dict", "ucb", "ucb_score"]
+__all__ = [
+    "KEEP_LANE_MASK",
+    "OUTCOME_CODES",
+    "SPAN_EPSILON",
+    "TreeNode",
+    "UNSAFE_SAFETY_LEVEL",
+    "ValueBounds",
+    "backpropagate",
+    "backpropagate_horizon_return",
+    "backpropagate_max_return",
+    "backpropagate_mixed_return",
+    "discounted_weight",
+    "draw_from_mask",
+    "draw_maneuver",
+    "is_failure",
+    "is_leaf_node",
+    "is_leaf_state",
+    "leaf_return",
+    "leaf_return_value",
+    "mixed_accumulated",
+    "normalized_mean",
+    "refresh_best_return",
+    "select_child",
+    "tree_to_dict",
+    "ucb",
+    "ucb_score",
+]

@@ -1,4 +1,5 @@
-"""``python -m cormcts_ros.eval``: scenarios x planners x seeded episodes in a world -> result tables.
+"""``python -m cormcts_ros.eval``: scenarios x planners x seeded episodes in a world -> result
+tables.
 
     python -m cormcts_ros.eval --world sim --scenarios lane_end,exit --planners cor_mp,cor_mcts \\
         --episodes 200 --seed 0 --out eval_out/family200
@@ -53,38 +54,89 @@ def _split(text: str) -> list[str]:
 
 
 def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
-    prog = "python -m cormcts_ros.eval" if default_world == "sim" else "python -m cormcts_ros.sumo_eval"
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0].strip("`: "),
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--world", choices=WORLDS, default=default_world, help="where the episodes run")
-    parser.add_argument("--scenarios", default=None, help="comma-separated scenario names (own world: or scenario "
-                        "file paths); default: all of the world's")
-    parser.add_argument("--planners", default=None,
-                        help=f"comma-separated planners ({', '.join(EVAL_PLANNER_NAMES)}); default: the world's "
-                             "reference set")
-    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
-                        help="randomised family episodes per scenario and planner")
-    parser.add_argument("--nominal", action="store_true", help="run only the nominal case of each scenario")
+    prog = (
+        "python -m cormcts_ros.eval"
+        if default_world == "sim"
+        else "python -m cormcts_ros.sumo_eval"
+    )
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description=__doc__.split("\n\n")[0].strip("`: "),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--world", choices=WORLDS, default=default_world, help="where the episodes run"
+    )
+    parser.add_argument(
+        "--scenarios",
+        default=None,
+        help="comma-separated scenario names (own world: or scenario "
+        "file paths); default: all of the world's",
+    )
+    parser.add_argument(
+        "--planners",
+        default=None,
+        help=f"comma-separated planners ({', '.join(EVAL_PLANNER_NAMES)}); default: the world's "
+        "reference set",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=DEFAULT_EPISODES,
+        help="randomised family episodes per scenario and planner",
+    )
+    parser.add_argument(
+        "--nominal", action="store_true", help="run only the nominal case of each scenario"
+    )
     parser.add_argument("--seed", type=int, default=0, help="base seed of the family instances")
     parser.add_argument("--out", default=None, help="output directory (default: eval_out/<world>)")
-    parser.add_argument("--executor", choices=EXECUTORS, default="local",
-                        help="local: this process or --jobs processes; ray: Ray actors (local cluster on loopback, "
-                             "or --address)")
-    parser.add_argument("--address", default=None, help="Ray: the address of an existing cluster (HOST:PORT)")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
-                        help="worker processes or Ray actors (1 with --executor local: in this process)")
-    parser.add_argument("--rate-hz", type=float, default=None,
-                        help="planner calls per second of world time (default: sim 5, sumo 2)")
-    parser.add_argument("--decision-period", type=float, default=None, help=argparse.SUPPRESS)  # = 1 / --rate-hz
-    parser.add_argument("--supervisor", action="store_true",
-                        help="decisions go through the TacticalSupervisor (commitment, gate, hold, hysteresis, "
-                             "recovery), as in the planner node")
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help="local: this process or --jobs processes; ray: Ray actors (local cluster on "
+        "loopback, or --address)",
+    )
+    parser.add_argument(
+        "--address", default=None, help="Ray: the address of an existing cluster (HOST:PORT)"
+    )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes or Ray actors (1 with --executor local: in this process)",
+    )
+    parser.add_argument(
+        "--rate-hz",
+        type=float,
+        default=None,
+        help="planner calls per second of world time (default: sim 5, sumo 2)",
+    )
+    parser.add_argument(
+        "--decision-period", type=float, default=None, help=argparse.SUPPRESS
+    )  # = 1 / --rate-hz
+    parser.add_argument(
+        "--supervisor",
+        action="store_true",
+        help="decisions go through the TacticalSupervisor (commitment, gate, hold, hysteresis, "
+        "recovery), as in the planner node",
+    )
     add_planner_arguments(parser)
-    parser.add_argument("--backend", choices=BACKEND_NAMES, default=None,
-                        help="search.backend of the planners (default: the planner configuration's)")
-    parser.add_argument("--world-config", default=None, help="own world: YAML file with WorldConfig overrides")
-    parser.add_argument("--stuck-time", type=float, default=None, help="SUMO: [s] window of the stuck test (10)")
-    parser.add_argument("--no-plots", action="store_true", help="own world: do not render the PNG plots")
+    parser.add_argument(
+        "--backend",
+        choices=BACKEND_NAMES,
+        default=None,
+        help="search.backend of the planners (default: the planner configuration's)",
+    )
+    parser.add_argument(
+        "--world-config", default=None, help="own world: YAML file with WorldConfig overrides"
+    )
+    parser.add_argument(
+        "--stuck-time", type=float, default=None, help="SUMO: [s] window of the stuck test (10)"
+    )
+    parser.add_argument(
+        "--no-plots", action="store_true", help="own world: do not render the PNG plots"
+    )
     parser.add_argument("--quiet", "--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -103,15 +155,19 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _validate(args: argparse.Namespace):
-    """(world module, scenarios, planners, rate, planner config, world options); ConfigError if invalid."""
+    """(world module, scenarios, planners, rate, planner config, world options); ConfigError if
+    invalid."""
     world = world_module(args.world)
     options = _options(args)
-    scenarios = world.resolve_scenarios(_split(args.scenarios) if args.scenarios else world.default_scenarios(),
-                                        options)
+    scenarios = world.resolve_scenarios(
+        _split(args.scenarios) if args.scenarios else world.default_scenarios(), options
+    )
     planners = _split(args.planners) if args.planners else list(world.DEFAULT_PLANNERS)
     unknown = [p for p in planners if p not in EVAL_PLANNER_NAMES]
     if unknown:
-        raise ConfigError(f"--planners: unknown planner {unknown[0]!r} (known: {', '.join(EVAL_PLANNER_NAMES)})")
+        raise ConfigError(
+            f"--planners: unknown planner {unknown[0]!r} (known: {', '.join(EVAL_PLANNER_NAMES)})"
+        )
     if not scenarios or not planners:
         raise ConfigError("--scenarios and --planners must not be empty")
     if args.episodes < 0:
@@ -128,8 +184,9 @@ def _validate(args: argparse.Namespace):
         raise ConfigError("--rate-hz: must be > 0")
     planner_config = planner_config_from_args(args)
     if args.backend:
-        planner_config = dataclasses.replace(planner_config,
-                                             search=dataclasses.replace(planner_config.search, backend=args.backend))
+        planner_config = dataclasses.replace(
+            planner_config, search=dataclasses.replace(planner_config.search, backend=args.backend)
+        )
     world.check(scenarios, planners, rate_hz, options)
     return world, scenarios, planners, rate_hz, planner_config, options
 
@@ -137,32 +194,58 @@ def _validate(args: argparse.Namespace):
 def plan_tasks(argv: Sequence[str], default_world: str = "sim") -> list:
     """The episode tasks a command line describes (ConfigError if invalid)."""
     args = build_parser(default_world).parse_args(list(argv))
-    _, scenarios, planners, rate_hz, planner_config, options = _validate(args)
-    return build_tasks(args.world, scenarios, planners, args.episodes, args.nominal, args.seed, planner_config,
-                       rate_hz, args.supervisor, options, keep_nominal_traces=args.world == "sim")
+    return _tasks(args, *_validate(args)[1:])
+
+
+def _tasks(
+    args: argparse.Namespace, scenarios, planners, rate_hz, planner_config, options
+) -> list:
+    """The tasks of validated options (nominal traces kept in the own world, for its plots)."""
+    return build_tasks(
+        args.world,
+        scenarios,
+        planners,
+        args.episodes,
+        args.nominal,
+        args.seed,
+        planner_config,
+        rate_hz,
+        args.supervisor,
+        options,
+        keep_nominal_traces=args.world == "sim",
+    )
 
 
 def main(argv: Sequence[str] | None = None, default_world: str = "sim") -> int:
-    """Entry point of ``python -m cormcts_ros.eval`` (and, with ``default_world="sumo"``, ``sumo_eval``)."""
+    """Entry point of ``python -m cormcts_ros.eval`` (and, with ``default_world="sumo"``,
+    ``sumo_eval``)."""
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(default_world).parse_args(argv)
     try:
-        world, scenarios, planners, rate_hz, planner_config, options = _validate(args)
+        _, scenarios, planners, rate_hz, planner_config, options = _validate(args)
     except (ConfigError, OSError, yaml.YAMLError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     backend = planner_config.search.backend
-    tasks = build_tasks(args.world, scenarios, planners, args.episodes, args.nominal, args.seed, planner_config,
-                        rate_hz, args.supervisor, options, keep_nominal_traces=args.world == "sim")
+    tasks = _tasks(args, scenarios, planners, rate_hz, planner_config, options)
     out = Path(args.out or f"eval_out/{args.world}")
-    command = ("python -m cormcts_ros.eval " if default_world == "sim" else "python -m cormcts_ros.sumo_eval ") \
-        + " ".join(shlex.quote(a) for a in argv)
+    command = (
+        "python -m cormcts_ros.eval "
+        if default_world == "sim"
+        else "python -m cormcts_ros.sumo_eval "
+    ) + " ".join(shlex.quote(a) for a in argv)
     started = time.perf_counter()
     bar = _progress_bar(len(tasks), args.quiet)
     try:
-        results = run_tasks(tasks, args.executor, min(args.jobs, max(1, len(tasks))), backend, args.address,
-                            bar.update)
+        results = run_tasks(
+            tasks,
+            args.executor,
+            min(args.jobs, max(1, len(tasks))),
+            backend,
+            args.address,
+            bar.update,
+        )
     finally:
         bar.close()
     wall_s = time.perf_counter() - started
@@ -172,17 +255,25 @@ def main(argv: Sequence[str] | None = None, default_world: str = "sim") -> int:
     rows = aggregate(records)
     plots = _render(out, args, records, traces, scenarios, planners)
     environment = _environment(args.world, args.executor, args.jobs)
-    markdown = results_markdown(args.world, rows, records, planners, plots, command, wall_s, environment)
+    markdown = results_markdown(
+        args.world, rows, records, planners, plots, command, wall_s, environment
+    )
     write_results(out, records, rows, markdown, {"command": command, "world": args.world})
     _write_traces(out, traces)
     for row in rows:
         low, high = row["success_ci95"]
-        print(f"{row['scenario']:24s} {row['planner']:22s} {'nominal' if row['nominal'] else 'family ':7s} "
-              f"n={row['episodes']:4d} success={100 * row['success_rate']:5.1f}% ({100 * low:.0f}-{100 * high:.0f}) "
-              f"collisions={row['collisions']} stuck={row['stuck']} missed={row['missed']} "
-              f"timeouts={row['timeouts']} errors={row['errors']}")
-    print(f"{len(records)} episodes in {wall_s:.1f} s ({len(records) / max(wall_s, 1e-9):.2f} episodes/s, "
-          f"{args.executor} executor, {args.jobs} jobs); results in {out}/results.md")
+        print(
+            f"{row['scenario']:24s} {row['planner']:22s} "
+            f"{'nominal' if row['nominal'] else 'family ':7s} n={row['episodes']:4d} "
+            f"success={100 * row['success_rate']:5.1f}% ({100 * low:.0f}-{100 * high:.0f}) "
+            f"collisions={row['collisions']} stuck={row['stuck']} missed={row['missed']} "
+            f"timeouts={row['timeouts']} errors={row['errors']}"
+        )
+    print(
+        f"{len(records)} episodes in {wall_s:.1f} s ({len(records) / max(wall_s, 1e-9):.2f} "
+        f"episodes/s, "
+        f"{args.executor} executor, {args.jobs} jobs); results in {out}/results.md"
+    )
     return 0
 
 
@@ -204,13 +295,17 @@ def _progress_bar(total: int, quiet: bool):
     return tqdm(total=total, unit="ep", file=sys.stderr, dynamic_ncols=True)
 
 
-def _render(out: Path, args: argparse.Namespace, records, traces, scenarios, planners) -> list[str]:
+def _render(
+    out: Path, args: argparse.Namespace, records, traces, scenarios, planners
+) -> list[str]:
     if args.world != "sim" or args.no_plots:
         return []
     from cormcts_ros.tools.evaluate.plots import render_all
     from cormcts_ros.worlds.scenario import load_scenario
 
-    return render_all(out / "plots", records, traces, [load_scenario(s) for s in scenarios], planners)
+    return render_all(
+        out / "plots", records, traces, [load_scenario(s) for s in scenarios], planners
+    )
 
 
 def _write_traces(out: Path, traces: list[dict[str, Any]]) -> None:
@@ -219,7 +314,9 @@ def _write_traces(out: Path, traces: list[dict[str, Any]]) -> None:
     trace_dir = out / "trajectories"
     trace_dir.mkdir(parents=True, exist_ok=True)
     for trace in traces:
-        with open(trace_dir / f"{trace['scenario']}__{trace['planner']}.json", "w", encoding="utf-8") as stream:
+        with open(
+            trace_dir / f"{trace['scenario']}__{trace['planner']}.json", "w", encoding="utf-8"
+        ) as stream:
             json.dump(trace, stream)
 
 

@@ -61,8 +61,9 @@ def run_local(tasks: Sequence[EpisodeTask], jobs: int, backend: str) -> Iterator
             yield run_task(task)
         return
     context = multiprocessing.get_context(world_module(tasks[0].world).PROCESS_START)
-    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=warm_worker,
-                                                initargs=(backend,)) as pool:
+    with concurrent.futures.ProcessPoolExecutor(
+        max_workers=jobs, mp_context=context, initializer=warm_worker, initargs=(backend,)
+    ) as pool:
         futures = [pool.submit(run_task, task) for task in tasks]
         for future in concurrent.futures.as_completed(futures):
             yield future.result()
@@ -71,7 +72,9 @@ def run_local(tasks: Sequence[EpisodeTask], jobs: int, backend: str) -> Iterator
 LOCAL_RAY_NODE_IP = "127.0.0.1"  # a local cluster stays on loopback
 
 
-def run_ray(tasks: Sequence[EpisodeTask], jobs: int, backend: str, address: str | None) -> Iterator[Result]:
+def run_ray(
+    tasks: Sequence[EpisodeTask], jobs: int, backend: str, address: str | None
+) -> Iterator[Result]:
     """Episodes on Ray actors (one per job), each keeping its planner and world warm."""
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # no usage reports leave the machine
     import ray
@@ -82,8 +85,12 @@ def run_ray(tasks: Sequence[EpisodeTask], jobs: int, backend: str, address: str 
         if address:
             ray.init(address=address, log_to_driver=False)
         else:
-            ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False,
-                     _node_ip_address=LOCAL_RAY_NODE_IP)
+            ray.init(
+                num_cpus=jobs,
+                include_dashboard=False,
+                log_to_driver=False,
+                _node_ip_address=LOCAL_RAY_NODE_IP,
+            )
     try:
         worker = ray.remote(num_cpus=1)(EpisodeWorker)
         actors = [worker.remote(backend) for _ in range(max(1, jobs))]
@@ -104,11 +111,21 @@ class EpisodeWorker:
         return run_task(task)
 
 
-def run_tasks(tasks: Sequence[EpisodeTask], executor: str, jobs: int, backend: str, address: str | None = None,
-              on_done: Callable[[], None] | None = None) -> list[Result]:
+def run_tasks(
+    tasks: Sequence[EpisodeTask],
+    executor: str,
+    jobs: int,
+    backend: str,
+    address: str | None = None,
+    on_done: Callable[[], None] | None = None,
+) -> list[Result]:
     """Run every task on ``executor``; ``on_done`` is called after each episode (progress)."""
     results = []
-    stream = run_ray(tasks, jobs, backend, address) if executor == "ray" else run_local(tasks, jobs, backend)
+    stream = (
+        run_ray(tasks, jobs, backend, address)
+        if executor == "ray"
+        else run_local(tasks, jobs, backend)
+    )
     for result in stream:
         results.append(result)
         if on_done is not None:

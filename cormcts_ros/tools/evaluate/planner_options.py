@@ -21,12 +21,23 @@ from cormcts_ros.planner.config import ConfigError, PlannerConfig, config_from_d
 
 def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the planner options to ``parser``."""
-    parser.add_argument("--time-budget-s", type=float, default=None, help="planner time budget per call [s]")
-    parser.add_argument("--node-budget", type=int, default=None,
-                        help=f"COR-MCTS node budget (default: {PlannerConfig().search.node_budget}; paper: 50)")
-    parser.add_argument("--planner-config", default=None, help="YAML file with PlannerConfig overrides")
-    parser.add_argument("--tree-reuse", action="store_true",
-                        help="COR-MCTS keeps its tree across cycles (core reuse.enabled; docs/planner.md)")
+    parser.add_argument(
+        "--time-budget-s", type=float, default=None, help="planner time budget per call [s]"
+    )
+    parser.add_argument(
+        "--node-budget",
+        type=int,
+        default=None,
+        help=f"COR-MCTS node budget (default: {PlannerConfig().search.node_budget}; paper: 50)",
+    )
+    parser.add_argument(
+        "--planner-config", default=None, help="YAML file with PlannerConfig overrides"
+    )
+    parser.add_argument(
+        "--tree-reuse",
+        action="store_true",
+        help="COR-MCTS keeps its tree across cycles (core reuse.enabled; docs/planner.md)",
+    )
 
 
 def yaml_mapping(path: str | None, what: str) -> dict[str, Any]:
@@ -42,7 +53,9 @@ def yaml_mapping(path: str | None, what: str) -> dict[str, Any]:
 
 def is_ros_params_file(data: dict[str, Any]) -> bool:
     """Whether a YAML mapping is a ROS 2 parameter file (``node: {ros__parameters: ...}``)."""
-    return bool(data) and all(isinstance(v, dict) and "ros__parameters" in v for v in data.values())
+    return bool(data) and all(
+        isinstance(v, dict) and "ros__parameters" in v for v in data.values()
+    )
 
 
 def planner_overrides(data: dict[str, Any], what: str) -> PlannerConfig:
@@ -52,7 +65,9 @@ def planner_overrides(data: dict[str, Any], what: str) -> PlannerConfig:
     from cormcts_ros.ros.params import core_config_from_values  # no rclpy: pure parameter handling
 
     if len(data) != 1:
-        raise ConfigError(f"{what}: a parameter file for exactly one node is expected, got {sorted(data)}")
+        raise ConfigError(
+            f"{what}: a parameter file for exactly one node is expected, got {sorted(data)}"
+        )
     values = next(iter(data.values()))["ros__parameters"] or {}
     if not isinstance(values, dict):
         raise ConfigError(f"{what}: ros__parameters must be a mapping")
@@ -61,7 +76,9 @@ def planner_overrides(data: dict[str, Any], what: str) -> PlannerConfig:
 
 def planner_config_from_args(args: argparse.Namespace) -> PlannerConfig:
     """The validated planner configuration the options describe (ConfigError if invalid)."""
-    base = planner_overrides(yaml_mapping(args.planner_config, "--planner-config"), "--planner-config")
+    base = planner_overrides(
+        yaml_mapping(args.planner_config, "--planner-config"), "--planner-config"
+    )
     data = config_to_dict(base)
     if args.time_budget_s is not None:
         data["search"]["time_budget_s"] = args.time_budget_s

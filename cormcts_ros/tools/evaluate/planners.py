@@ -1,7 +1,8 @@
 """The planners an evaluation compares, by name, in any world.
 
 - our core planners (``cor_mp``, ``cor_mcts``, ``cor_mcts_no_pruning``: :func:`make_planner`);
-- ``idm_mobil``: the IDM + MOBIL reference driver (:mod:`cormcts_ros.worlds.sim.idm_mobil_planner`);
+- ``idm_mobil``: the IDM + MOBIL reference driver
+  (:mod:`cormcts_ros.worlds.sim.idm_mobil_planner`);
 - the scripted test policies (:data:`cormcts_ros.worlds.policies.SCRIPTED_RULES`);
 - ``sumo_driver`` (SUMO only): no planner, SUMO's own Krauss + LC2013 model drives the ego
   on the mission's route (the "human" reference).
@@ -16,8 +17,12 @@ from cormcts_ros.worlds.sim.idm_mobil_planner import NAME as IDM_MOBIL
 from cormcts_ros.worlds.sim.idm_mobil_planner import IdmMobilConfig, IdmMobilPlanner
 
 SUMO_DRIVER = "sumo_driver"
-EVAL_PLANNER_NAMES: tuple[str, ...] = PLANNER_NAMES + (IDM_MOBIL, SUMO_DRIVER) + tuple(SCRIPTED_RULES)
-SUPERVISABLE: frozenset[str] = frozenset(PLANNER_NAMES + (IDM_MOBIL,))  # --supervisor applies to these
+EVAL_PLANNER_NAMES: tuple[str, ...] = (
+    PLANNER_NAMES + (IDM_MOBIL, SUMO_DRIVER) + tuple(SCRIPTED_RULES)
+)
+SUPERVISABLE: frozenset[str] = frozenset(
+    PLANNER_NAMES + (IDM_MOBIL,)
+)  # --supervisor applies to these
 
 
 def make_eval_planner(name: str, config: PlannerConfig | None = None) -> Planner | None:
@@ -30,10 +35,15 @@ def make_eval_planner(name: str, config: PlannerConfig | None = None) -> Planner
     if name in PLANNER_NAMES:
         return make_planner(name, config)
     if name == IDM_MOBIL:
-        return IdmMobilPlanner(IdmMobilConfig(ego_length_m=config.vehicle.length_m,
-                                              ego_width_m=config.vehicle.width_m))
+        return IdmMobilPlanner(
+            IdmMobilConfig(
+                ego_length_m=config.vehicle.length_m, ego_width_m=config.vehicle.width_m
+            )
+        )
     if name in SCRIPTED_RULES:
         return ScriptedPolicy(SCRIPTED_RULES[name], name)
     if name == SUMO_DRIVER:
         return None
-    raise ConfigError(f"planner: unknown planner {name!r} (known: {', '.join(EVAL_PLANNER_NAMES)})")
+    raise ConfigError(
+        f"planner: unknown planner {name!r} (known: {', '.join(EVAL_PLANNER_NAMES)})"
+    )

@@ -24,8 +24,12 @@ from cormcts_ros.planner.road import Road  # noqa: E402
 from cormcts_ros.tools.evaluate.report import pooled_plan_times_ms  # noqa: E402
 from cormcts_ros.worlds.scenario import Scenario  # noqa: E402
 
-PLANNER_COLORS = {"cor_mp": "tab:green", "cor_mcts": "black", "cor_mcts_no_pruning": "tab:orange",
-                  "idm_mobil": "tab:blue"}
+PLANNER_COLORS = {
+    "cor_mp": "tab:green",
+    "cor_mcts": "black",
+    "cor_mcts_no_pruning": "tab:orange",
+    "idm_mobil": "tab:blue",
+}
 LEAD_COLOR = "purple"
 MARK_EVERY_S = 1.0  # [s] spacing of the time-coloured dots on the paths
 FIG_DPI = 110
@@ -44,18 +48,43 @@ def _draw_road(ax: plt.Axes, road: Road, s_min: float, s_max: float) -> None:
         ax.plot([start, end], [c + half, c + half], color="0.6", lw=0.8, zorder=1)
         ax.plot([start, end], [c - half, c - half], color="0.6", lw=0.8, zorder=1)
         if math.isfinite(lane.end_s_m) and lane.end_s_m < s_max:
-            ax.plot([lane.end_s_m, lane.end_s_m], [c - half, c + half], color="red", lw=2.5, zorder=2)
-            ax.annotate("lane end", (lane.end_s_m, c + half), fontsize=7, color="red", ha="right", va="bottom")
+            ax.plot(
+                [lane.end_s_m, lane.end_s_m], [c - half, c + half], color="red", lw=2.5, zorder=2
+            )
+            ax.annotate(
+                "lane end",
+                (lane.end_s_m, c + half),
+                fontsize=7,
+                color="red",
+                ha="right",
+                va="bottom",
+            )
     for ramp in road.exits:
         c, half = road.lane_center_d_m(ramp.from_lane), 0.5 * road.lanes[ramp.from_lane].width_m
-        ax.fill_between([ramp.diverge_start_s_m, ramp.diverge_end_s_m], c - half - 2.0, c - half,
-                        color="tab:green", alpha=0.25, zorder=0)
-        ax.annotate(f"exit window ({ramp.name})", (ramp.diverge_start_s_m, c - half - 2.0), fontsize=7,
-                    color="tab:green", va="bottom")
+        ax.fill_between(
+            [ramp.diverge_start_s_m, ramp.diverge_end_s_m],
+            c - half - 2.0,
+            c - half,
+            color="tab:green",
+            alpha=0.25,
+            zorder=0,
+        )
+        ax.annotate(
+            f"exit window ({ramp.name})",
+            (ramp.diverge_start_s_m, c - half - 2.0),
+            fontsize=7,
+            color="tab:green",
+            va="bottom",
+        )
     if road.intersection is not None:
         stop = road.intersection.stop_line_s_m
         ax.axvline(stop, color="tab:red", ls="--", lw=1.2, zorder=2)
-        ax.annotate("stop line", (stop, ax.get_ylim()[1] if ax.get_ylim() else 0.0), fontsize=7, color="tab:red")
+        ax.annotate(
+            "stop line",
+            (stop, ax.get_ylim()[1] if ax.get_ylim() else 0.0),
+            fontsize=7,
+            color="tab:red",
+        )
 
 
 def _marks(time_s: np.ndarray) -> np.ndarray:
@@ -77,13 +106,19 @@ def _s_range(road: Road, traces: Any) -> tuple[float, float]:
     return s_min, max(s_values + features, default=100.0) + 20.0
 
 
-def plot_paths(path: Path, scenario: Scenario, traces: Sequence[dict[str, Any]], planners: Sequence[str]) -> None:
+def plot_paths(
+    path: Path, scenario: Scenario, traces: Sequence[dict[str, Any]], planners: Sequence[str]
+) -> None:
     """The nominal paths of every planner on one scenario (paper Fig. 5c/d)."""
     road = scenario.nominal().road
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(11, 8), gridspec_kw={"height_ratios": [1.2, 1.0]})
+    fig, (top, bottom) = plt.subplots(
+        2, 1, figsize=(11, 8), gridspec_kw={"height_ratios": [1.2, 1.0]}
+    )
     by_planner = {t["planner"]: t for t in traces if t["scenario"] == scenario.name}
     s_min, s_max = _s_range(road, by_planner.values())
-    top.set_ylim(-0.5 * road.lanes[0].width_m - 2.5, road.lane_center_d_m(road.lane_count - 1) + 3.0)
+    top.set_ylim(
+        -0.5 * road.lanes[0].width_m - 2.5, road.lane_center_d_m(road.lane_count - 1) + 3.0
+    )
     _draw_road(top, road, s_min, s_max)
     scatter = None
     t_max = max((t["trace"]["time_s"][-1] for t in by_planner.values()), default=1.0)
@@ -98,20 +133,47 @@ def plot_paths(path: Path, scenario: Scenario, traces: Sequence[dict[str, Any]],
         label = f"{planner}: {trace['outcome']}"
         top.plot(s, d, color=color, lw=2.0, label=label, zorder=3)
         marks = _marks(t)
-        scatter = top.scatter(s[marks], d[marks], c=t[marks], cmap="viridis", vmin=0.0, vmax=t_max, s=14,
-                              zorder=4, edgecolors=color, linewidths=0.6)
+        scatter = top.scatter(
+            s[marks],
+            d[marks],
+            c=t[marks],
+            cmap="viridis",
+            vmin=0.0,
+            vmax=t_max,
+            s=14,
+            zorder=4,
+            edgecolors=color,
+            linewidths=0.6,
+        )
         lead_s = np.array([np.nan if v is None else v for v in tr["lead_s_m"]], dtype=float)
         lead_d = np.array([np.nan if v is None else v for v in tr["lead_d_m"]], dtype=float)
-        top.scatter(lead_s[marks], lead_d[marks], color=LEAD_COLOR, s=10, marker="s", alpha=0.5,
-                    zorder=3, label="lead vehicle" if index == 0 else None)
+        top.scatter(
+            lead_s[marks],
+            lead_d[marks],
+            color=LEAD_COLOR,
+            s=10,
+            marker="s",
+            alpha=0.5,
+            zorder=3,
+            label="lead vehicle" if index == 0 else None,
+        )
         bottom.plot(t, s, color=color, lw=2.0, label=label)
-        bottom.plot(t, lead_s, color=LEAD_COLOR, lw=1.0, ls="--", alpha=0.7,
-                    label="lead vehicle" if index == 0 else None)
+        bottom.plot(
+            t,
+            lead_s,
+            color=LEAD_COLOR,
+            lw=1.0,
+            ls="--",
+            alpha=0.7,
+            label="lead vehicle" if index == 0 else None,
+        )
     top.set_xlim(s_min, s_max)
     top.set_xlabel("s along the road [m]")
     top.set_ylabel("d lateral [m] (+left)")
-    top.set_title(f"{scenario.name} (nominal): ego path per planner; dots every {MARK_EVERY_S:g} s "
-                  f"coloured by time; purple = lead vehicle")
+    top.set_title(
+        f"{scenario.name} (nominal): ego path per planner; dots every {MARK_EVERY_S:g} s "
+        f"coloured by time; purple = lead vehicle"
+    )
     top.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=5, frameon=False)
     if scatter is not None:
         fig.colorbar(scatter, ax=top, label="time [s]", pad=0.01)
@@ -124,7 +186,9 @@ def plot_paths(path: Path, scenario: Scenario, traces: Sequence[dict[str, Any]],
     plt.close(fig)
 
 
-def plot_plan_time_violins(path: Path, records: Sequence[dict[str, Any]], planners: Sequence[str]) -> None:
+def plot_plan_time_violins(
+    path: Path, records: Sequence[dict[str, Any]], planners: Sequence[str]
+) -> None:
     """Distribution of planning time per planner (paper Fig. 5e), log scale."""
     pooled = pooled_plan_times_ms(records, planners)
     names = [p for p in planners if pooled[p].size]
@@ -137,8 +201,14 @@ def plot_plan_time_violins(path: Path, records: Sequence[dict[str, Any]], planne
             body.set_alpha(0.5)
         for k, name in enumerate(names, start=1):
             median = float(np.median(pooled[name]))
-            ax.annotate(f"median {median:.2f} ms\n(n={pooled[name].size})", (k, median), xytext=(8, 0),
-                        textcoords="offset points", fontsize=8, va="center")
+            ax.annotate(
+                f"median {median:.2f} ms\n(n={pooled[name].size})",
+                (k, median),
+                xytext=(8, 0),
+                textcoords="offset points",
+                fontsize=8,
+                va="center",
+            )
     ax.set_xticks(range(1, len(names) + 1), names)
     ax.set_yscale("log")
     ax.set_ylabel("planning time per call [ms] (log)")
@@ -149,8 +219,13 @@ def plot_plan_time_violins(path: Path, records: Sequence[dict[str, Any]], planne
     plt.close(fig)
 
 
-def render_all(plot_dir: Path, records: Sequence[dict[str, Any]], traces: Sequence[dict[str, Any]],
-               scenarios: Sequence[Scenario], planners: Sequence[str]) -> list[str]:
+def render_all(
+    plot_dir: Path,
+    records: Sequence[dict[str, Any]],
+    traces: Sequence[dict[str, Any]],
+    scenarios: Sequence[Scenario],
+    planners: Sequence[str],
+) -> list[str]:
     """Render every plot; returns the file names (relative to ``plot_dir``)."""
     plot_dir.mkdir(parents=True, exist_ok=True)
     names = []

@@ -6,8 +6,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-WORLD_TITLES = {"sim": "own closed-loop world", "sumo": "SUMO (libsumo, in-process; outcomes judged from "
-                                                      "SUMO's state, docs/sumo.md)"}
+WORLD_TITLES = {
+    "sim": "own closed-loop world",
+    "sumo": "SUMO (libsumo, in-process; outcomes judged from SUMO's state, docs/sumo.md)",
+}
 
 
 def fmt(value: Any, digits: int = 2) -> str:
@@ -33,14 +35,50 @@ def success_cell(row: dict[str, Any]) -> str:
 
 def outcome_table(rows: Sequence[dict[str, Any]]) -> list[str]:
     """Success (Wilson 95 % interval), outcome counts, speed, lane changes, planning time."""
-    lines = [[r["scenario"], r["planner"], str(r["episodes"]), success_cell(r), str(r["collisions"]),
-              str(r["stuck"]), str(r["missed"]), str(r["off_road"]), str(r["teleports"]), str(r["timeouts"]),
-              str(r["errors"]), fmt(r["mean_speed_mps"]), fmt(r["time_to_complete_s"], 1),
-              fmt(r["lane_changes_per_km"], 1), fmt(r["plan_time_median_ms"]), fmt(r["plan_time_p95_ms"]),
-              fmt(r["plan_time_max_ms"])] for r in rows]
-    return table(["scenario", "planner", "n", "success [%] (95 % CI)", "collisions", "stuck", "missed", "off road",
-                  "teleports", "timeouts", "errors", "mean v [m/s]", "time to complete [s]", "lane changes/km",
-                  "plan med [ms]", "plan p95 [ms]", "plan max [ms]"], lines)
+    lines = [
+        [
+            r["scenario"],
+            r["planner"],
+            str(r["episodes"]),
+            success_cell(r),
+            str(r["collisions"]),
+            str(r["stuck"]),
+            str(r["missed"]),
+            str(r["off_road"]),
+            str(r["teleports"]),
+            str(r["timeouts"]),
+            str(r["errors"]),
+            fmt(r["mean_speed_mps"]),
+            fmt(r["time_to_complete_s"], 1),
+            fmt(r["lane_changes_per_km"], 1),
+            fmt(r["plan_time_median_ms"]),
+            fmt(r["plan_time_p95_ms"]),
+            fmt(r["plan_time_max_ms"]),
+        ]
+        for r in rows
+    ]
+    return table(
+        [
+            "scenario",
+            "planner",
+            "n",
+            "success [%] (95 % CI)",
+            "collisions",
+            "stuck",
+            "missed",
+            "off road",
+            "teleports",
+            "timeouts",
+            "errors",
+            "mean v [m/s]",
+            "time to complete [s]",
+            "lane changes/km",
+            "plan med [ms]",
+            "plan p95 [ms]",
+            "plan max [ms]",
+        ],
+        lines,
+    )
 
 
 def sim_tables(rows: Sequence[dict[str, Any]]) -> list[str]:
@@ -48,35 +86,93 @@ def sim_tables(rows: Sequence[dict[str, Any]]) -> list[str]:
     lines = []
     for r in rows:
         rules = r.get("supervisor_rules") or {}
-        lines.append([r["scenario"], r["planner"], "nominal" if r["nominal"] else f"family ({r['episodes']})",
-                      fmt(r["max_abs_accel_mps2"]), fmt(r["max_abs_jerk_mps3"], 1), fmt(r["min_ttc_s"]),
-                      str(r["aeb_interventions"]), fmt(r["supervisor"]), fmt(r["decision_changes_per_min"], 1),
-                      str(r["reversals"]), str(r.get("lane_change_aborts", 0))]
-                     + [str(rules.get(name, 0)) for name in ("gate", "abort", "hold", "hysteresis", "recovery")]
-                     + [fmt(r.get("plan_nodes_median"), 0), share(r.get("tree_reuse_share"))])
+        lines.append(
+            [
+                r["scenario"],
+                r["planner"],
+                "nominal" if r["nominal"] else f"family ({r['episodes']})",
+                fmt(r["max_abs_accel_mps2"]),
+                fmt(r["max_abs_jerk_mps3"], 1),
+                fmt(r["min_ttc_s"]),
+                str(r["aeb_interventions"]),
+                fmt(r["supervisor"]),
+                fmt(r["decision_changes_per_min"], 1),
+                str(r["reversals"]),
+                str(r.get("lane_change_aborts", 0)),
+            ]
+            + [
+                str(rules.get(name, 0))
+                for name in ("gate", "abort", "hold", "hysteresis", "recovery")
+            ]
+            + [fmt(r.get("plan_nodes_median"), 0), share(r.get("tree_reuse_share"))]
+        )
     return ["## Comfort and decision stability (executed decisions)", ""] + table(
-        ["scenario", "planner", "episodes", "max abs a [m/s2]", "max abs jerk [m/s3]", "min TTC [s]", "AEB",
-         "supervisor", "decision changes/min", "reversals", "aborts", "gate", "abort cycles", "hold", "hysteresis",
-         "recovery", "tree nodes med", "tree kept [%]"], lines)
+        [
+            "scenario",
+            "planner",
+            "episodes",
+            "max abs a [m/s2]",
+            "max abs jerk [m/s3]",
+            "min TTC [s]",
+            "AEB",
+            "supervisor",
+            "decision changes/min",
+            "reversals",
+            "aborts",
+            "gate",
+            "abort cycles",
+            "hold",
+            "hysteresis",
+            "recovery",
+            "tree nodes med",
+            "tree kept [%]",
+        ],
+        lines,
+    )
 
 
 def sumo_tables(rows: Sequence[dict[str, Any]], records: Sequence[dict[str, Any]]) -> list[str]:
     """Lane-change requests, hardest braking, background sanity, then the first failures."""
-    lines = [[r["scenario"], r["planner"], "nominal" if r["nominal"] else f"family ({r['episodes']})",
-              fmt(r.get("lane_changes_per_episode")), fmt(r.get("lane_change_requests_per_episode")),
-              fmt(r.get("min_accel_mps2")), str(r.get("background_collisions", "–")),
-              str(r.get("background_teleports", "–")), str(r.get("insertion_failures", "–")),
-              fmt(r["wall_time_per_episode_s"], 3)] for r in rows]
+    lines = [
+        [
+            r["scenario"],
+            r["planner"],
+            "nominal" if r["nominal"] else f"family ({r['episodes']})",
+            fmt(r.get("lane_changes_per_episode")),
+            fmt(r.get("lane_change_requests_per_episode")),
+            fmt(r.get("min_accel_mps2")),
+            str(r.get("background_collisions", "–")),
+            str(r.get("background_teleports", "–")),
+            str(r.get("insertion_failures", "–")),
+            fmt(r["wall_time_per_episode_s"], 3),
+        ]
+        for r in rows
+    ]
     out = ["## SUMO details", ""] + table(
-        ["scenario", "planner", "episodes", "lane changes", "lane-change requests", "min accel [m/s2]",
-         "bg collisions", "bg teleports", "insertion failures", "wall/episode [s]"], lines)
+        [
+            "scenario",
+            "planner",
+            "episodes",
+            "lane changes",
+            "lane-change requests",
+            "min accel [m/s2]",
+            "bg collisions",
+            "bg teleports",
+            "insertion failures",
+            "wall/episode [s]",
+        ],
+        lines,
+    )
     failures, seen = [], set()
     for r in records:
         key = (r["scenario"], r["planner"], r["outcome"], r["nominal"])
         if r["success"] or key in seen:
             continue
         seen.add(key)
-        failures.append(f"- {r['scenario']} / {r['planner']} / seed {r['seed']}: **{r['outcome']}**: {r['detail']}")
+        failures.append(
+            f"- {r['scenario']} / {r['planner']} / seed {r['seed']}: **{r['outcome']}**: "
+            f"{r['detail']}"
+        )
     if failures:
         out += ["", "## Failures (first per scenario × planner × outcome)", ""] + failures
     return out
@@ -86,11 +182,17 @@ def share(value: float | None) -> str:
     return "–" if value is None else f"{100.0 * value:.1f}"
 
 
-def pooled_plan_times_ms(records: Sequence[dict[str, Any]], planners: Sequence[str]) -> dict[str, np.ndarray]:
+def pooled_plan_times_ms(
+    records: Sequence[dict[str, Any]], planners: Sequence[str]
+) -> dict[str, np.ndarray]:
     """All planning times per planner, over every episode of the run."""
     pooled = {}
     for planner in planners:
-        chunks = [np.asarray(r.get("plan_times_ms", []), dtype=float) for r in records if r["planner"] == planner]
+        chunks = [
+            np.asarray(r.get("plan_times_ms", []), dtype=float)
+            for r in records
+            if r["planner"] == planner
+        ]
         pooled[planner] = np.concatenate(chunks) if chunks else np.zeros(0)
     return pooled
 
@@ -106,20 +208,44 @@ def runtime_table(records: Sequence[dict[str, Any]], planners: Sequence[str]) ->
             continue
         median = float(np.median(times))
         ratio = f"{median / base_median:.2f}" if base_median else "–"
-        lines.append([planner, str(times.size), fmt(median), fmt(float(np.percentile(times, 95))),
-                      fmt(float(times.max())), ratio])
+        lines.append(
+            [
+                planner,
+                str(times.size),
+                fmt(median),
+                fmt(float(np.percentile(times, 95))),
+                fmt(float(times.max())),
+                ratio,
+            ]
+        )
     return ["## Planning time (all episodes of this run)", ""] + table(
-        ["planner", "plans", "median [ms]", "p95 [ms]", "max [ms]", "median / cor_mp median"], lines)
+        ["planner", "plans", "median [ms]", "p95 [ms]", "max [ms]", "median / cor_mp median"],
+        lines,
+    )
 
 
-def results_markdown(world: str, rows: Sequence[dict[str, Any]], records: Sequence[dict[str, Any]],
-                     planners: Sequence[str], plots: Sequence[str], command: str, wall_s: float,
-                     environment: str) -> str:
+def results_markdown(
+    world: str,
+    rows: Sequence[dict[str, Any]],
+    records: Sequence[dict[str, Any]],
+    planners: Sequence[str],
+    plots: Sequence[str],
+    command: str,
+    wall_s: float,
+    environment: str,
+) -> str:
     """The whole results.md."""
-    parts = [f"# Closed-loop evaluation: {WORLD_TITLES.get(world, world)}", "", f"Command: `{command}`", "",
-             f"{len(records)} episodes, {wall_s:.1f} s wall-clock ({wall_s / max(1, len(records)):.3f} s per "
-             f"episode); {environment}.", "",
-             "Success rates with their Wilson 95 % interval.", ""]
+    parts = [
+        f"# Closed-loop evaluation: {WORLD_TITLES.get(world, world)}",
+        "",
+        f"Command: `{command}`",
+        "",
+        f"{len(records)} episodes, {wall_s:.1f} s wall-clock "
+        f"({wall_s / max(1, len(records)):.3f} s per episode); {environment}.",
+        "",
+        "Success rates with their Wilson 95 % interval.",
+        "",
+    ]
     for nominal, title in ((True, "Nominal cases (the paper's)"), (False, "Randomised families")):
         part = [r for r in rows if r["nominal"] is nominal]
         if part:

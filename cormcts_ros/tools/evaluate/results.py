@@ -55,20 +55,30 @@ def common_row(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     plan_ms = np.asarray([t for r in ok for t in r.get("plan_times_ms", [])], dtype=float)
     distance_km = sum(r["distance_m"] for r in ok) / 1000.0
     return {
-        "world": first["world"], "scenario": first["scenario"], "planner": first["planner"],
-        "nominal": first["nominal"], "episodes": n,
-        "success_rate": successes / n, "success_ci95": [round(low, 4), round(high, 4)],
-        "collisions": outcomes.count("collision"), "stuck": outcomes.count("stuck"),
+        "world": first["world"],
+        "scenario": first["scenario"],
+        "planner": first["planner"],
+        "nominal": first["nominal"],
+        "episodes": n,
+        "success_rate": successes / n,
+        "success_ci95": [round(low, 4), round(high, 4)],
+        "collisions": outcomes.count("collision"),
+        "stuck": outcomes.count("stuck"),
         "missed": outcomes.count("missed_exit") + outcomes.count("missed_turn"),
-        "off_road": outcomes.count("off_road"), "timeouts": outcomes.count("timeout"),
-        "teleports": outcomes.count("teleport"), "errors": outcomes.count(ERROR_OUTCOME),
+        "off_road": outcomes.count("off_road"),
+        "timeouts": outcomes.count("timeout"),
+        "teleports": outcomes.count("teleport"),
+        "errors": outcomes.count(ERROR_OUTCOME),
         "mean_speed_mps": _mean(r["mean_speed_mps"] for r in ok),
         "time_to_complete_s": _mean(r["time_to_complete_s"] for r in ok),
-        "lane_changes_per_km": sum(r["lane_changes"] for r in ok) / distance_km if distance_km > 0 else 0.0,
+        "lane_changes_per_km": sum(r["lane_changes"] for r in ok) / distance_km
+        if distance_km > 0
+        else 0.0,
         "plan_time_median_ms": float(np.median(plan_ms)) if plan_ms.size else None,
         "plan_time_p95_ms": float(np.percentile(plan_ms, 95)) if plan_ms.size else None,
         "plan_time_max_ms": float(np.max(plan_ms)) if plan_ms.size else None,
-        "plans": int(plan_ms.size), "supervisor": bool(first.get("supervisor", False)),
+        "plans": int(plan_ms.size),
+        "supervisor": bool(first.get("supervisor", False)),
         "wall_time_per_episode_s": _mean(r.get("wall_time_s") for r in records),
     }
 
@@ -87,7 +97,9 @@ def sumo_extras(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         return {}
     return {
         "lane_changes_per_episode": round(float(np.mean([r["lane_changes"] for r in ok])), 2),
-        "lane_change_requests_per_episode": round(float(np.mean([r["lane_change_requests"] for r in ok])), 2),
+        "lane_change_requests_per_episode": round(
+            float(np.mean([r["lane_change_requests"] for r in ok])), 2
+        ),
         "min_accel_mps2": round(min(r["min_accel_mps2"] for r in ok), 2),
         "background_collisions": sum(r["background_collisions"] for r in ok),
         "background_teleports": sum(r["background_teleports"] for r in ok),
@@ -111,17 +123,28 @@ def aggregate(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
-def sort_records(records: list[dict[str, Any]], scenarios: Sequence[str], planners: Sequence[str]) -> None:
+def sort_records(
+    records: list[dict[str, Any]], scenarios: Sequence[str], planners: Sequence[str]
+) -> None:
     """Command-line order: scenario, then nominal before the family, planner, episode."""
-    records.sort(key=lambda r: (scenarios.index(r["scenario"]) if r["scenario"] in scenarios else len(scenarios),
-                                not r["nominal"], planners.index(r["planner"]), r["episode"]))
+    records.sort(
+        key=lambda r: (
+            scenarios.index(r["scenario"]) if r["scenario"] in scenarios else len(scenarios),
+            not r["nominal"],
+            planners.index(r["planner"]),
+            r["episode"],
+        )
+    )
 
 
 def _parquet_column(values: list[Any]):
     import pyarrow as pa
 
     if any(isinstance(v, dict) for v in values):
-        return pa.array([None if v is None else json.dumps(v, sort_keys=True) for v in values], type=pa.string())
+        return pa.array(
+            [None if v is None else json.dumps(v, sort_keys=True) for v in values],
+            type=pa.string(),
+        )
     try:
         return pa.array(values)
     except (pa.ArrowInvalid, pa.ArrowTypeError):
@@ -154,12 +177,19 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
-def write_results(out: Path, records: list[dict[str, Any]], rows: list[dict[str, Any]], markdown: str,
-                  metadata: dict[str, str]) -> None:
+def write_results(
+    out: Path,
+    records: list[dict[str, Any]],
+    rows: list[dict[str, Any]],
+    markdown: str,
+    metadata: dict[str, str],
+) -> None:
     """results.json, results.md, episodes.jsonl and episodes.parquet in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps([{k: _json_safe(v) for k, v in row.items()} for row in rows],
-                                                 indent=1) + "\n", encoding="utf-8")
+    (out / "results.json").write_text(
+        json.dumps([{k: _json_safe(v) for k, v in row.items()} for row in rows], indent=1) + "\n",
+        encoding="utf-8",
+    )
     (out / "results.md").write_text(markdown, encoding="utf-8")
     with open(out / "episodes.jsonl", "w", encoding="utf-8") as stream:
         for record in records:

@@ -22,7 +22,9 @@ SEED_MASK = 0x7FFF_FFFF  # episode seeds fit a signed 32-bit integer (SUMO's --s
 
 def episode_seed(base_seed: int, scenario: str, episode: int) -> int:
     """Deterministic per-episode seed, independent of the planner and of the world."""
-    state = np.random.SeedSequence([base_seed, zlib.crc32(scenario.encode("utf-8")), episode]).generate_state(1)
+    state = np.random.SeedSequence(
+        [base_seed, zlib.crc32(scenario.encode("utf-8")), episode]
+    ).generate_state(1)
     return int(state[0]) & SEED_MASK
 
 
@@ -43,9 +45,19 @@ class EpisodeTask:
     world_options: dict[str, Any] = field(default_factory=dict)  # world-specific settings
 
 
-def build_tasks(world: str, scenarios: Sequence[str], planners: Sequence[str], episodes: int, nominal_only: bool,
-                base_seed: int, planner_config: PlannerConfig, decision_rate_hz: float, supervisor: bool,
-                world_options: dict[str, Any], keep_nominal_traces: bool) -> list[EpisodeTask]:
+def build_tasks(
+    world: str,
+    scenarios: Sequence[str],
+    planners: Sequence[str],
+    episodes: int,
+    nominal_only: bool,
+    base_seed: int,
+    planner_config: PlannerConfig,
+    decision_rate_hz: float,
+    supervisor: bool,
+    world_options: dict[str, Any],
+    keep_nominal_traces: bool,
+) -> list[EpisodeTask]:
     """The nominal case of every scenario and planner, then (unless ``nominal_only``)
     ``episodes`` family episodes each."""
     tasks: list[EpisodeTask] = []
@@ -55,8 +67,25 @@ def build_tasks(world: str, scenarios: Sequence[str], planners: Sequence[str], e
             cases += [(False, k, episode_seed(base_seed, scenario, k)) for k in range(episodes)]
         for planner in planners:
             for nominal, k, seed in cases:
-                config = config_to_dict(dataclasses.replace(
-                    planner_config, search=dataclasses.replace(planner_config.search, seed=seed)))
-                tasks.append(EpisodeTask(world, scenario, planner, nominal, k, seed, config, decision_rate_hz,
-                                         supervisor, keep_nominal_traces and nominal, dict(world_options)))
+                config = config_to_dict(
+                    dataclasses.replace(
+                        planner_config,
+                        search=dataclasses.replace(planner_config.search, seed=seed),
+                    )
+                )
+                tasks.append(
+                    EpisodeTask(
+                        world,
+                        scenario,
+                        planner,
+                        nominal,
+                        k,
+                        seed,
+                        config,
+                        decision_rate_hz,
+                        supervisor,
+                        keep_nominal_traces and nominal,
+                        dict(world_options),
+                    )
+                )
     return tasks

@@ -14,9 +14,13 @@ from cormcts_ros.worlds.sim.episode import EpisodeConfig, EpisodeRun, run_episod
 from cormcts_ros.worlds.sim.metrics import episode_record
 
 NAME = "sim"
+
+
 def default_scenarios() -> tuple[str, ...]:
     """The shipped scenario files."""
     return SCENARIO_NAMES
+
+
 DEFAULT_PLANNERS: tuple[str, ...] = ("cor_mp", "cor_mcts", "cor_mcts_no_pruning", "idm_mobil")
 DEFAULT_RATE_HZ = EpisodeConfig().replan_rate_hz
 PROCESS_START = "fork"  # worker processes: nothing here holds state that must not be forked
@@ -33,7 +37,9 @@ def resolve_scenarios(names_or_paths: Sequence[str], options: dict[str, Any]) ->
     return names
 
 
-def check(scenarios: Sequence[str], planners: Sequence[str], rate_hz: float, options: dict[str, Any]) -> None:
+def check(
+    scenarios: Sequence[str], planners: Sequence[str], rate_hz: float, options: dict[str, Any]
+) -> None:
     """Raise ConfigError for what this world cannot run."""
     if SUMO_DRIVER in planners:
         raise ConfigError(f"planner: {SUMO_DRIVER} runs in SUMO only (--world sumo)")
@@ -57,15 +63,34 @@ def run(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any] | None]:
     episode = EpisodeConfig(task.decision_rate_hz, supervisor=task.supervisor)
     run_ = run_episode(instance, planner, episode, world_config)
     record = episode_record(run_, world_config.dt_s, task.nominal, task.episode)
-    record.update(world=NAME, scenario=scenario.name, seed=task.seed, detail=run_.outcome.value,
-                  wall_time_s=round(time.perf_counter() - start, 3))
+    record.update(
+        world=NAME,
+        scenario=scenario.name,
+        seed=task.seed,
+        detail=run_.outcome.value,
+        wall_time_s=round(time.perf_counter() - start, 3),
+    )
     return record, (trace_payload(run_) if task.keep_trace else None)
 
 
 def trace_payload(run_: EpisodeRun) -> dict[str, Any]:
     """The nominal episode's path and decisions (the path plots read it)."""
-    return {"scenario": run_.instance.name, "planner": run_.planner, "outcome": run_.outcome.value,
-            "trace": run_.trace.as_dict(), "supervisor": run_.supervised,
-            "plans": [{"time_s": p.time_s, "maneuver": p.maneuver, "planner_maneuver": p.planner_maneuver,
-                       "rule": p.rule, "elapsed_ms": round(p.elapsed_ms, 3), "nodes": p.nodes, "depth": p.depth}
-                      for p in run_.plans]}
+    return {
+        "scenario": run_.instance.name,
+        "planner": run_.planner,
+        "outcome": run_.outcome.value,
+        "trace": run_.trace.as_dict(),
+        "supervisor": run_.supervised,
+        "plans": [
+            {
+                "time_s": p.time_s,
+                "maneuver": p.maneuver,
+                "planner_maneuver": p.planner_maneuver,
+                "rule": p.rule,
+                "elapsed_ms": round(p.elapsed_ms, 3),
+                "nodes": p.nodes,
+                "depth": p.depth,
+            }
+            for p in run_.plans
+        ],
+    }

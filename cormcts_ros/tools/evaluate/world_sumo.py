@@ -12,7 +12,13 @@ from cormcts_ros.tools.evaluate.planners import SUPERVISABLE, make_eval_planner
 from cormcts_ros.tools.evaluate.tasks import EpisodeTask
 
 NAME = "sumo"
-DEFAULT_PLANNERS: tuple[str, ...] = ("cor_mp", "cor_mcts", "cor_mcts_no_pruning", "idm_mobil", "sumo_driver")
+DEFAULT_PLANNERS: tuple[str, ...] = (
+    "cor_mp",
+    "cor_mcts",
+    "cor_mcts_no_pruning",
+    "idm_mobil",
+    "sumo_driver",
+)
 DEFAULT_RATE_HZ = 2.0  # [Hz] decisions per second (a 0.5 s decision period)
 DEFAULT_STUCK_TIME_S = 10.0  # [s] window of the stuck test
 PROCESS_START = "spawn"  # libsumo holds one simulation per process: never fork it
@@ -40,8 +46,11 @@ def default_scenarios() -> tuple[str, ...]:
 def harness_config(rate_hz: float, options: dict[str, Any], planner: PlannerConfig):
     from cormcts_ros.worlds.sumo.harness import HarnessConfig
 
-    return HarnessConfig(decision_period_s=1.0 / rate_hz,
-                         stuck_time_s=float(options.get("stuck_time_s", DEFAULT_STUCK_TIME_S)), planner=planner)
+    return HarnessConfig(
+        decision_period_s=1.0 / rate_hz,
+        stuck_time_s=float(options.get("stuck_time_s", DEFAULT_STUCK_TIME_S)),
+        planner=planner,
+    )
 
 
 def resolve_scenarios(names: Sequence[str], options: dict[str, Any]) -> list[str]:
@@ -56,7 +65,9 @@ def resolve_scenarios(names: Sequence[str], options: dict[str, Any]) -> list[str
     return list(names)
 
 
-def check(scenarios: Sequence[str], planners: Sequence[str], rate_hz: float, options: dict[str, Any]) -> None:
+def check(
+    scenarios: Sequence[str], planners: Sequence[str], rate_hz: float, options: dict[str, Any]
+) -> None:
     """Raise ConfigError for what this world cannot run."""
     harness_config(rate_hz, options, PlannerConfig())
 
@@ -71,20 +82,42 @@ def run(task: EpisodeTask) -> tuple[dict[str, Any], None]:
     spec = episode_spec(task.scenario, task.seed, task.nominal)
     planner_config = config_from_dict(PlannerConfig, task.planner_config)
     config = harness_config(task.decision_rate_hz, task.world_options, planner_config)
-    base = {"world": NAME, "scenario": task.scenario, "planner": task.planner, "nominal": task.nominal,
-            "episode": task.episode, "seed": task.seed, "supervisor": task.supervisor}
+    base = {
+        "world": NAME,
+        "scenario": task.scenario,
+        "planner": task.planner,
+        "nominal": task.nominal,
+        "episode": task.episode,
+        "seed": task.seed,
+        "supervisor": task.supervisor,
+    }
     try:
         planner = make_eval_planner(task.planner, planner_config)
-        supervisor = (TacticalSupervisor(SupervisorConfig(), planner_config.vehicle.length_m)
-                      if task.supervisor and task.planner in SUPERVISABLE else None)
+        supervisor = (
+            TacticalSupervisor(SupervisorConfig(), planner_config.vehicle.length_m)
+            if task.supervisor and task.planner in SUPERVISABLE
+            else None
+        )
         result = run_episode(spec, planner, config, supervisor, task.planner)
     except Exception as exc:  # noqa: BLE001 - reported as an 'error' record, never hidden
-        return {**base, "outcome": ERROR_OUTCOME, "success": False, "detail": f"{type(exc).__name__}: {exc}",
-                "plan_times_ms": [], "wall_time_s": round(time.perf_counter() - start, 3)}, None
+        return {
+            **base,
+            "outcome": ERROR_OUTCOME,
+            "success": False,
+            "detail": f"{type(exc).__name__}: {exc}",
+            "plan_times_ms": [],
+            "wall_time_s": round(time.perf_counter() - start, 3),
+        }, None
     record = dataclasses.asdict(result)
-    record.update(base, success=result.success, duration_s=result.sim_time_s, plans=result.decisions,
-                  plan_times_ms=list(result.plan_times_ms),
-                  lane_changes_per_km=(result.lane_changes / (result.distance_m / 1000.0)
-                                       if result.distance_m > 1.0 else 0.0),
-                  time_to_complete_s=result.sim_time_s if result.success else None)
+    record.update(
+        base,
+        success=result.success,
+        duration_s=result.sim_time_s,
+        plans=result.decisions,
+        plan_times_ms=list(result.plan_times_ms),
+        lane_changes_per_km=(
+            result.lane_changes / (result.distance_m / 1000.0) if result.distance_m > 1.0 else 0.0
+        ),
+        time_to_complete_s=result.sim_time_s if result.success else None,
+    )
     return record, None

@@ -21,13 +21,19 @@ def _check(condition: bool, key: str, message: str) -> None:
 
 
 def _positive(value: float, key: str) -> None:
-    _check(isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0, key,
-           f"must be a finite number > 0, got {value!r}")
+    _check(
+        isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0,
+        key,
+        f"must be a finite number > 0, got {value!r}",
+    )
 
 
 def _non_negative(value: float, key: str) -> None:
-    _check(isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0, key,
-           f"must be a finite number >= 0, got {value!r}")
+    _check(
+        isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0,
+        key,
+        f"must be a finite number >= 0, got {value!r}",
+    )
 
 
 @dataclass(frozen=True)
@@ -42,7 +48,13 @@ class IdmParams:
     max_decel_mps2: float = 8.0  # [m/s^2] physical braking limit (IDM's output is clipped to it)
 
     def __post_init__(self) -> None:
-        for name in ("time_headway_s", "max_accel_mps2", "comfort_decel_mps2", "delta", "max_decel_mps2"):
+        for name in (
+            "time_headway_s",
+            "max_accel_mps2",
+            "comfort_decel_mps2",
+            "delta",
+            "max_decel_mps2",
+        ):
             _positive(getattr(self, name), f"world.idm.{name}")
         _non_negative(self.min_gap_m, "world.idm.min_gap_m")
 
@@ -54,21 +66,33 @@ class MobilParams:
     politeness: float = 0.3  # [-] p: weight of the other drivers' acceleration changes
     threshold_mps2: float = 0.2  # [m/s^2] a_thr: minimum advantage for a discretionary change
     safe_decel_mps2: float = 4.0  # [m/s^2] b_safe: the new follower must not need to brake harder
-    keep_right_bias_mps2: float = 0.1  # [m/s^2] a_bias: favours changes to the right (European rule)
+    # [m/s^2] a_bias: favours changes to the right (European rule)
+    keep_right_bias_mps2: float = 0.1
     min_gap_m: float = 1.0  # [m] bumper-to-bumper gap needed to either side vehicle to start
     interval_s: float = 1.0  # [s] a vehicle reconsiders its lane this often (staggered)
     cooldown_s: float = 4.0  # [s] no new change this soon after one ended
     lane_change_duration_s: float = 3.5  # [s] lateral move of a traffic vehicle, centre to centre
-    avoid_ending_lane_m: float = 250.0  # [m] no discretionary change into a lane ending within this
-    mandatory_merge_m: float = 200.0  # [m] within this of its lane end a vehicle merges whenever safe
+    # [m] no discretionary change into a lane ending within this
+    avoid_ending_lane_m: float = 250.0
+    # [m] within this of its lane end a vehicle merges whenever safe
+    mandatory_merge_m: float = 200.0
 
     def __post_init__(self) -> None:
-        _check(isinstance(self.politeness, (int, float)) and 0.0 <= self.politeness <= 1.0,
-               "world.mobil.politeness", f"must be in [0, 1], got {self.politeness!r}")
+        _check(
+            isinstance(self.politeness, (int, float)) and 0.0 <= self.politeness <= 1.0,
+            "world.mobil.politeness",
+            f"must be in [0, 1], got {self.politeness!r}",
+        )
         for name in ("safe_decel_mps2", "interval_s", "lane_change_duration_s"):
             _positive(getattr(self, name), f"world.mobil.{name}")
-        for name in ("threshold_mps2", "keep_right_bias_mps2", "min_gap_m", "cooldown_s",
-                     "avoid_ending_lane_m", "mandatory_merge_m"):
+        for name in (
+            "threshold_mps2",
+            "keep_right_bias_mps2",
+            "min_gap_m",
+            "cooldown_s",
+            "avoid_ending_lane_m",
+            "mandatory_merge_m",
+        ):
             _non_negative(getattr(self, name), f"world.mobil.{name}")
 
 
@@ -85,14 +109,17 @@ class ControllerConfig:
     accel_mps2: float = 1.0  # [m/s^2] KEEP_LANE_ACCELERATE toward the lane's limit
     decel_mps2: float = 1.5  # [m/s^2] KEEP_LANE_DECELERATE
     stop_decel_mps2: float = 3.0  # [m/s^2] STOP
-    lane_change_accel_mps2: float = 0.5  # [m/s^2] speed adaptation toward the limit during a lane change
+    # [m/s^2] speed adaptation toward the limit during a lane change
+    lane_change_accel_mps2: float = 0.5
     lane_change_duration_s: float = 3.0  # [s] cosine lateral profile, centre to centre
     speed_gain_per_s: float = 1.0  # [1/s] proportional gain of the speed loop (a = k (v_ref - v))
     max_accel_mps2: float = 3.0  # [m/s^2] bound on |a| outside emergency braking
     max_jerk_mps3: float = 5.0  # [m/s^3] bound on |da/dt| outside emergency braking
-    lateral_min_speed_mps: float = 2.0  # [m/s] below this, lateral progress slows in proportion to speed
+    # [m/s] below this, lateral progress slows in proportion to speed
+    lateral_min_speed_mps: float = 2.0
     aeb_enabled: bool = True  # minimal longitudinal safety (off in tests that check collisions)
-    aeb_trigger_decel_mps2: float = 3.5  # [m/s^2] AEB engages when stopping in time needs more than this
+    # [m/s^2] AEB engages when stopping in time needs more than this
+    aeb_trigger_decel_mps2: float = 3.5
     aeb_release_decel_mps2: float = 1.5  # [m/s^2] AEB releases when the need falls below this
     aeb_decel_mps2: float = 8.0  # [m/s^2] emergency deceleration
     aeb_jerk_mps3: float = 30.0  # [m/s^3] jerk limit while the AEB acts
@@ -100,18 +127,37 @@ class ControllerConfig:
     aeb_lateral_margin_m: float = 0.2  # [m] added to half widths to decide "in the ego's path"
 
     def __post_init__(self) -> None:
-        for name in ("accel_mps2", "decel_mps2", "stop_decel_mps2", "lane_change_duration_s", "speed_gain_per_s",
-                     "max_accel_mps2", "max_jerk_mps3", "lateral_min_speed_mps", "aeb_trigger_decel_mps2",
-                     "aeb_release_decel_mps2", "aeb_decel_mps2", "aeb_jerk_mps3"):
+        for name in (
+            "accel_mps2",
+            "decel_mps2",
+            "stop_decel_mps2",
+            "lane_change_duration_s",
+            "speed_gain_per_s",
+            "max_accel_mps2",
+            "max_jerk_mps3",
+            "lateral_min_speed_mps",
+            "aeb_trigger_decel_mps2",
+            "aeb_release_decel_mps2",
+            "aeb_decel_mps2",
+            "aeb_jerk_mps3",
+        ):
             _positive(getattr(self, name), f"world.controller.{name}")
         for name in ("lane_change_accel_mps2", "aeb_standstill_gap_m", "aeb_lateral_margin_m"):
             _non_negative(getattr(self, name), f"world.controller.{name}")
-        _check(isinstance(self.aeb_enabled, bool), "world.controller.aeb_enabled", "must be a boolean")
-        _check(self.aeb_release_decel_mps2 < self.aeb_trigger_decel_mps2, "world.controller.aeb_release_decel_mps2",
-               "must be below aeb_trigger_decel_mps2 (hysteresis)")
+        _check(
+            isinstance(self.aeb_enabled, bool), "world.controller.aeb_enabled", "must be a boolean"
+        )
+        _check(
+            self.aeb_release_decel_mps2 < self.aeb_trigger_decel_mps2,
+            "world.controller.aeb_release_decel_mps2",
+            "must be below aeb_trigger_decel_mps2 (hysteresis)",
+        )
         for name in ("accel_mps2", "decel_mps2", "stop_decel_mps2"):
-            _check(getattr(self, name) <= self.max_accel_mps2, f"world.controller.{name}",
-                   "must not exceed max_accel_mps2")
+            _check(
+                getattr(self, name) <= self.max_accel_mps2,
+                f"world.controller.{name}",
+                "must not exceed max_accel_mps2",
+            )
 
 
 @dataclass(frozen=True)
@@ -128,12 +174,22 @@ class WorldConfig:
     sensing_behind_m: float = 100.0  # [m] vehicles farther behind are not given to the planner
     stuck_speed_mps: float = 1.0  # [m/s] "crawling": slower than this...
     stuck_time_s: float = 5.0  # [s] ...for longer than this ends the episode as stuck
-    mission_lane_tolerance_m: float = 0.1  # [m] the ego's box may stick out of the mission lane by this
+    # [m] the ego's box may stick out of the mission lane by this
+    mission_lane_tolerance_m: float = 0.1
 
     def __post_init__(self) -> None:
-        _check(isinstance(self.dt_s, (int, float)) and 0.005 <= self.dt_s <= 0.5, "world.dt_s",
-               f"must be in [0.005, 0.5] s, got {self.dt_s!r}")
-        for name in ("ego_length_m", "ego_width_m", "sensing_ahead_m", "sensing_behind_m", "stuck_speed_mps",
-                     "stuck_time_s"):
+        _check(
+            isinstance(self.dt_s, (int, float)) and 0.005 <= self.dt_s <= 0.5,
+            "world.dt_s",
+            f"must be in [0.005, 0.5] s, got {self.dt_s!r}",
+        )
+        for name in (
+            "ego_length_m",
+            "ego_width_m",
+            "sensing_ahead_m",
+            "sensing_behind_m",
+            "stuck_speed_mps",
+            "stuck_time_s",
+        ):
             _positive(getattr(self, name), f"world.{name}")
         _non_negative(self.mission_lane_tolerance_m, "world.mission_lane_tolerance_m")

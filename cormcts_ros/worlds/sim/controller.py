@@ -43,10 +43,12 @@ from cormcts_ros.planner.maneuvers import Maneuver
 from cormcts_ros.planner.road import Road
 from cormcts_ros.worlds.sim.config import ControllerConfig
 
-STANDSTILL_MPS = 0.05  # [m/s] below this the ego counts as standing (brakes held)
-MIN_STOP_DISTANCE_M = 0.05  # [m] closer than this to the standstill gap, any closing speed triggers the AEB
+BRAKE_HOLD_SPEED_MPS = 0.05  # [m/s] below this the controller holds the brakes (the AEB releases)
+# [m] closer than this to the standstill gap, any closing speed triggers the AEB
+MIN_STOP_DISTANCE_M = 0.05
 PHASE_EPS = 1e-9  # [-] a lane change this close to its end is complete (float round-off)
-AEB_EVENT_GAP_S = 2.0  # [s] an engagement this soon after the last release is the same intervention
+# [s] an engagement this soon after the last release is the same intervention
+AEB_EVENT_GAP_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -64,8 +66,11 @@ def lateral_position_m(d_from_m: float, d_to_m: float, phase: float) -> float:
     return d_from_m + (d_to_m - d_from_m) * 0.5 * (1.0 - math.cos(math.pi * phase))
 
 
-def required_decel_mps2(obstacle: PathObstacle | None, speed_mps: float, standstill_gap_m: float) -> float:
-    """Constant deceleration that stops the closing motion ``standstill_gap_m`` short of the obstacle."""
+def required_decel_mps2(
+    obstacle: PathObstacle | None, speed_mps: float, standstill_gap_m: float
+) -> float:
+    """Constant deceleration that stops the closing motion ``standstill_gap_m`` short of the
+    obstacle."""
     if obstacle is None:
         return 0.0
     closing = speed_mps - max(obstacle.speed_mps, 0.0)
@@ -80,7 +85,9 @@ def required_decel_mps2(obstacle: PathObstacle | None, speed_mps: float, standst
 class EgoController:
     """State and control of the ego (road frame: s along, d left, lane 0 rightmost)."""
 
-    def __init__(self, road: Road, config: ControllerConfig, s_m: float, d_m: float, speed_mps: float) -> None:
+    def __init__(
+        self, road: Road, config: ControllerConfig, s_m: float, d_m: float, speed_mps: float
+    ) -> None:
         self.road = road
         self.config = config
         self.s_m = s_m
@@ -123,8 +130,11 @@ class EgoController:
                 self._abort_lane_change()
             return False
         self.lane += maneuver.lane_offset
-        self._start_lateral_move(self.lane_center_or_outside_m(self.lane), maneuver.lane_offset,
-                                 self.config.lane_change_duration_s)
+        self._start_lateral_move(
+            self.lane_center_or_outside_m(self.lane),
+            maneuver.lane_offset,
+            self.config.lane_change_duration_s,
+        )
         self.lane_changes_started += 1
         return True
 
@@ -147,8 +157,11 @@ class EgoController:
             self.lc_direction = 0
             self.d_m = origin_d_m
             return
-        self._start_lateral_move(origin_d_m, -self.lc_direction,
-                                 self.config.lane_change_duration_s * math.sqrt(travelled))
+        self._start_lateral_move(
+            origin_d_m,
+            -self.lc_direction,
+            self.config.lane_change_duration_s * math.sqrt(travelled),
+        )
         self.lc_aborting = True
 
     def lane_center_or_outside_m(self, lane: int) -> float:
@@ -194,7 +207,9 @@ class EgoController:
             self.aeb_active = True
             if self._time_s - self._aeb_released_s > AEB_EVENT_GAP_S:
                 self.aeb_interventions += 1
-        elif self.aeb_active and (need < c.aeb_release_decel_mps2 or self.speed_mps < STANDSTILL_MPS):
+        elif self.aeb_active and (
+            need < c.aeb_release_decel_mps2 or self.speed_mps < BRAKE_HOLD_SPEED_MPS
+        ):
             self.aeb_active = False
             self._aeb_released_s = self._time_s
 
@@ -207,7 +222,11 @@ class EgoController:
         emergency = self.aeb_active or self.accel_mps2 < -c.max_accel_mps2 - 1e-9
         jerk = c.aeb_jerk_mps3 if emergency else c.max_jerk_mps3
         lowest = -c.aeb_decel_mps2 if emergency else -c.max_accel_mps2
-        desired = self._smooth_stop(-c.aeb_decel_mps2, jerk) if self.aeb_active else self.maneuver_accel_mps2()
+        desired = (
+            self._smooth_stop(-c.aeb_decel_mps2, jerk)
+            if self.aeb_active
+            else self.maneuver_accel_mps2()
+        )
         step = min(max(desired - self.accel_mps2, -jerk * dt_s), jerk * dt_s)
         self.accel_mps2 = min(max(self.accel_mps2 + step, lowest), c.max_accel_mps2)
         if self.aeb_active:

@@ -29,17 +29,26 @@ class EpisodeConfig:
     """How an episode is run (the world itself is configured by :class:`WorldConfig`)."""
 
     replan_rate_hz: float = 5.0  # [Hz] planner calls per second of world time
-    time_budget_s: float | None = None  # [s] passed to plan(); None: the planner's configured budget
+    # [s] passed to plan(); None: the planner's configured budget
+    time_budget_s: float | None = None
     supervisor: bool = False  # run the decisions through the core's TacticalSupervisor
     supervisor_config: SupervisorConfig | None = None  # None: the supervisor's defaults
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.replan_rate_hz, (int, float)) and math.isfinite(self.replan_rate_hz)
-                and 0.1 <= self.replan_rate_hz <= 100.0):
-            raise ConfigError(f"episode.replan_rate_hz: must be in [0.1, 100] Hz, got {self.replan_rate_hz!r}")
-        if self.time_budget_s is not None and not (math.isfinite(self.time_budget_s)
-                                                   and 0.0 < self.time_budget_s <= 1.0):
-            raise ConfigError(f"episode.time_budget_s: must be in (0, 1] s, got {self.time_budget_s!r}")
+        if not (
+            isinstance(self.replan_rate_hz, (int, float))
+            and math.isfinite(self.replan_rate_hz)
+            and 0.1 <= self.replan_rate_hz <= 100.0
+        ):
+            raise ConfigError(
+                f"episode.replan_rate_hz: must be in [0.1, 100] Hz, got {self.replan_rate_hz!r}"
+            )
+        if self.time_budget_s is not None and not (
+            math.isfinite(self.time_budget_s) and 0.0 < self.time_budget_s <= 1.0
+        ):
+            raise ConfigError(
+                f"episode.time_budget_s: must be in (0, 1] s, got {self.time_budget_s!r}"
+            )
         if not isinstance(self.supervisor, bool):
             raise ConfigError("episode.supervisor: must be a boolean")
 
@@ -47,8 +56,10 @@ class EpisodeConfig:
         """World steps between planner calls; the rate must be a whole number of steps."""
         steps = 1.0 / (self.replan_rate_hz * dt_s)
         if steps < 1.0 - 1e-9 or abs(steps - round(steps)) > 1e-6:
-            raise ConfigError(f"episode.replan_rate_hz: {self.replan_rate_hz} Hz is not a whole number of "
-                              f"world steps of {dt_s} s")
+            raise ConfigError(
+                f"episode.replan_rate_hz: {self.replan_rate_hz} Hz is not a whole number of "
+                f"world steps of {dt_s} s"
+            )
         return int(round(steps))
 
 
@@ -85,8 +96,10 @@ class Trace:
 
     def as_dict(self) -> dict[str, list]:
         """JSON-ready columns (nan/inf become None)."""
+
         def clean(values: list) -> list:
             return [None if isinstance(x, float) and not math.isfinite(x) else x for x in values]
+
         return {name: clean(getattr(self, name)) for name in self.__dataclass_fields__}
 
 
@@ -108,18 +121,37 @@ class EpisodeRun:
     supervised: bool = False  # the decisions went through the TacticalSupervisor
 
 
-def run_episode(instance: ScenarioInstance, planner: Planner, episode: EpisodeConfig | None = None,
-                world_config: WorldConfig | None = None, rng: np.random.Generator | None = None) -> EpisodeRun:
+def run_episode(
+    instance: ScenarioInstance,
+    planner: Planner,
+    episode: EpisodeConfig | None = None,
+    world_config: WorldConfig | None = None,
+    rng: np.random.Generator | None = None,
+) -> EpisodeRun:
     """Run ``planner`` closed loop on ``instance`` until an ending rule fires."""
     episode = episode or EpisodeConfig()
     world = World(instance, world_config, rng)
     every = episode.replan_every_steps(world.config.dt_s)
-    supervisor = TacticalSupervisor(episode.supervisor_config, world.config.ego_length_m) \
-        if episode.supervisor else None
+    supervisor = (
+        TacticalSupervisor(episode.supervisor_config, world.config.ego_length_m)
+        if episode.supervisor
+        else None
+    )
     trace = Trace()
     outcome, plans = drive(world, planner, every, supervisor, episode.time_budget_s, trace.record)
     trace.record(world)
     e = world.ego
-    return EpisodeRun(instance, getattr(planner, "name", type(planner).__name__), outcome, trace, plans,
-                      e.lane_changes_started, e.aeb_interventions, e.aeb_time_s, world.traffic.traffic_collisions,
-                      world.time_s, e.lane_change_aborts, supervisor is not None)
+    return EpisodeRun(
+        instance,
+        getattr(planner, "name", type(planner).__name__),
+        outcome,
+        trace,
+        plans,
+        e.lane_changes_started,
+        e.aeb_interventions,
+        e.aeb_time_s,
+        world.traffic.traffic_collisions,
+        world.time_s,
+        e.lane_change_aborts,
+        supervisor is not None,
+    )

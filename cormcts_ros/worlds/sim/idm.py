@@ -20,8 +20,13 @@ MIN_GAP_FLOOR_M = 0.1  # [m] keeps s*/s finite when boxes touch (the result is t
 MIN_DESIRED_SPEED_MPS = 0.1  # [m/s] keeps (v / v0) finite
 
 
-def idm_accel(speed_mps: np.ndarray | float, desired_mps: np.ndarray | float, gap_m: np.ndarray | float,
-              leader_speed_mps: np.ndarray | float, params: IdmParams) -> np.ndarray:
+def idm_accel(
+    speed_mps: np.ndarray | float,
+    desired_mps: np.ndarray | float,
+    gap_m: np.ndarray | float,
+    leader_speed_mps: np.ndarray | float,
+    params: IdmParams,
+) -> np.ndarray:
     """Vectorised IDM acceleration [m/s^2]; any argument may be a scalar or an array."""
     v = np.asarray(speed_mps, dtype=float)
     v0 = np.maximum(np.asarray(desired_mps, dtype=float), MIN_DESIRED_SPEED_MPS)
@@ -32,18 +37,23 @@ def idm_accel(speed_mps: np.ndarray | float, desired_mps: np.ndarray | float, ga
     safe_gap = np.where(has_leader, np.maximum(gap, MIN_GAP_FLOOR_M), 1.0)
     dv = v - np.where(has_leader, v_lead, v)
     s_star = params.min_gap_m + np.maximum(
-        0.0, v * params.time_headway_s + v * dv / (2.0 * math.sqrt(params.max_accel_mps2 * params.comfort_decel_mps2)))
+        0.0,
+        v * params.time_headway_s
+        + v * dv / (2.0 * math.sqrt(params.max_accel_mps2 * params.comfort_decel_mps2)),
+    )
     interaction = np.where(has_leader, (s_star / safe_gap) ** 2, 0.0)
     accel = params.max_accel_mps2 * (free - interaction)
     return np.clip(accel, -params.max_decel_mps2, params.max_accel_mps2)
 
 
-def idm_accel_scalar(speed_mps: float, desired_mps: float, gap_m: float, leader_speed_mps: float,
-                     params: IdmParams) -> float:
+def idm_accel_scalar(
+    speed_mps: float, desired_mps: float, gap_m: float, leader_speed_mps: float, params: IdmParams
+) -> float:
     """Scalar :func:`idm_accel` (MOBIL evaluates a handful of these per decision)."""
     return float(idm_accel(speed_mps, desired_mps, gap_m, leader_speed_mps, params))
 
 
 def equilibrium_gap_m(speed_mps: float, params: IdmParams) -> float:
-    """Steady-state gap behind a leader at the same speed when v0 >> v: s0 + v T (approximately)."""
+    """Steady-state gap behind a leader at the same speed when v0 >> v: s0 + v T
+    (approximately)."""
     return params.min_gap_m + speed_mps * params.time_headway_s

@@ -47,21 +47,37 @@ NAME = "idm_mobil"
 class IdmMobilConfig:
     """Parameters of the reference driver (a careful human-like driver)."""
 
-    idm: IdmParams = field(default_factory=lambda: IdmParams(time_headway_s=1.5, min_gap_m=2.0, max_accel_mps2=1.0,
-                                                             comfort_decel_mps2=1.5, max_decel_mps2=3.0))
-    mobil: MobilParams = field(default_factory=lambda: MobilParams(politeness=0.2, threshold_mps2=0.2,
-                                                                   safe_decel_mps2=2.0, keep_right_bias_mps2=0.2,
-                                                                   min_gap_m=2.0))
+    idm: IdmParams = field(
+        default_factory=lambda: IdmParams(
+            time_headway_s=1.5,
+            min_gap_m=2.0,
+            max_accel_mps2=1.0,
+            comfort_decel_mps2=1.5,
+            max_decel_mps2=3.0,
+        )
+    )
+    mobil: MobilParams = field(
+        default_factory=lambda: MobilParams(
+            politeness=0.2,
+            threshold_mps2=0.2,
+            safe_decel_mps2=2.0,
+            keep_right_bias_mps2=0.2,
+            min_gap_m=2.0,
+        )
+    )
     ego_length_m: float = 4.5  # [m]
     ego_width_m: float = 1.8  # [m]
-    lane_change_offset_m: float = 0.25  # [m] off the lane centre by more than this = changing lanes
-    mission_lookahead_m: float = 400.0  # [m] the mission lane binds within this of the window's end
+    # [m] off the lane centre by more than this = changing lanes
+    lane_change_offset_m: float = 0.25
+    # [m] the mission lane binds within this of the window's end
+    mission_lookahead_m: float = 400.0
     mandatory_merge_m: float = 200.0  # [m] an ending lane is left within this of its end
     avoid_ending_lane_m: float = 250.0  # [m] no change into a lane that ends within this
     accelerate_above_mps2: float = 0.3  # [m/s^2] IDM above this -> KEEP_LANE_ACCELERATE
     decelerate_below_mps2: float = -0.5  # [m/s^2] IDM below this -> KEEP_LANE_DECELERATE
     stop_below_mps2: float = -2.0  # [m/s^2] IDM below this -> STOP
-    hysteresis_mps2: float = 0.3  # [m/s^2] a keep-lane choice is kept until IDM leaves its band by this
+    # [m/s^2] a keep-lane choice is kept until IDM leaves its band by this
+    hysteresis_mps2: float = 0.3
 
 
 class IdmMobilPlanner:
@@ -71,14 +87,19 @@ class IdmMobilPlanner:
 
     def __init__(self, config: IdmMobilConfig | None = None) -> None:
         self.config = config or IdmMobilConfig()
-        self._last_keep_lane: Maneuver | None = None  # for the hysteresis (one planner per episode)
+        # for the hysteresis (one planner per episode)
+        self._last_keep_lane: Maneuver | None = None
 
-    def plan(self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None) -> Decision:
+    def plan(
+        self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None
+    ) -> Decision:
         """Decide from the scene (``time_budget_s`` is unused: the rules take microseconds)."""
         start = time.perf_counter()
         view = _SceneView(scene, self.config)
         maneuver, reason = self._decide(view)
-        return rule_decision(maneuver, self.name, time.perf_counter() - start, reason, view.feasible())
+        return rule_decision(
+            maneuver, self.name, time.perf_counter() - start, reason, view.feasible()
+        )
 
     # --- rules --------------------------------------------------------------------------
 
@@ -88,15 +109,20 @@ class IdmMobilPlanner:
         if view.changing:
             return self._keep_lane(view, math.inf), "finishing the lane change"
         mission = view.scene.mission
-        if mission.kind is not MissionKind.DRIVE_ON and mission.target_lane is not None \
-                and mission.close_s_m - view.ego.s_m <= c.mission_lookahead_m:
+        if (
+            mission.kind is not MissionKind.DRIVE_ON
+            and mission.target_lane is not None
+            and mission.close_s_m - view.ego.s_m <= c.mission_lookahead_m
+        ):
             if lane == mission.target_lane:
                 return self._keep_lane(view, view.lane_end_gap_m(lane)), "in the mission lane"
             target = lane + (1 if mission.target_lane > lane else -1)
             if view.change_inputs(target, mandatory=True) is not None:
                 return _change(target - lane), "mandatory change toward the mission lane"
             stop_gap = mission.close_s_m - view.ego.s_m - 0.5 * c.ego_length_m
-            return self._keep_lane(view, min(stop_gap, view.lane_end_gap_m(lane))), "waiting for a gap (mission)"
+            return self._keep_lane(
+                view, min(stop_gap, view.lane_end_gap_m(lane))
+            ), "waiting for a gap (mission)"
         end_gap = view.lane_end_gap_m(lane)
         if end_gap < c.mandatory_merge_m:
             target = view.scene.road.continuing_lane_toward(lane, view.ego.s_m)
@@ -145,8 +171,11 @@ class IdmMobilPlanner:
             Maneuver.KEEP_LANE_ACCELERATE: (c.accelerate_above_mps2, math.inf),
         }
         previous = self._last_keep_lane
-        if previous in bands and bands[previous][0] - h < accel < bands[previous][1] + h \
-                and not (previous is Maneuver.KEEP_LANE_ACCELERATE and v >= limit - 0.1):
+        if (
+            previous in bands
+            and bands[previous][0] - h < accel < bands[previous][1] + h
+            and not (previous is Maneuver.KEEP_LANE_ACCELERATE and v >= limit - 0.1)
+        ):
             return self._remember(previous)
         if accel <= c.decelerate_below_mps2:
             return self._remember(Maneuver.KEEP_LANE_DECELERATE)
@@ -172,19 +201,26 @@ class _SceneView:
         self.ego = scene.ego
         road = scene.road
         self.lane = road.lane_at_d(scene.ego.d_m)
-        self.changing = abs(scene.ego.d_m - road.lane_center_d_m(self.lane)) > config.lane_change_offset_m
+        self.changing = (
+            abs(scene.ego.d_m - road.lane_center_d_m(self.lane)) > config.lane_change_offset_m
+        )
         a = scene.agents
         finite = np.isfinite(a.s_m) & np.isfinite(a.d_m) & np.isfinite(a.speed_mps)
         self.s = a.s_m[finite]
         self.v = np.maximum(a.speed_mps[finite], 0.0)
         self.length = a.length_m[finite]
-        self.occ = box_lane_occupancy(road, a.d_m[finite], a.width_m[finite]) if self.s.size \
+        self.occ = (
+            box_lane_occupancy(road, a.d_m[finite], a.width_m[finite])
+            if self.s.size
             else np.zeros((0, road.lane_count), dtype=bool)
+        )
 
     def lane_usable(self, lane: int) -> bool:
         half = 0.5 * self.config.ego_length_m
         road = self.scene.road
-        return road.lane_exists(lane, self.ego.s_m - half) and road.lane_exists(lane, self.ego.s_m + half)
+        return road.lane_exists(lane, self.ego.s_m - half) and road.lane_exists(
+            lane, self.ego.s_m + half
+        )
 
     def feasible(self) -> frozenset[Maneuver]:
         allowed = {m for m in ALL_MANEUVERS if not m.is_lane_change}
@@ -196,16 +232,26 @@ class _SceneView:
     def lane_end_gap_m(self, lane: int) -> float:
         road, mission = self.scene.road, self.scene.mission
         end = road.lane_end_s_m(lane) if 0 <= lane < road.lane_count else -math.inf
-        if not math.isfinite(end) or (mission.kind is MissionKind.TURN_LEFT and lane == mission.target_lane):
+        if not math.isfinite(end) or (
+            mission.kind is MissionKind.TURN_LEFT and lane == mission.target_lane
+        ):
             return math.inf
         return end - self.ego.s_m - 0.5 * self.config.ego_length_m
 
     def leader(self, lane: int) -> int:
-        ahead = np.flatnonzero(self.occ[:, lane] & (self.s > self.ego.s_m)) if self.s.size else np.zeros(0, int)
+        ahead = (
+            np.flatnonzero(self.occ[:, lane] & (self.s > self.ego.s_m))
+            if self.s.size
+            else np.zeros(0, int)
+        )
         return int(ahead[np.argmin(self.s[ahead])]) if ahead.size else -1
 
     def follower(self, lane: int) -> int:
-        behind = np.flatnonzero(self.occ[:, lane] & (self.s <= self.ego.s_m)) if self.s.size else np.zeros(0, int)
+        behind = (
+            np.flatnonzero(self.occ[:, lane] & (self.s <= self.ego.s_m))
+            if self.s.size
+            else np.zeros(0, int)
+        )
         return int(behind[np.argmax(self.s[behind])]) if behind.size else -1
 
     def _gap_behind_ego_m(self, j: int) -> float:
@@ -242,23 +288,38 @@ class _SceneView:
         own_after = self.own_accel(target, new_leader, self.lane_end_gap_m(target))
         n_now = n_after = o_now = o_after = 0.0
         if new_follower >= 0:
-            lead_gap = (float(self.s[new_leader] - self.s[new_follower]
-                              - 0.5 * (self.length[new_leader] + self.length[new_follower]))
-                        if new_leader >= 0 else math.inf)
+            lead_gap = (
+                float(
+                    self.s[new_leader]
+                    - self.s[new_follower]
+                    - 0.5 * (self.length[new_leader] + self.length[new_follower])
+                )
+                if new_leader >= 0
+                else math.inf
+            )
             lead_v = float(self.v[new_leader]) if new_leader >= 0 else 0.0
             n_now = self._other_accel(new_follower, lead_gap, lead_v, target)
-            n_after = self._other_accel(new_follower, self._gap_behind_ego_m(new_follower), self.ego.speed_mps,
-                                        target)
+            n_after = self._other_accel(
+                new_follower, self._gap_behind_ego_m(new_follower), self.ego.speed_mps, target
+            )
         old_follower = self.follower(self.lane)
         if old_follower >= 0 and not mandatory:
             old_leader = self.leader(self.lane)
-            o_now = self._other_accel(old_follower, self._gap_behind_ego_m(old_follower), self.ego.speed_mps,
-                                      self.lane)
-            gap = (float(self.s[old_leader] - self.s[old_follower]
-                         - 0.5 * (self.length[old_leader] + self.length[old_follower]))
-                   if old_leader >= 0 else math.inf)
-            o_after = self._other_accel(old_follower, gap, float(self.v[old_leader]) if old_leader >= 0 else 0.0,
-                                        self.lane)
+            o_now = self._other_accel(
+                old_follower, self._gap_behind_ego_m(old_follower), self.ego.speed_mps, self.lane
+            )
+            gap = (
+                float(
+                    self.s[old_leader]
+                    - self.s[old_follower]
+                    - 0.5 * (self.length[old_leader] + self.length[old_follower])
+                )
+                if old_leader >= 0
+                else math.inf
+            )
+            o_after = self._other_accel(
+                old_follower, gap, float(self.v[old_leader]) if old_leader >= 0 else 0.0, self.lane
+            )
         inputs = MobilInputs(own_now, own_after, n_now, n_after, o_now, o_after)
         if mandatory and not mobil_safe(inputs, c.mobil):
             return None

@@ -45,14 +45,19 @@ def decision_changes(maneuvers: Sequence[int]) -> int:
     return sum(1 for a, b in zip(maneuvers[:-1], maneuvers[1:]) if a != b)
 
 
-def count_reversals(times_s: Sequence[float], maneuvers: Sequence[int], window_s: float = REVERSAL_WINDOW_S) -> int:
+def count_reversals(
+    times_s: Sequence[float], maneuvers: Sequence[int], window_s: float = REVERSAL_WINDOW_S
+) -> int:
     """A -> B -> A in the decision stream with B held for at most ``window_s``."""
     runs: list[tuple[int, float]] = []  # (maneuver, start time) of each run of equal decisions
     for t, m in zip(times_s, maneuvers):
         if not runs or runs[-1][0] != m:
             runs.append((m, t))
-    return sum(1 for k in range(1, len(runs) - 1)
-               if runs[k - 1][0] == runs[k + 1][0] and runs[k + 1][1] - runs[k][1] <= window_s + 1e-9)
+    return sum(
+        1
+        for k in range(1, len(runs) - 1)
+        if runs[k - 1][0] == runs[k + 1][0] and runs[k + 1][1] - runs[k][1] <= window_s + 1e-9
+    )
 
 
 def supervisor_rule_counts(rules: Sequence[str]) -> dict[str, int]:
@@ -66,37 +71,54 @@ def max_abs_jerk_mps3(accel_mps2: Sequence[float], dt_s: float) -> float:
     return float(np.max(np.abs(np.diff(np.asarray(accel_mps2, dtype=float)))) / dt_s)
 
 
-def episode_record(run: EpisodeRun, dt_s: float, nominal: bool, episode: int = 0) -> dict[str, Any]:
+def episode_record(
+    run: EpisodeRun, dt_s: float, nominal: bool, episode: int = 0
+) -> dict[str, Any]:
     """The JSON-ready summary of one episode (one line of episodes.jsonl)."""
     trace = run.trace
     distance_m = trace.s_m[-1] - trace.s_m[0]
     duration = max(run.duration_s, dt_s)
     times = [p.time_s for p in run.plans]
     maneuvers = [p.maneuver for p in run.plans]
-    planner_maneuvers = [p.planner_maneuver if p.planner_maneuver >= 0 else p.maneuver for p in run.plans]
+    planner_maneuvers = [
+        p.planner_maneuver if p.planner_maneuver >= 0 else p.maneuver for p in run.plans
+    ]
     plan_ms = np.array([p.elapsed_ms for p in run.plans], dtype=float)
     ttc = min(trace.ttc_s) if trace.ttc_s else math.inf
     return {
-        "scenario": run.instance.name, "planner": run.planner, "nominal": nominal, "episode": episode,
-        "seed": run.instance.seed, "outcome": run.outcome.value, "success": run.outcome.success,
-        "duration_s": round(run.duration_s, 3), "distance_m": round(distance_m, 3),
+        "scenario": run.instance.name,
+        "planner": run.planner,
+        "nominal": nominal,
+        "episode": episode,
+        "seed": run.instance.seed,
+        "outcome": run.outcome.value,
+        "success": run.outcome.success,
+        "duration_s": round(run.duration_s, 3),
+        "distance_m": round(distance_m, 3),
         "mean_speed_mps": distance_m / duration,
         "time_to_complete_s": round(run.duration_s, 3) if run.outcome.success else None,
         "lane_changes": run.lane_changes,
-        "lane_changes_per_km": run.lane_changes / (distance_m / 1000.0) if distance_m > 1.0 else 0.0,
+        "lane_changes_per_km": run.lane_changes / (distance_m / 1000.0)
+        if distance_m > 1.0
+        else 0.0,
         "max_abs_accel_mps2": float(np.max(np.abs(trace.accel_mps2))) if trace.accel_mps2 else 0.0,
         "max_abs_jerk_mps3": max_abs_jerk_mps3(trace.accel_mps2, dt_s),
         "min_ttc_s": _finite_or_none(ttc),
         "decision_changes_per_min": decision_changes(maneuvers) / (duration / 60.0),
         "reversals": count_reversals(times, maneuvers),
-        "planner_decision_changes_per_min": decision_changes(planner_maneuvers) / (duration / 60.0),
+        "planner_decision_changes_per_min": decision_changes(planner_maneuvers)
+        / (duration / 60.0),
         "planner_reversals": count_reversals(times, planner_maneuvers),
-        "supervisor": run.supervised, "lane_change_aborts": run.lane_change_aborts,
+        "supervisor": run.supervised,
+        "lane_change_aborts": run.lane_change_aborts,
         "supervisor_rules": supervisor_rule_counts([p.rule for p in run.plans]),
-        "aeb_interventions": run.aeb_interventions, "aeb_time_s": round(run.aeb_time_s, 3),
+        "aeb_interventions": run.aeb_interventions,
+        "aeb_time_s": round(run.aeb_time_s, 3),
         "traffic_collisions": run.traffic_collisions,
-        "fallbacks": sum(1 for p in run.plans if p.fallback), "plans": len(run.plans),
-        "final_lane": run.instance.road.lane_at_d(trace.d_m[-1]), "final_s_m": round(trace.s_m[-1], 3),
+        "fallbacks": sum(1 for p in run.plans if p.fallback),
+        "plans": len(run.plans),
+        "final_lane": run.instance.road.lane_at_d(trace.d_m[-1]),
+        "final_s_m": round(trace.s_m[-1], 3),
         "plan_time_median_ms": float(np.median(plan_ms)) if plan_ms.size else None,
         "plan_time_p95_ms": float(np.percentile(plan_ms, 95)) if plan_ms.size else None,
         "plan_time_max_ms": float(np.max(plan_ms)) if plan_ms.size else None,
@@ -135,10 +157,14 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "decision_changes_per_min": _mean(r["decision_changes_per_min"] for r in records),
         "reversals": sum(r["reversals"] for r in records),
         "lane_change_aborts": sum(r.get("lane_change_aborts", 0) for r in records),
-        "supervisor_rules": {name: sum(r.get("supervisor_rules", {}).get(name, 0) for r in records)
-                             for name in SUPERVISOR_RULES},
+        "supervisor_rules": {
+            name: sum(r.get("supervisor_rules", {}).get(name, 0) for r in records)
+            for name in SUPERVISOR_RULES
+        },
         "aeb_interventions": sum(r["aeb_interventions"] for r in records),
         "traffic_collisions": sum(r["traffic_collisions"] for r in records),
         "plan_nodes_median": float(np.median(nodes)) if nodes.size else None,
-        "tree_reuse_share": tree_reuse_share([m for r in records for m in r.get("tree_reuse", [])]),
+        "tree_reuse_share": tree_reuse_share(
+            [m for r in records for m in r.get("tree_reuse", [])]
+        ),
     }

@@ -38,13 +38,19 @@ def mobil_safe(inputs: MobilInputs, params: MobilParams) -> bool:
 def mobil_incentive_mps2(inputs: MobilInputs, to_right: bool, params: MobilParams) -> float:
     """Left-hand side of the incentive criterion, keep-right bias included [m/s^2]."""
     own = inputs.own_after - inputs.own_now
-    others = (inputs.new_follower_after - inputs.new_follower_now
-              + inputs.old_follower_after - inputs.old_follower_now)
+    others = (
+        inputs.new_follower_after
+        - inputs.new_follower_now
+        + inputs.old_follower_after
+        - inputs.old_follower_now
+    )
     bias = params.keep_right_bias_mps2 if to_right else -params.keep_right_bias_mps2
     return own + params.politeness * others + bias
 
 
-def mobil_accepts(inputs: MobilInputs, to_right: bool, mandatory: bool, params: MobilParams) -> bool:
+def mobil_accepts(
+    inputs: MobilInputs, to_right: bool, mandatory: bool, params: MobilParams
+) -> bool:
     """Whether the change is made: safe, and (unless mandatory) worth it."""
     if not mobil_safe(inputs, params):
         return False

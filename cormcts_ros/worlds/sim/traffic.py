@@ -58,8 +58,13 @@ def box_lane_occupancy(road: Road, d_m: np.ndarray, width_m: np.ndarray) -> np.n
 class Traffic:
     """All vehicles except the ego."""
 
-    def __init__(self, road: Road, vehicles: tuple[VehicleSpec, ...], config: WorldConfig,
-                 rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        road: Road,
+        vehicles: tuple[VehicleSpec, ...],
+        config: WorldConfig,
+        rng: np.random.Generator,
+    ) -> None:
         self.road = road
         self.config = config
         n = len(vehicles)
@@ -110,7 +115,9 @@ class Traffic:
         return {"s": s, "d": d, "v": v, "length": length, "width": width, "occ": occ}
 
     @staticmethod
-    def _neighbours(world: dict[str, np.ndarray], lane: int, s_m: float, exclude: int) -> tuple[int, int]:
+    def _neighbours(
+        world: dict[str, np.ndarray], lane: int, s_m: float, exclude: int
+    ) -> tuple[int, int]:
         """(leader, follower) indices in ``lane`` around station ``s_m``; -1 when none."""
         occupies = world["occ"][:, lane].copy()
         occupies[exclude] = False
@@ -123,20 +130,29 @@ class Traffic:
 
     @staticmethod
     def _gap_m(world: dict[str, np.ndarray], rear: int, front: int) -> float:
-        return float(world["s"][front] - world["s"][rear] - 0.5 * (world["length"][front] + world["length"][rear]))
+        return float(
+            world["s"][front]
+            - world["s"][rear]
+            - 0.5 * (world["length"][front] + world["length"][rear])
+        )
 
     def _lane_end_gap_m(self, lane: int, s_m: float, length_m: float, turning: bool) -> float:
-        """Gap to the end of ``lane`` (inf if it does not end, or a turning vehicle's turn lane)."""
+        """Gap to the end of ``lane`` (inf if it does not end, or a turning vehicle's turn
+        lane)."""
         end = self._lane_ends[lane]
-        if not math.isfinite(end) or (turning and self.road.intersection is not None
-                                      and lane == self.road.intersection.left_turn_lane):
+        if not math.isfinite(end) or (
+            turning
+            and self.road.intersection is not None
+            and lane == self.road.intersection.left_turn_lane
+        ):
             return math.inf
         return end - s_m - 0.5 * length_m
 
     # --- IDM ----------------------------------------------------------------------------
 
     def _leaders(self, world: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """(gap, leader speed) of each traffic vehicle's nearest leader in its lanes (inf if none)."""
+        """(gap, leader speed) of each traffic vehicle's nearest leader in its lanes (inf if
+        none)."""
         n = len(self)
         occ = world["occ"]
         shared = (occ[1:].astype(np.int8) @ occ.T.astype(np.int8)) > 0  # (n, n + 1)
@@ -146,26 +162,36 @@ class Traffic:
         ds_ahead = np.where(ahead, ds, math.inf)
         j = np.argmin(ds_ahead, axis=1) if n else np.zeros(0, dtype=np.int64)
         has = np.isfinite(ds_ahead[np.arange(n), j]) if n else np.zeros(0, dtype=bool)
-        gap = np.where(has, ds_ahead[np.arange(n), j] - 0.5 * (self.length_m + world["length"][j]), math.inf)
+        gap = np.where(
+            has, ds_ahead[np.arange(n), j] - 0.5 * (self.length_m + world["length"][j]), math.inf
+        )
         return gap, np.where(has, world["v"][j], 0.0)
 
     def _idm_accelerations(self, world: dict[str, np.ndarray]) -> np.ndarray:
         params = self.config.idm
         gap, v_lead = self._leaders(world)
         accel = idm_accel(self.speed_mps, self.desired_mps, gap, v_lead, params)
-        end_gap = np.array([self._lane_end_gap_m(int(lane), s, length, bool(turn))
-                            for lane, s, length, turn in zip(self.lane, self.s_m, self.length_m, self.turning)])
+        end_gap = np.array(
+            [
+                self._lane_end_gap_m(int(lane), s, length, bool(turn))
+                for lane, s, length, turn in zip(self.lane, self.s_m, self.length_m, self.turning)
+            ]
+        )
         has_end = np.isfinite(end_gap)
         if has_end.any():
-            at_end = idm_accel(self.speed_mps[has_end], self.desired_mps[has_end], end_gap[has_end], 0.0, params)
+            at_end = idm_accel(
+                self.speed_mps[has_end], self.desired_mps[has_end], end_gap[has_end], 0.0, params
+            )
             accel[has_end] = np.minimum(accel[has_end], at_end)
         return accel
 
     # --- MOBIL --------------------------------------------------------------------------
 
-    def _follower_accel(self, world: dict[str, np.ndarray], index: int, leader: int,
-                        ego_desired_mps: float) -> float:
-        """IDM acceleration of combined vehicle ``index`` behind combined ``leader`` (-1: free road)."""
+    def _follower_accel(
+        self, world: dict[str, np.ndarray], index: int, leader: int, ego_desired_mps: float
+    ) -> float:
+        """IDM acceleration of combined vehicle ``index`` behind combined ``leader`` (-1: free
+        road)."""
         params = self.config.idm
         desired = ego_desired_mps if index == 0 else float(self.desired_mps[index - 1])
         v = float(world["v"][index])
@@ -188,15 +214,22 @@ class Traffic:
         self.next_mobil_s[i] = time_s + mobil.interval_s
         lanes = []
         for target in (lane - 1, lane + 1):
-            if not (self.road.lane_exists(target, s - 0.5 * self.length_m[i])
-                    and self.road.lane_exists(target, s + 0.5 * self.length_m[i])):
+            if not (
+                self.road.lane_exists(target, s - 0.5 * self.length_m[i])
+                and self.road.lane_exists(target, s + 0.5 * self.length_m[i])
+            ):
                 continue
-            if self._lane_end_gap_m(target, s, float(self.length_m[i]), False) < mobil.avoid_ending_lane_m:
+            if (
+                self._lane_end_gap_m(target, s, float(self.length_m[i]), False)
+                < mobil.avoid_ending_lane_m
+            ):
                 continue
             lanes.append(target)
         return lanes, False
 
-    def _consider_change(self, world: dict[str, np.ndarray], i: int, accel_now: float, time_s: float) -> int | None:
+    def _consider_change(
+        self, world: dict[str, np.ndarray], i: int, accel_now: float, time_s: float
+    ) -> int | None:
         """The lane vehicle ``i`` changes to now (MOBIL), or None."""
         if not self.can_change[i] or self.lc_phase[i] != NO_LANE_CHANGE:
             return None
@@ -219,9 +252,17 @@ class Traffic:
                     best, best_incentive = target, incentive
         return best
 
-    def _mobil_inputs(self, world: dict[str, np.ndarray], i: int, target: int, accel_now: float,
-                      old_leader: int, old_follower: int) -> MobilInputs | None:
-        """MOBIL's accelerations for vehicle ``i`` moving to ``target``; None if the gap is too short."""
+    def _mobil_inputs(
+        self,
+        world: dict[str, np.ndarray],
+        i: int,
+        target: int,
+        accel_now: float,
+        old_leader: int,
+        old_follower: int,
+    ) -> MobilInputs | None:
+        """MOBIL's accelerations for vehicle ``i`` moving to ``target``; None if the gap is too
+        short."""
         c = i + 1
         s = float(self.s_m[i])
         new_leader, new_follower = self._neighbours(world, target, s, c)
@@ -234,8 +275,16 @@ class Traffic:
         own_after = self._follower_accel(world, c, new_leader, limit)
         end_gap = self._lane_end_gap_m(target, s, float(self.length_m[i]), bool(self.turning[i]))
         if math.isfinite(end_gap):
-            own_after = min(own_after, idm_accel_scalar(float(self.speed_mps[i]), float(self.desired_mps[i]),
-                                                        end_gap, 0.0, self.config.idm))
+            own_after = min(
+                own_after,
+                idm_accel_scalar(
+                    float(self.speed_mps[i]),
+                    float(self.desired_mps[i]),
+                    end_gap,
+                    0.0,
+                    self.config.idm,
+                ),
+            )
         n_now = n_after = o_now = o_after = 0.0
         if new_follower >= 0:
             n_now = self._follower_accel(world, new_follower, new_leader, limit)
@@ -284,7 +333,9 @@ class Traffic:
         phase = np.minimum(1.0, self.lc_phase[changing] + progress)
         phase[phase > 1.0 - PHASE_EPS] = 1.0
         for k, i in enumerate(changing):
-            self.d_m[i] = lateral_position_m(float(self.lc_from_d_m[i]), float(self.lc_to_d_m[i]), float(phase[k]))
+            self.d_m[i] = lateral_position_m(
+                float(self.lc_from_d_m[i]), float(self.lc_to_d_m[i]), float(phase[k])
+            )
         done = phase >= 1.0
         self.lc_phase[changing] = np.where(done, NO_LANE_CHANGE, phase)
         self.last_change_end_s[changing[done]] = time_s
@@ -298,9 +349,25 @@ class Traffic:
             self._keep(~turned)
 
     def _keep(self, mask: np.ndarray) -> None:
-        for name in ("ids", "s_m", "lane", "d_m", "speed_mps", "accel_mps2", "length_m", "width_m", "desired_mps",
-                     "is_lead", "turning", "can_change", "lc_from_d_m", "lc_to_d_m", "lc_phase", "next_mobil_s",
-                     "last_change_end_s"):
+        for name in (
+            "ids",
+            "s_m",
+            "lane",
+            "d_m",
+            "speed_mps",
+            "accel_mps2",
+            "length_m",
+            "width_m",
+            "desired_mps",
+            "is_lead",
+            "turning",
+            "can_change",
+            "lc_from_d_m",
+            "lc_to_d_m",
+            "lc_phase",
+            "next_mobil_s",
+            "last_change_end_s",
+        ):
             setattr(self, name, getattr(self, name)[mask])
 
     def _count_collisions(self) -> None:
@@ -310,8 +377,11 @@ class Traffic:
             return
         ds = np.abs(self.s_m[:, None] - self.s_m[None, :])
         dd = np.abs(self.d_m[:, None] - self.d_m[None, :])
-        overlap = (ds < 0.5 * (self.length_m[:, None] + self.length_m[None, :])) & \
-                  (dd < 0.5 * (self.width_m[:, None] + self.width_m[None, :]))
-        pairs = {(int(self.ids[a]), int(self.ids[b])) for a, b in zip(*np.nonzero(np.triu(overlap, 1)))}
+        overlap = (ds < 0.5 * (self.length_m[:, None] + self.length_m[None, :])) & (
+            dd < 0.5 * (self.width_m[:, None] + self.width_m[None, :])
+        )
+        pairs = {
+            (int(self.ids[a]), int(self.ids[b])) for a, b in zip(*np.nonzero(np.triu(overlap, 1)))
+        }
         self.traffic_collisions += len(pairs - self._colliding_pairs)
         self._colliding_pairs = pairs

@@ -37,8 +37,12 @@ from cormcts_ros.worlds.sim.traffic import Body, Traffic
 class World:
     """One episode's world, built from a scenario instance."""
 
-    def __init__(self, instance: ScenarioInstance, config: WorldConfig | None = None,
-                 rng: np.random.Generator | None = None) -> None:
+    def __init__(
+        self,
+        instance: ScenarioInstance,
+        config: WorldConfig | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
         self.instance = instance
         self.config = config or WorldConfig()
         self.road = instance.road
@@ -46,7 +50,9 @@ class World:
         seed = instance.seed if instance.seed is not None else 0
         self.rng = rng if rng is not None else np.random.default_rng(seed)
         ego = instance.ego_state()
-        self.ego = EgoController(self.road, self.config.controller, ego.s_m, ego.d_m, ego.speed_mps)
+        self.ego = EgoController(
+            self.road, self.config.controller, ego.s_m, ego.d_m, ego.speed_mps
+        )
         self.traffic = Traffic(self.road, instance.vehicles, self.config, self.rng)
         self.steps = 0
         self.time_s = 0.0  # = steps * dt_s (no accumulated round-off)
@@ -70,8 +76,17 @@ class World:
         t, c = self.traffic, self.config
         ds = t.s_m - self.ego.s_m
         keep = np.flatnonzero((ds <= c.sensing_ahead_m) & (ds >= -c.sensing_behind_m))
-        return [Agent(int(t.ids[i]), float(t.s_m[i]), float(t.d_m[i]), float(t.speed_mps[i]),
-                      float(t.length_m[i]), float(t.width_m[i])) for i in keep]
+        return [
+            Agent(
+                int(t.ids[i]),
+                float(t.s_m[i]),
+                float(t.d_m[i]),
+                float(t.speed_mps[i]),
+                float(t.length_m[i]),
+                float(t.width_m[i]),
+            )
+            for i in keep
+        ]
 
     @property
     def accepts_decisions(self) -> bool:
@@ -106,7 +121,9 @@ class World:
 
     def _in_path(self, margin_m: float) -> np.ndarray:
         t = self.traffic
-        return np.abs(t.d_m - self.ego.d_m) < 0.5 * (t.width_m + self.config.ego_width_m) + margin_m
+        return (
+            np.abs(t.d_m - self.ego.d_m) < 0.5 * (t.width_m + self.config.ego_width_m) + margin_m
+        )
 
     def path_obstacle(self) -> PathObstacle | None:
         """Nearest obstacle ahead in the ego's path: a vehicle, or the end of the ego's lane."""
@@ -114,7 +131,9 @@ class World:
         best: PathObstacle | None = None
         if len(t):
             gap = t.s_m - e.s_m - 0.5 * (t.length_m + self.config.ego_length_m)
-            ahead = np.flatnonzero(self._in_path(self.config.controller.aeb_lateral_margin_m) & (t.s_m > e.s_m))
+            ahead = np.flatnonzero(
+                self._in_path(self.config.controller.aeb_lateral_margin_m) & (t.s_m > e.s_m)
+            )
             if ahead.size:
                 j = ahead[np.argmin(gap[ahead])]
                 best = PathObstacle(float(gap[j]), float(t.speed_mps[j]), "vehicle")
@@ -134,7 +153,8 @@ class World:
         return end - self.ego.s_m - 0.5 * self.config.ego_length_m
 
     def min_ttc_s(self) -> float:
-        """Smallest time-to-collision with a vehicle in the ego's path (ahead or behind), inf if none closes."""
+        """Smallest time-to-collision with a vehicle in the ego's path (ahead or behind), inf if
+        none closes."""
         t, e = self.traffic, self.ego
         if len(t) == 0:
             return math.inf
@@ -161,7 +181,10 @@ class World:
         """The ego's box lies inside ``lane`` (up to ``mission_lane_tolerance_m``)."""
         if not 0 <= lane < self.road.lane_count:
             return False
-        slack = 0.5 * (self.road.lanes[lane].width_m - self.config.ego_width_m) + self.config.mission_lane_tolerance_m
+        slack = (
+            0.5 * (self.road.lanes[lane].width_m - self.config.ego_width_m)
+            + self.config.mission_lane_tolerance_m
+        )
         return abs(self.ego.d_m - self.road.lane_center_d_m(lane)) <= slack
 
     def _collided(self) -> bool:
@@ -179,9 +202,17 @@ class World:
                 return EpisodeOutcome.EXIT_TAKEN
             if e.s_m > m.close_s_m:
                 return EpisodeOutcome.MISSED_EXIT
-        if m.kind is MissionKind.TURN_LEFT and m.target_lane is not None and self.road.intersection is not None:
+        if (
+            m.kind is MissionKind.TURN_LEFT
+            and m.target_lane is not None
+            and self.road.intersection is not None
+        ):
             if e.s_m + 0.5 * self.config.ego_length_m >= self.road.intersection.stop_line_s_m:
-                return EpisodeOutcome.TURN_MADE if self.ego_in_lane(m.target_lane) else EpisodeOutcome.MISSED_TURN
+                return (
+                    EpisodeOutcome.TURN_MADE
+                    if self.ego_in_lane(m.target_lane)
+                    else EpisodeOutcome.MISSED_TURN
+                )
         return EpisodeOutcome.RUNNING
 
     def _off_road(self) -> bool:

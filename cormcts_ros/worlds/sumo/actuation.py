@@ -50,8 +50,14 @@ LANE_CHANGE_RUNNING_M = 0.2  # [m] farther than this from a lane centre = a lane
 class ManeuverActuator:
     """Turns one decision per period into SUMO lane-change requests and per-step speeds."""
 
-    def __init__(self, sim: Any, ego_id: str, road: Road, maneuver_config: ManeuverConfig,
-                 request_hold_s: float) -> None:
+    def __init__(
+        self,
+        sim: Any,
+        ego_id: str,
+        road: Road,
+        maneuver_config: ManeuverConfig,
+        request_hold_s: float,
+    ) -> None:
         self.sim = sim
         self.ego_id = ego_id
         self.road = road
@@ -64,7 +70,8 @@ class ManeuverActuator:
         self.engaged = False
 
     def engage(self, speed_mps: float = 0.0) -> None:
-        """Take the ego away from SUMO's own model (modes above); hold ``speed_mps`` until commanded."""
+        """Take the ego away from SUMO's own model (modes above); hold ``speed_mps`` until
+        commanded."""
         self.maneuver = Maneuver.KEEP_LANE_SAME_SPEED
         self.hold_speed_mps = speed_mps
         self.sim.vehicle.setLaneChangeMode(self.ego_id, LANE_CHANGE_MODE_PLANNER)
@@ -86,7 +93,8 @@ class ManeuverActuator:
         return abs(ego.d_m - self.road.lane_center_d_m(lane)) > LANE_CHANGE_RUNNING_M
 
     def command(self, maneuver: Maneuver, ego: EgoState) -> bool:
-        """Apply a new decision (called once per decision period); True when it requested a lane change."""
+        """Apply a new decision (called once per decision period); True when it requested a lane
+        change."""
         self.maneuver = maneuver
         self.hold_speed_mps = ego.speed_mps
         lane = self.road.lane_at_d(ego.d_m)
@@ -115,7 +123,9 @@ class ManeuverActuator:
             return max(speed_mps - m.decel_mps2 * dt_s, 0.0)
         if maneuver is Maneuver.STOP:
             return max(speed_mps - m.stop_decel_mps2 * dt_s, 0.0)
-        accel = m.accel_mps2 if maneuver is Maneuver.KEEP_LANE_ACCELERATE else m.lane_change_accel_mps2
+        accel = (
+            m.accel_mps2 if maneuver is Maneuver.KEEP_LANE_ACCELERATE else m.lane_change_accel_mps2
+        )
         if speed_mps >= limit:
             return speed_mps  # at or above the limit: hold (as the core's bounded motion does)
         return min(speed_mps + accel * dt_s, limit)

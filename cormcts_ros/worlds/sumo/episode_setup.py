@@ -51,14 +51,21 @@ class HarnessConfig:
     duration_s: float | None = None  # [s] overrides the episode's time limit (tests)
 
     def __post_init__(self) -> None:
-        for name in ("step_length_s", "decision_period_s", "stuck_speed_mps", "time_to_teleport_s"):
+        for name in (
+            "step_length_s",
+            "decision_period_s",
+            "stuck_speed_mps",
+            "time_to_teleport_s",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigError(f"harness.{name}: must be > 0, got {value!r}")
         ratio = self.decision_period_s / self.step_length_s
         if abs(ratio - round(ratio)) > 1e-6:
             raise ConfigError("harness.decision_period_s: must be a whole number of steps")
-        if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
+        if self.duration_s is not None and not (
+            math.isfinite(self.duration_s) and self.duration_s > 0
+        ):
             raise ConfigError(f"harness.duration_s: must be > 0, got {self.duration_s!r}")
 
 
@@ -66,12 +73,33 @@ def sumo_command(network: SumoNetwork, seed: int, config: HarnessConfig) -> list
     """The SUMO command line of an episode (honest collision and teleport settings)."""
     import sumolib  # deferred: the SUMO extra is optional
 
-    cmd = [sumolib.checkBinary("sumo"), "--net-file", str(network.net_file),
-           "--step-length", f"{config.step_length_s}", "--seed", str(int(seed) % (2 ** 31)),
-           "--collision.action", "warn", "--collision.mingap-factor", "0", "--collision.check-junctions", "true",
-           "--lanechange.duration", f"{config.planner.maneuver.lane_change_duration_s}",
-           "--time-to-teleport", f"{config.time_to_teleport_s}",
-           "--eager-insert", "true", "--no-step-log", "true", "--duration-log.disable", "true", "--xml-validation", "never"]
+    cmd = [
+        sumolib.checkBinary("sumo"),
+        "--net-file",
+        str(network.net_file),
+        "--step-length",
+        f"{config.step_length_s}",
+        "--seed",
+        str(int(seed) % (2**31)),
+        "--collision.action",
+        "warn",
+        "--collision.mingap-factor",
+        "0",
+        "--collision.check-junctions",
+        "true",
+        "--lanechange.duration",
+        f"{config.planner.maneuver.lane_change_duration_s}",
+        "--time-to-teleport",
+        f"{config.time_to_teleport_s}",
+        "--eager-insert",
+        "true",
+        "--no-step-log",
+        "true",
+        "--duration-log.disable",
+        "true",
+        "--xml-validation",
+        "never",
+    ]
     if not config.sumo_warnings:
         cmd += ["--no-warnings", "true"]
     return cmd
@@ -79,8 +107,11 @@ def sumo_command(network: SumoNetwork, seed: int, config: HarnessConfig) -> list
 
 def define_types(sim: Any, spec: EpisodeSpec, ego_sigma: float) -> None:
     vt = sim.vehicletype
-    for type_id, sigma, dev in (("bg", spec.sigma, spec.speed_factor_dev), ("lead", 0.0, 0.0),
-                                ("ego", ego_sigma, 0.0)):
+    for type_id, sigma, dev in (
+        ("bg", spec.sigma, spec.speed_factor_dev),
+        ("lead", 0.0, 0.0),
+        ("ego", ego_sigma, 0.0),
+    ):
         vt.copy("DEFAULT_VEHTYPE", type_id)
         vt.setLength(type_id, VEHICLE_LENGTH_M)
         vt.setWidth(type_id, VEHICLE_WIDTH_M)
@@ -112,21 +143,37 @@ def depart_pos_m(s_m: float) -> float:
     return s_m + 0.5 * VEHICLE_LENGTH_M - upstream_start_s_m()
 
 
-def insert_vehicles(sim: Any, spec: EpisodeSpec, network: SumoNetwork, ego_route: str,
-                     routes: dict[str, str]) -> None:
+def insert_vehicles(
+    sim: Any, spec: EpisodeSpec, network: SumoNetwork, ego_route: str, routes: dict[str, str]
+) -> None:
     """Initial vehicles downstream first (ego included), then the upstream arrivals."""
     placed: list[tuple[VehiclePlacement, str, str]] = [(spec.lead, routes["mission"], "lead")]
-    placed += [(v, routes["mission"] if v.to_mission else routes["other"], "bg") for v in spec.background]
+    placed += [
+        (v, routes["mission"] if v.to_mission else routes["other"], "bg") for v in spec.background
+    ]
     ego = VehiclePlacement(EGO_ID, spec.ego_s_m, spec.ego_lane, spec.ego_speed_mps)
     placed.append((ego, ego_route, "ego"))
     for vehicle, route, type_id in sorted(placed, key=lambda item: -item[0].s_m):
-        sim.vehicle.add(vehicle.vehicle_id, route, typeID=type_id, depart="0",
-                        departLane=str(vehicle.lane), departPos=f"{depart_pos_m(vehicle.s_m):.2f}",
-                        departSpeed=f"{vehicle.speed_mps:.3f}")
+        sim.vehicle.add(
+            vehicle.vehicle_id,
+            route,
+            typeID=type_id,
+            depart="0",
+            departLane=str(vehicle.lane),
+            departPos=f"{depart_pos_m(vehicle.s_m):.2f}",
+            departSpeed=f"{vehicle.speed_mps:.3f}",
+        )
     for arrival in spec.arrivals:
         route = routes["mission"] if arrival.to_mission else routes["other"]
-        sim.vehicle.add(arrival.vehicle_id, route, typeID="bg", depart=f"{arrival.depart_s:.1f}",
-                        departLane=str(arrival.lane), departPos="base", departSpeed="max")
+        sim.vehicle.add(
+            arrival.vehicle_id,
+            route,
+            typeID="bg",
+            depart=f"{arrival.depart_s:.1f}",
+            departLane=str(arrival.lane),
+            departPos="base",
+            departSpeed="max",
+        )
 
 
 def remove_uninserted(sim: Any, spec: EpisodeSpec) -> int:
@@ -134,11 +181,11 @@ def remove_uninserted(sim: Any, spec: EpisodeSpec) -> int:
     pending = set(sim.simulation.getPendingVehicles())
     for required in (EGO_ID, LEAD_ID):
         if required in pending:
-            raise RuntimeError(f"episode {spec.scenario}/{spec.seed}: SUMO could not insert {required!r}")
+            raise RuntimeError(
+                f"episode {spec.scenario}/{spec.seed}: SUMO could not insert {required!r}"
+            )
     initial = {v.vehicle_id for v in spec.background}
     failed = sorted(pending & initial)
     for vehicle_id in failed:
         sim.vehicle.remove(vehicle_id)
     return len(failed)
-
-

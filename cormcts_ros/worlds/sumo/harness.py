@@ -42,11 +42,20 @@ from cormcts_ros.worlds.sumo.outcomes import EpisodeResult, OutcomeMonitor
 from cormcts_ros.worlds.sumo.perception import SumoPerception, VehicleReading
 from cormcts_ros.worlds.sumo.scenarios import EpisodeSpec
 
-__all__ = ["EGO_ID", "LEAD_ID", "EpisodeResult", "HarnessConfig", "SumoEpisode", "decision_over",
-           "run_episode", "sumo_command"]
+__all__ = [
+    "EGO_ID",
+    "LEAD_ID",
+    "EpisodeResult",
+    "HarnessConfig",
+    "SumoEpisode",
+    "decision_over",
+    "run_episode",
+    "sumo_command",
+]
 
 
 # --- the episode -----------------------------------------------------------------------
+
 
 @dataclass
 class _Trace:
@@ -57,8 +66,11 @@ class _Trace:
     maneuvers: dict = field(default_factory=dict)
 
 
-def decision_over(network: SumoNetwork, perception: SumoPerception, reading: VehicleReading) -> bool:
-    """The tactical decision is over: mission done by the planner's own test, or in the split's junction.
+def decision_over(
+    network: SumoNetwork, perception: SumoPerception, reading: VehicleReading
+) -> bool:
+    """The tactical decision is over: mission done by the planner's own test, or in the split's
+    junction.
 
     Then SUMO's own model drives the ego onto the ramp / through the turn (the next
     mission of a vehicle stack would be "follow the ramp"); the outcome is still judged
@@ -70,7 +82,8 @@ def decision_over(network: SumoNetwork, perception: SumoPerception, reading: Veh
 
 
 class SumoEpisode:
-    """One running episode (libsumo started in ``__init__``); used by run_episode and the ROS bridge.
+    """One running episode (libsumo started in ``__init__``); used by run_episode and the ROS
+    bridge.
 
     Per step: :meth:`command` a maneuver when a decision is due (or arrives), then
     :meth:`step`; :attr:`outcome` is set by the first step that ends the episode.
@@ -78,7 +91,12 @@ class SumoEpisode:
     own model drives it on the mission route (``sumo_driver``).
     """
 
-    def __init__(self, spec: EpisodeSpec, config: HarnessConfig | None = None, planner_drives_ego: bool = True) -> None:
+    def __init__(
+        self,
+        spec: EpisodeSpec,
+        config: HarnessConfig | None = None,
+        planner_drives_ego: bool = True,
+    ) -> None:
         import libsumo  # deferred: the SUMO extra is optional; one simulation per process
 
         self.sim = libsumo
@@ -101,22 +119,32 @@ class SumoEpisode:
         lane_routes = network.plain.lane_routes
         follow_lane = planner_drives_ego and bool(lane_routes)
         ego_lane_route = min(spec.ego_lane, len(lane_routes) - 1) if lane_routes else 0
-        insert_vehicles(sim, spec, network, f"lane{ego_lane_route}" if follow_lane else routes["mission"], routes)
+        insert_vehicles(
+            sim,
+            spec,
+            network,
+            f"lane{ego_lane_route}" if follow_lane else routes["mission"],
+            routes,
+        )
         sim.simulationStep()
         self.insertion_failures = remove_uninserted(sim, spec)
         sim.vehicle.setLaneChangeMode(LEAD_ID, 0)  # the paper's slow vehicle keeps its lane
         self.perception = SumoPerception(sim, network, EGO_ID, config.perception)
         self.perception.subscribe()
-        self.actuator = ManeuverActuator(sim, EGO_ID, network.road, config.planner.maneuver,
-                                         config.decision_period_s)
+        self.actuator = ManeuverActuator(
+            sim, EGO_ID, network.road, config.planner.maneuver, config.decision_period_s
+        )
         self.reading = self.perception.ego_reading()
         if planner_drives_ego:
             self.actuator.engage(self.reading.speed_mps)
-        self._route = list(lane_routes[ego_lane_route]) if follow_lane else list(network.plain.mission_route)
+        self._route = (
+            list(lane_routes[ego_lane_route]) if follow_lane else list(network.plain.mission_route)
+        )
         self.start_time_s = sim.simulation.getTime()
         duration = config.duration_s if config.duration_s is not None else spec.duration_s
-        self.monitor = OutcomeMonitor(network, config.stuck_time_s, config.stuck_speed_mps, duration,
-                                      self.start_time_s)
+        self.monitor = OutcomeMonitor(
+            network, config.stuck_time_s, config.stuck_speed_mps, duration, self.start_time_s
+        )
         self.trace = _Trace(self.reading.s_m, network.road.lane_at_d(self.reading.d_m))
         self.steps = 0
         self.outcome = EpisodeOutcome.RUNNING
@@ -126,7 +154,8 @@ class SumoEpisode:
 
     @property
     def accepts_decisions(self) -> bool:
-        """True while maneuvers are applied (a planner drives, the tactical decision is not over)."""
+        """True while maneuvers are applied (a planner drives, the tactical decision is not
+        over)."""
         return self.actuator.engaged
 
     @property
@@ -172,8 +201,16 @@ class SumoEpisode:
             _update_trace(self.trace, network, reading, previous_speed, self.config.step_length_s)
             if self.accepts_decisions and decision_over(network, self.perception, reading):
                 self.actuator.release()  # SUMO drives the last metres through the junction
-        judged = self.monitor.check(sim, sim.simulation.getTime(), present, reading.edge_id, reading.s_m,
-                                    network.road.lane_at_d(reading.d_m), reading.speed_mps, previous_s_m)
+        judged = self.monitor.check(
+            sim,
+            sim.simulation.getTime(),
+            present,
+            reading.edge_id,
+            reading.s_m,
+            network.road.lane_at_d(reading.d_m),
+            reading.speed_mps,
+            previous_s_m,
+        )
         if judged is not None:
             self.outcome, self.outcome_detail = judged
         return self.outcome
@@ -183,7 +220,9 @@ class SumoEpisode:
         plain = self.network.plain
         if not plain.lane_routes or reading.edge_id != plain.approach_edge:
             return
-        route = list(plain.lane_routes[min(max(reading.lane_index, 0), len(plain.lane_routes) - 1)])
+        route = list(
+            plain.lane_routes[min(max(reading.lane_index, 0), len(plain.lane_routes) - 1)]
+        )
         if route != self._route:
             self.sim.vehicle.setRoute(EGO_ID, route)
             self._route = route
@@ -203,19 +242,32 @@ class SumoEpisode:
         sim_time_s = self.sim.simulation.getTime() - self.start_time_s
         distance = reading.s_m - trace.start_s_m
         return EpisodeResult(
-            scenario=spec.scenario, planner=planner_name, seed=spec.seed, nominal=spec.nominal,
-            outcome=self.outcome.value, detail=detail, sim_time_s=round(sim_time_s, 3),
+            scenario=spec.scenario,
+            planner=planner_name,
+            seed=spec.seed,
+            nominal=spec.nominal,
+            outcome=self.outcome.value,
+            detail=detail,
+            sim_time_s=round(sim_time_s, 3),
             distance_m=round(distance, 3),
             mean_speed_mps=round(distance / sim_time_s, 4) if sim_time_s > 0 else 0.0,
-            lane_changes=trace.lane_changes, decisions=len(plan_times_ms),
-            plan_times_ms=tuple(round(t, 4) for t in plan_times_ms), ego_collisions=monitor.ego_collisions,
+            lane_changes=trace.lane_changes,
+            decisions=len(plan_times_ms),
+            plan_times_ms=tuple(round(t, 4) for t in plan_times_ms),
+            ego_collisions=monitor.ego_collisions,
             background_collisions=len(monitor.background_collisions),
-            background_teleports=len(monitor.background_teleports), insertion_failures=self.insertion_failures,
-            min_accel_mps2=round(trace.min_accel_mps2, 3), final_edge=reading.edge_id,
-            final_s_m=round(reading.s_m, 3), final_lane=self.network.road.lane_at_d(reading.d_m),
-            feature_s_m=spec.network.feature_s_m, wall_time_s=round(time.perf_counter() - self.wall_start_s, 3),
-            maneuvers=dict(trace.maneuvers), lane_change_requests=self.actuator.lane_change_requests,
-            decision_digest=decision_digest(plans or []))
+            background_teleports=len(monitor.background_teleports),
+            insertion_failures=self.insertion_failures,
+            min_accel_mps2=round(trace.min_accel_mps2, 3),
+            final_edge=reading.edge_id,
+            final_s_m=round(reading.s_m, 3),
+            final_lane=self.network.road.lane_at_d(reading.d_m),
+            feature_s_m=spec.network.feature_s_m,
+            wall_time_s=round(time.perf_counter() - self.wall_start_s, 3),
+            maneuvers=dict(trace.maneuvers),
+            lane_change_requests=self.actuator.lane_change_requests,
+            decision_digest=decision_digest(plans or []),
+        )
 
     def close(self) -> None:
         """Close SUMO (idempotent)."""
@@ -230,18 +282,30 @@ class SumoEpisode:
         self.close()
 
 
-def _update_trace(trace: _Trace, network: SumoNetwork, reading: VehicleReading, previous_speed_mps: float,
-                  dt_s: float) -> None:
+def _update_trace(
+    trace: _Trace,
+    network: SumoNetwork,
+    reading: VehicleReading,
+    previous_speed_mps: float,
+    dt_s: float,
+) -> None:
     lane = network.road.lane_at_d(reading.d_m)
     if lane != trace.lane:
         trace.lane_changes += 1
         trace.lane = lane
     # from speed differences: SUMO's getAcceleration does not show emergency stops at lane ends
-    trace.min_accel_mps2 = min(trace.min_accel_mps2, (reading.raw_speed_mps - previous_speed_mps) / dt_s)
+    trace.min_accel_mps2 = min(
+        trace.min_accel_mps2, (reading.raw_speed_mps - previous_speed_mps) / dt_s
+    )
 
 
-def run_episode(spec: EpisodeSpec, planner: Planner | None, config: HarnessConfig | None = None,
-                supervisor: TacticalSupervisor | None = None, name: str | None = None) -> EpisodeResult:
+def run_episode(
+    spec: EpisodeSpec,
+    planner: Planner | None,
+    config: HarnessConfig | None = None,
+    supervisor: TacticalSupervisor | None = None,
+    name: str | None = None,
+) -> EpisodeResult:
     """Run one episode in this process with libsumo and return its judged result.
 
     ``planner`` None: SUMO's own model drives the ego (``sumo_driver``).

@@ -39,7 +39,13 @@ from cormcts_ros.planner.road import ExitRamp, Intersection, Lane, Road, Straigh
 from cormcts_ros.planner.scene import Mission
 
 SUMO_SCENARIO_NAMES: tuple[str, ...] = (
-    "lane_end", "exit", "intersection_left_turn", "lane_end_3to2", "open_road", "open_road_3lane")
+    "lane_end",
+    "exit",
+    "intersection_left_turn",
+    "lane_end_3to2",
+    "open_road",
+    "open_road_3lane",
+)
 
 LANE_WIDTH_M = 3.5  # [m] as in the shipped scenario files
 SPEED_LIMIT_MPS = 50.0 / 3.6  # [m/s] the paper's 50 km/h
@@ -50,7 +56,8 @@ EXIT_WINDOW_M = 60.0  # [m] diverge window, ending at the split (scenario files:
 RAMP_LENGTH_M = 200.0  # [m] exit ramp length
 RAMP_DROP_M = 40.0  # [m] how far the ramp has moved to the right at its end
 TURN_EDGE_LENGTH_M = 200.0  # [m] edges leaving the intersection
-INTERSECTION_NODE_OFFSET_M = 8.0  # [m] node centre past the requested stop line (junction half size)
+# [m] node centre past the requested stop line (junction half size)
+INTERSECTION_NODE_OFFSET_M = 8.0
 TURN_WINDOW_M = 5.0  # [m] mission.turn_left window before the stop line (scenario default)
 NETCONVERT_TIMEOUT_S = 60.0  # [s]
 CACHE_ENV = "CORMCTS_SUMO_CACHE"
@@ -72,14 +79,18 @@ class NetworkParams:
 
     def __post_init__(self) -> None:
         if self.scenario not in SUMO_SCENARIO_NAMES:
-            raise ConfigError(f"scenario: unknown SUMO scenario {self.scenario!r} "
-                              f"(known: {', '.join(SUMO_SCENARIO_NAMES)})")
+            raise ConfigError(
+                f"scenario: unknown SUMO scenario {self.scenario!r} "
+                f"(known: {', '.join(SUMO_SCENARIO_NAMES)})"
+            )
         if not (math.isfinite(self.feature_s_m) and 30.0 <= self.feature_s_m <= 2000.0):
             raise ConfigError(f"feature_s_m: must be in [30, 2000] m, got {self.feature_s_m!r}")
         if not (math.isfinite(self.lane_width_m) and 2.5 <= self.lane_width_m <= 5.0):
             raise ConfigError(f"lane_width_m: must be in [2.5, 5] m, got {self.lane_width_m!r}")
         if not (math.isfinite(self.speed_limit_mps) and 1.0 <= self.speed_limit_mps <= 40.0):
-            raise ConfigError(f"speed_limit_mps: must be in [1, 40] m/s, got {self.speed_limit_mps!r}")
+            raise ConfigError(
+                f"speed_limit_mps: must be in [1, 40] m/s, got {self.speed_limit_mps!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -90,11 +101,17 @@ class PlainNetwork:
     edges_xml: str
     connections_xml: str
     approach_edge: str  # main-road edge on which the tactical decision is made
-    main_edges: tuple[str, ...]  # edges along the reference line (perception keeps vehicles on these)
+    main_edges: tuple[
+        str, ...
+    ]  # edges along the reference line (perception keeps vehicles on these)
     mission_edges: tuple[str, ...] = ()  # reaching one completes the mission (ramp, left turn)
     miss_edges: tuple[str, ...] = ()  # reaching one fails the mission (main road past the exit...)
-    lane_routes: tuple[tuple[str, ...], ...] = ()  # route that follows approach lane i at the decision point
-    mission_route: tuple[str, ...] = ()  # route of SUMO's own driver (and of background traffic "to the goal")
+    lane_routes: tuple[
+        tuple[str, ...], ...
+    ] = ()  # route that follows approach lane i at the decision point
+    mission_route: tuple[
+        str, ...
+    ] = ()  # route of SUMO's own driver (and of background traffic "to the goal")
     other_routes: tuple[tuple[str, ...], ...] = ()  # further routes for background traffic
 
 
@@ -109,7 +126,9 @@ class SumoNetwork:
     mission: Mission
     frame: StraightRoadFrame
     goal_s_m: float  # [m] drive-on scenarios succeed when the ego passes this station
-    lane_end_s_m: tuple[float, ...] = field(default=())  # [m] per road lane (inf when it continues)
+    lane_end_s_m: tuple[float, ...] = field(
+        default=()
+    )  # [m] per road lane (inf when it continues)
 
     @property
     def name(self) -> str:
@@ -123,6 +142,7 @@ class SumoNetwork:
 
 # --- plain XML --------------------------------------------------------------------------
 
+
 def _left_border_y(lanes: int, width_m: float) -> float:
     """y of an edge shape whose rightmost lane centre lies on y = 0."""
     return (lanes - 0.5) * width_m
@@ -132,17 +152,26 @@ def _node(node_id: str, x_m: float, y_m: float, kind: str = "priority") -> str:
     return f'  <node id="{node_id}" x="{x_m:.2f}" y="{y_m:.2f}" type="{kind}"/>'
 
 
-def _edge(edge_id: str, src: str, dst: str, lanes: int, p: NetworkParams,
-          points: list[tuple[float, float]] | None = None) -> str:
+def _edge(
+    edge_id: str,
+    src: str,
+    dst: str,
+    lanes: int,
+    p: NetworkParams,
+    points: list[tuple[float, float]] | None = None,
+) -> str:
     shape = ""
     if points:
         shape = ' shape="' + " ".join(f"{x:.2f},{y:.2f}" for x, y in points) + '"'
-    return (f'  <edge id="{edge_id}" from="{src}" to="{dst}" numLanes="{lanes}" '
-            f'speed="{p.speed_limit_mps:.4f}" width="{p.lane_width_m:.2f}"{shape}/>')
+    return (
+        f'  <edge id="{edge_id}" from="{src}" to="{dst}" numLanes="{lanes}" '
+        f'speed="{p.speed_limit_mps:.4f}" width="{p.lane_width_m:.2f}"{shape}/>'
+    )
 
 
-def _straight_edge(edge_id: str, src: str, dst: str, lanes: int, x0_m: float, x1_m: float,
-                   p: NetworkParams) -> str:
+def _straight_edge(
+    edge_id: str, src: str, dst: str, lanes: int, x0_m: float, x1_m: float, p: NetworkParams
+) -> str:
     y = _left_border_y(lanes, p.lane_width_m)
     return _edge(edge_id, src, dst, lanes, p, [(x0_m, y), (x1_m, y)])
 
@@ -160,8 +189,14 @@ def plain_open_road(p: NetworkParams, lanes: int) -> PlainNetwork:
     x0, x1 = -UPSTREAM_M, OPEN_ROAD_LENGTH_M
     nodes = [_node("start", x0, 0.0), _node("end", x1, 0.0)]
     edges = [_straight_edge("road", "start", "end", lanes, x0, x1, p)]
-    return PlainNetwork(_wrap("nodes", nodes), _wrap("edges", edges), _wrap("connections", []),
-                        approach_edge="road", main_edges=("road",), mission_route=("road",))
+    return PlainNetwork(
+        _wrap("nodes", nodes),
+        _wrap("edges", edges),
+        _wrap("connections", []),
+        approach_edge="road",
+        main_edges=("road",),
+        mission_route=("road",),
+    )
 
 
 def plain_lane_drop(p: NetworkParams, lanes: int) -> PlainNetwork:
@@ -172,12 +207,20 @@ def plain_lane_drop(p: NetworkParams, lanes: int) -> PlainNetwork:
     """
     x0, xd, x1 = -UPSTREAM_M, p.feature_s_m, p.feature_s_m + DOWNSTREAM_M
     nodes = [_node("start", x0, 0.0), _node("drop", xd, 0.0), _node("end", x1, 0.0)]
-    edges = [_straight_edge("approach", "start", "drop", lanes, x0, xd, p),
-             _straight_edge("after", "drop", "end", lanes - 1, xd, x1, p)]
+    edges = [
+        _straight_edge("approach", "start", "drop", lanes, x0, xd, p),
+        _straight_edge("after", "drop", "end", lanes - 1, xd, x1, p),
+    ]
     conns = [_conn("approach", "after", i, i) for i in range(lanes - 1)]
     route = ("approach", "after")
-    return PlainNetwork(_wrap("nodes", nodes), _wrap("edges", edges), _wrap("connections", conns),
-                        approach_edge="approach", main_edges=route, mission_route=route)
+    return PlainNetwork(
+        _wrap("nodes", nodes),
+        _wrap("edges", edges),
+        _wrap("connections", conns),
+        approach_edge="approach",
+        main_edges=route,
+        mission_route=route,
+    )
 
 
 def plain_exit(p: NetworkParams) -> PlainNetwork:
@@ -190,38 +233,79 @@ def plain_exit(p: NetworkParams) -> PlainNetwork:
     x0, xs = -UPSTREAM_M, p.feature_s_m + EXIT_WINDOW_M
     x1 = xs + DOWNSTREAM_M
     ramp_end = (xs + RAMP_LENGTH_M, -RAMP_DROP_M)
-    nodes = [_node("start", x0, 0.0), _node("split", xs, 0.0), _node("end", x1, 0.0),
-             _node("ramp_end", ramp_end[0], ramp_end[1])]
+    nodes = [
+        _node("start", x0, 0.0),
+        _node("split", xs, 0.0),
+        _node("end", x1, 0.0),
+        _node("ramp_end", ramp_end[0], ramp_end[1]),
+    ]
     ramp_y = _left_border_y(1, w)
-    edges = [_straight_edge("approach", "start", "split", 2, x0, xs, p),
-             _straight_edge("main", "split", "end", 2, xs, x1, p),
-             _edge("ramp", "split", "ramp_end", 1, p,
-                   [(xs, ramp_y), (xs + 20.0, ramp_y - 8.0), (ramp_end[0], ramp_end[1] + ramp_y)])]
-    conns = [_conn("approach", "ramp", 0, 0), _conn("approach", "main", 0, 0), _conn("approach", "main", 1, 1)]
-    return PlainNetwork(_wrap("nodes", nodes), _wrap("edges", edges), _wrap("connections", conns),
-                        approach_edge="approach", main_edges=("approach", "main"),
-                        mission_edges=("ramp",), miss_edges=("main",),
-                        lane_routes=(("approach", "ramp"), ("approach", "main")),
-                        mission_route=("approach", "ramp"), other_routes=(("approach", "main"),))
+    edges = [
+        _straight_edge("approach", "start", "split", 2, x0, xs, p),
+        _straight_edge("main", "split", "end", 2, xs, x1, p),
+        _edge(
+            "ramp",
+            "split",
+            "ramp_end",
+            1,
+            p,
+            [(xs, ramp_y), (xs + 20.0, ramp_y - 8.0), (ramp_end[0], ramp_end[1] + ramp_y)],
+        ),
+    ]
+    conns = [
+        _conn("approach", "ramp", 0, 0),
+        _conn("approach", "main", 0, 0),
+        _conn("approach", "main", 1, 1),
+    ]
+    return PlainNetwork(
+        _wrap("nodes", nodes),
+        _wrap("edges", edges),
+        _wrap("connections", conns),
+        approach_edge="approach",
+        main_edges=("approach", "main"),
+        mission_edges=("ramp",),
+        miss_edges=("main",),
+        lane_routes=(("approach", "ramp"), ("approach", "main")),
+        mission_route=("approach", "ramp"),
+        other_routes=(("approach", "main"),),
+    )
 
 
 def plain_intersection(p: NetworkParams) -> PlainNetwork:
-    """Two lanes to an intersection: lane 1 is the left-turn lane, lane 0 goes straight or right."""
+    """Two lanes to an intersection: lane 1 is the left-turn lane, lane 0 goes straight or
+    right."""
     w = p.lane_width_m
     x0, xi = -UPSTREAM_M, p.feature_s_m + INTERSECTION_NODE_OFFSET_M
-    nodes = [_node("start", x0, 0.0), _node("inter", xi, w), _node("east", xi + TURN_EDGE_LENGTH_M, w),
-             _node("north", xi, w + TURN_EDGE_LENGTH_M), _node("south", xi, w - TURN_EDGE_LENGTH_M)]
-    edges = [_straight_edge("approach", "start", "inter", 2, x0, xi, p),
-             _straight_edge("straight", "inter", "east", 1, xi, xi + TURN_EDGE_LENGTH_M, p),
-             _edge("left", "inter", "north", 1, p),
-             _edge("right", "inter", "south", 1, p)]
-    conns = [_conn("approach", "straight", 0, 0), _conn("approach", "right", 0, 0), _conn("approach", "left", 1, 0)]
-    return PlainNetwork(_wrap("nodes", nodes), _wrap("edges", edges), _wrap("connections", conns),
-                        approach_edge="approach", main_edges=("approach", "straight"),
-                        mission_edges=("left",), miss_edges=("straight", "right"),
-                        lane_routes=(("approach", "straight"), ("approach", "left")),
-                        mission_route=("approach", "left"),
-                        other_routes=(("approach", "straight"), ("approach", "right")))
+    nodes = [
+        _node("start", x0, 0.0),
+        _node("inter", xi, w),
+        _node("east", xi + TURN_EDGE_LENGTH_M, w),
+        _node("north", xi, w + TURN_EDGE_LENGTH_M),
+        _node("south", xi, w - TURN_EDGE_LENGTH_M),
+    ]
+    edges = [
+        _straight_edge("approach", "start", "inter", 2, x0, xi, p),
+        _straight_edge("straight", "inter", "east", 1, xi, xi + TURN_EDGE_LENGTH_M, p),
+        _edge("left", "inter", "north", 1, p),
+        _edge("right", "inter", "south", 1, p),
+    ]
+    conns = [
+        _conn("approach", "straight", 0, 0),
+        _conn("approach", "right", 0, 0),
+        _conn("approach", "left", 1, 0),
+    ]
+    return PlainNetwork(
+        _wrap("nodes", nodes),
+        _wrap("edges", edges),
+        _wrap("connections", conns),
+        approach_edge="approach",
+        main_edges=("approach", "straight"),
+        mission_edges=("left",),
+        miss_edges=("straight", "right"),
+        lane_routes=(("approach", "straight"), ("approach", "left")),
+        mission_route=("approach", "left"),
+        other_routes=(("approach", "straight"), ("approach", "right")),
+    )
 
 
 PLAIN_BUILDERS: dict[str, Callable[[NetworkParams], PlainNetwork]] = {
@@ -236,8 +320,10 @@ PLAIN_BUILDERS: dict[str, Callable[[NetworkParams], PlainNetwork]] = {
 
 # --- netconvert and cache ---------------------------------------------------------------
 
+
 def cache_dir() -> Path:
-    """Where generated networks are kept: $CORMCTS_SUMO_CACHE or ~/.cache/cormcts_ros/worlds/sumo."""
+    """Where generated networks are kept: $CORMCTS_SUMO_CACHE or
+    ~/.cache/cormcts_ros/worlds/sumo."""
     env = os.environ.get(CACHE_ENV)
     return Path(env) if env else Path.home() / ".cache" / "cormcts_ros" / "sumo"
 
@@ -268,13 +354,32 @@ def _run_netconvert(plain: PlainNetwork, out_file: Path) -> None:
         for ext, text in files.items():
             (tmp_dir / f"net.{ext}.xml").write_text(text, encoding="utf-8")
         tmp_out = tmp_dir / "net.net.xml"
-        cmd = [netconvert_binary(), "--node-files", str(tmp_dir / "net.nod.xml"),
-               "--edge-files", str(tmp_dir / "net.edg.xml"), "--connection-files", str(tmp_dir / "net.con.xml"),
-               "--output-file", str(tmp_out), "--offset.disable-normalization", "true",
-               "--no-turnarounds", "true", "--no-warnings", "true", "--xml-validation", "never"]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=NETCONVERT_TIMEOUT_S, check=False)
+        cmd = [
+            netconvert_binary(),
+            "--node-files",
+            str(tmp_dir / "net.nod.xml"),
+            "--edge-files",
+            str(tmp_dir / "net.edg.xml"),
+            "--connection-files",
+            str(tmp_dir / "net.con.xml"),
+            "--output-file",
+            str(tmp_out),
+            "--offset.disable-normalization",
+            "true",
+            "--no-turnarounds",
+            "true",
+            "--no-warnings",
+            "true",
+            "--xml-validation",
+            "never",
+        ]
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=NETCONVERT_TIMEOUT_S, check=False
+        )
         if proc.returncode != 0 or not tmp_out.is_file():
-            raise RuntimeError(f"netconvert failed ({proc.returncode}): {proc.stderr.strip()[-2000:]}")
+            raise RuntimeError(
+                f"netconvert failed ({proc.returncode}): {proc.stderr.strip()[-2000:]}"
+            )
         os.replace(tmp_out, out_file)
 
 
@@ -283,7 +388,9 @@ def _cache_key(plain: PlainNetwork) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def network_file(params: NetworkParams, directory: Path | None = None) -> tuple[Path, PlainNetwork]:
+def network_file(
+    params: NetworkParams, directory: Path | None = None
+) -> tuple[Path, PlainNetwork]:
     """Generate (or reuse from the cache) the network file of ``params``."""
     plain = PLAIN_BUILDERS[params.scenario](params)
     directory = directory or cache_dir()
@@ -294,6 +401,7 @@ def network_file(params: NetworkParams, directory: Path | None = None) -> tuple[
 
 
 # --- reading the road back --------------------------------------------------------------
+
 
 def _lane_end_x(net, edge_id: str, lane: int) -> float:
     return float(net.getEdge(edge_id).getLane(lane).getShape()[-1][0])
@@ -306,10 +414,14 @@ def _check_alignment(net, plain: PlainNetwork, width_m: float) -> None:
             expected = lane.getIndex() * width_m
             for _, y in lane.getShape():
                 if abs(y - expected) > 0.05:
-                    raise RuntimeError(f"network: lane {lane.getID()} is at y={y:.2f}, expected {expected:.2f}")
+                    raise RuntimeError(
+                        f"network: lane {lane.getID()} is at y={y:.2f}, expected {expected:.2f}"
+                    )
 
 
-def road_from_network(net_file: Path, params: NetworkParams, plain: PlainNetwork) -> tuple[Road, Mission, float]:
+def road_from_network(
+    net_file: Path, params: NetworkParams, plain: PlainNetwork
+) -> tuple[Road, Mission, float]:
     """The planner's road, mission and goal station, read from the generated network."""
     import sumolib  # deferred: the SUMO extra is optional
 
@@ -347,8 +459,10 @@ def road_from_network(net_file: Path, params: NetworkParams, plain: PlainNetwork
     return road, mission, goal
 
 
-GOAL_PAST_LANE_END_M = 50.0  # [m] a lane-drop episode is won this far past the lane end, in a lane that goes on
-OPEN_ROAD_GOAL_M = 500.0  # [m] an open-road episode is won at this station (scenario file: goal_s_m 500)
+# [m] a lane-drop episode is won this far past the lane end, in a lane that goes on
+GOAL_PAST_LANE_END_M = 50.0
+# [m] an open-road episode is won at this station (scenario file: goal_s_m 500)
+OPEN_ROAD_GOAL_M = 500.0
 
 
 def build_network(params: NetworkParams, directory: Path | None = None) -> SumoNetwork:
@@ -356,4 +470,6 @@ def build_network(params: NetworkParams, directory: Path | None = None) -> SumoN
     net_file, plain = network_file(params, directory)
     road, mission, goal = road_from_network(net_file, params, plain)
     ends = tuple(lane.end_s_m for lane in road.lanes)
-    return SumoNetwork(params, net_file, plain, road, mission, StraightRoadFrame(0.0, 0.0, 0.0, "map"), goal, ends)
+    return SumoNetwork(
+        params, net_file, plain, road, mission, StraightRoadFrame(0.0, 0.0, 0.0, "map"), goal, ends
+    )

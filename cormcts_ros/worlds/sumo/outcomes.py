@@ -36,8 +36,6 @@ EGO_ID = EGO_PLACEMENT_ID
 ERROR_OUTCOME = "error"  # the outcome of an episode that raised (reported, never hidden)
 
 
-
-
 @dataclass(frozen=True)
 class EpisodeResult:
     """What one episode produced (one row of episodes.jsonl)."""
@@ -65,8 +63,10 @@ class EpisodeResult:
     feature_s_m: float  # [m] requested lane end / diverge start / stop line
     wall_time_s: float
     maneuvers: dict[str, int] = field(default_factory=dict)
-    decision_digest: str = ""  # sha256 (16 hex) of the decisions: (time, executed, planner's, rule)
-    lane_change_requests: int = 0  # changeLane requests sent; more than lane_changes = SUMO waited for gaps
+    # sha256 (16 hex) of the decisions: (time, executed, planner's, rule)
+    decision_digest: str = ""
+    # changeLane requests sent; more than lane_changes = SUMO waited for gaps
+    lane_change_requests: int = 0
 
     @property
     def success(self) -> bool:
@@ -82,21 +82,36 @@ class OutcomeMonitor:
     stuck_speed_mps: float  # [m/s] mean speed over the window below which the ego is stuck
     duration_s: float
     start_time_s: float
-    progress: collections.deque = field(default_factory=collections.deque)  # (time, s) of the last window
+    progress: collections.deque = field(
+        default_factory=collections.deque
+    )  # (time, s) of the last window
     background_collisions: set = field(default_factory=set)
     background_teleports: set = field(default_factory=set)
     ego_collisions: int = 0
     last_edge: str = ""
 
-    def check(self, sim: Any, now_s: float, ego_present: bool, edge: str, s_m: float, lane: int,
-              speed_mps: float, previous_s_m: float) -> tuple[EpisodeOutcome, str] | None:
-        """The outcome after this step, or None; ``previous_s_m`` is the ego's station before it."""
+    def check(
+        self,
+        sim: Any,
+        now_s: float,
+        ego_present: bool,
+        edge: str,
+        s_m: float,
+        lane: int,
+        speed_mps: float,
+        previous_s_m: float,
+    ) -> tuple[EpisodeOutcome, str] | None:
+        """The outcome after this step, or None; ``previous_s_m`` is the ego's station before
+        it."""
         collision = self._collisions(sim)
         if collision:
             return EpisodeOutcome.COLLISION, collision
         teleports = set(sim.simulation.getStartingTeleportIDList())
         if EGO_ID in teleports:
-            return EpisodeOutcome.TELEPORT, f"SUMO teleported the ego from s={previous_s_m:.1f} m (jammed too long)"
+            return (
+                EpisodeOutcome.TELEPORT,
+                f"SUMO teleported the ego from s={previous_s_m:.1f} m (jammed too long)",
+            )
         self.background_teleports |= teleports
         if not ego_present:
             return self._vanished()
@@ -105,9 +120,15 @@ class OutcomeMonitor:
         if edge in plain.mission_edges:
             return self._done, f"reached {edge}"
         if edge in plain.miss_edges:
-            return self._missed, f"reached {edge} instead of {'/'.join(plain.mission_edges)} (lane {lane})"
+            return (
+                self._missed,
+                f"reached {edge} instead of {'/'.join(plain.mission_edges)} (lane {lane})",
+            )
         if not self.network.has_decision_point and s_m >= self.network.goal_s_m:
-            return EpisodeOutcome.GOAL_REACHED, f"passed the goal s={self.network.goal_s_m:.0f} m in lane {lane}"
+            return (
+                EpisodeOutcome.GOAL_REACHED,
+                f"passed the goal s={self.network.goal_s_m:.0f} m in lane {lane}",
+            )
         stuck = self._stuck(now_s, s_m, lane, speed_mps)
         if stuck:
             return EpisodeOutcome.STUCK, stuck
@@ -121,7 +142,10 @@ class OutcomeMonitor:
                 self.ego_collisions += 1
                 other = c.victim if c.collider == EGO_ID else c.collider
                 role = "ran into" if c.collider == EGO_ID else "was hit by"
-                return f"ego {role} {other} ({c.type}) on lane {c.lane} at lane position {c.pos:.1f} m"
+                return (
+                    f"ego {role} {other} ({c.type}) on lane {c.lane} at lane position "
+                    f"{c.pos:.1f} m"
+                )
             self.background_collisions.add(tuple(sorted((c.collider, c.victim))))
         return ""
 
@@ -139,10 +163,14 @@ class OutcomeMonitor:
             return self._done, f"arrived via {self.last_edge}"
         if self.last_edge in plain.miss_edges:
             return self._missed, f"arrived via {self.last_edge}"
-        return EpisodeOutcome.TELEPORT, f"the ego left the simulation on {self.last_edge!r} without an outcome"
+        return (
+            EpisodeOutcome.TELEPORT,
+            f"the ego left the simulation on {self.last_edge!r} without an outcome",
+        )
 
     def _stuck(self, now_s: float, s_m: float, lane: int, speed_mps: float) -> str:
-        """Stuck: less than ``stuck_speed_mps * stuck_time_s`` of progress in the last ``stuck_time_s``.
+        """Stuck: less than ``stuck_speed_mps * stuck_time_s`` of progress in the last
+        ``stuck_time_s``.
 
         A progress window rather than a speed threshold, so a policy that alternates
         between creeping and stopping does not reset the clock.
@@ -159,13 +187,22 @@ class OutcomeMonitor:
             return ""
         road = self.network.road
         end = road.lane_end_s_m(lane) if 0 <= lane < road.lane_count else math.inf
-        where = f", {end - s_m - 0.5 * VEHICLE_LENGTH_M:.1f} m before the end of lane {lane}" if math.isfinite(end) else ""
-        return f"{s_m - s_old:.1f} m of progress in {window_s:.0f} s, at s={s_m:.1f} m in lane {lane}{where}"
+        where = (
+            f", {end - s_m - 0.5 * VEHICLE_LENGTH_M:.1f} m before the end of lane {lane}"
+            if math.isfinite(end)
+            else ""
+        )
+        return (
+            f"{s_m - s_old:.1f} m of progress in {window_s:.0f} s, at s={s_m:.1f} m in lane "
+            f"{lane}{where}"
+        )
 
     def note_hard_stop(self, detail: str, min_accel_mps2: float) -> str:
-        """Say so when SUMO stopped the ego harder than a car can brake (it drove into a lane end)."""
+        """Say so when SUMO stopped the ego harder than a car can brake (it drove into a lane
+        end)."""
         if min_accel_mps2 < -VEHICLE_EMERGENCY_DECEL_MPS2 - 0.5:
-            return f"{detail}; SUMO stopped the ego at {min_accel_mps2:.0f} m/s^2 (a crash into the lane end)"
+            return (
+                f"{detail}; SUMO stopped the ego at {min_accel_mps2:.0f} m/s^2 (a crash into the "
+                f"lane end)"
+            )
         return detail
-
-

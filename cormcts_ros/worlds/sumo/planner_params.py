@@ -6,7 +6,7 @@ diverge window, the stop line, as read back from the network). :func:`planner_pa
 gives those parameters (``scenario: ''`` plus ``road.*``, ``mission.*``,
 ``road_frame.*``), :func:`write_params_file` writes them as a ROS 2 params file::
 
-    python -m cormcts_ros.worlds.sumo.planner_params exit --feature-s 100 --out /tmp/planner_exit.yaml
+    cormcts sumo-params exit --feature-s 100 --out /tmp/planner_exit.yaml
     planner_node --ros-args --params-file /tmp/planner_exit.yaml
 
 Pure Python (no rclpy).
@@ -41,32 +41,40 @@ def planner_parameters(network: SumoNetwork) -> dict[str, Any]:
         "mission.kind": mission.kind.value,
     }
     if road.exits:
-        params.update({
-            "road.exit_from_lanes": [int(e.from_lane) for e in road.exits],
-            "road.exit_diverge_start_s_m": [float(e.diverge_start_s_m) for e in road.exits],
-            "road.exit_diverge_end_s_m": [float(e.diverge_end_s_m) for e in road.exits],
-            "road.exit_names": [e.name for e in road.exits],
-            "mission.exit_index": 0,
-        })
+        params.update(
+            {
+                "road.exit_from_lanes": [int(e.from_lane) for e in road.exits],
+                "road.exit_diverge_start_s_m": [float(e.diverge_start_s_m) for e in road.exits],
+                "road.exit_diverge_end_s_m": [float(e.diverge_end_s_m) for e in road.exits],
+                "road.exit_names": [e.name for e in road.exits],
+                "mission.exit_index": 0,
+            }
+        )
     if road.intersection is not None:
         inter = road.intersection
-        params.update({
-            "road.intersection.enabled": True,
-            "road.intersection.stop_line_s_m": float(inter.stop_line_s_m),
-            "road.intersection.left_turn_lane": int(inter.left_turn_lane),
-            "road.intersection.name": inter.name,
-        })
+        params.update(
+            {
+                "road.intersection.enabled": True,
+                "road.intersection.stop_line_s_m": float(inter.stop_line_s_m),
+                "road.intersection.left_turn_lane": int(inter.left_turn_lane),
+                "road.intersection.name": inter.name,
+            }
+        )
         if mission.kind is MissionKind.TURN_LEFT:
             params["mission.window_m"] = float(mission.close_s_m - mission.open_s_m)
     return params
 
 
-def write_params_file(path: Path, network: SumoNetwork, extra: dict[str, Any] | None = None,
-                      node_name: str = "/**") -> Path:
-    """Write ``planner_parameters(network)`` (plus ``extra``) as a ROS 2 params file (inf as .inf)."""
+def write_params_file(
+    path: Path, network: SumoNetwork, extra: dict[str, Any] | None = None, node_name: str = "/**"
+) -> Path:
+    """Write ``planner_parameters(network)`` (plus ``extra``) as a ROS 2 params file (inf as
+    .inf)."""
     params = {**planner_parameters(network), **(extra or {})}
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump({node_name: {"ros__parameters": params}}, sort_keys=True), encoding="utf-8")
+    path.write_text(
+        yaml.safe_dump({node_name: {"ros__parameters": params}}, sort_keys=True), encoding="utf-8"
+    )
     return path
 
 
@@ -75,10 +83,17 @@ def main(argv: list[str] | None = None) -> int:
     from cormcts_ros.worlds.sumo.networks import NetworkParams, build_network
     from cormcts_ros.worlds.sumo.scenarios import get_scenario
 
-    parser = argparse.ArgumentParser(prog="python -m cormcts_ros.worlds.sumo.planner_params", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m cormcts_ros.worlds.sumo.planner_params",
+        description=__doc__.split("\n\n")[0],
+    )
     parser.add_argument("scenario", help="SUMO scenario name (lane_end, exit, ...)")
-    parser.add_argument("--feature-s", type=float, default=None,
-                        help="[m] lane end / diverge start / stop line (default: the scenario's nominal)")
+    parser.add_argument(
+        "--feature-s",
+        type=float,
+        default=None,
+        help="[m] lane end / diverge start / stop line (default: the scenario's nominal)",
+    )
     parser.add_argument("--out", required=True, help="params file to write")
     args = parser.parse_args(argv)
     scenario = get_scenario(args.scenario)

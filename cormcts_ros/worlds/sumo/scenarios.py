@@ -32,12 +32,18 @@ from cormcts_ros.worlds.sumo.networks import (
 )
 
 KPH_PER_MPS = 3.6  # [km/h per m/s]
-FEATURE_ROUNDING_M = 10.0  # [m] sampled feature stations are rounded, so few networks are generated
-INITIAL_SPAN_M = (-60.0, 250.0)  # [m] initial background vehicles are placed this far around the ego
+# [m] sampled feature stations are rounded, so few networks are generated
+FEATURE_ROUNDING_M = 10.0
+INITIAL_SPAN_M = (
+    -60.0,
+    250.0,
+)  # [m] initial background vehicles are placed this far around the ego
 INITIAL_MIN_SPACING_M = 25.0  # [m] between placed vehicles in one lane
 INITIAL_EGO_CLEARANCE_M = 15.0  # [m] placed vehicles keep at least this from the ego (any lane)
-LEAD_CORRIDOR_MARGIN_M = 25.0  # [m] nobody is placed in the ego's lane between the ego and lead + this
-FEATURE_CLEARANCE_M = 30.0  # [m] placed vehicles stay this far before a lane end / split / stop line
+# [m] nobody is placed in the ego's lane between the ego and lead + this
+LEAD_CORRIDOR_MARGIN_M = 25.0
+# [m] placed vehicles stay this far before a lane end / split / stop line
+FEATURE_CLEARANCE_M = 30.0
 INITIAL_SPEED_FRACTION = (0.6, 1.0)  # [-] of the limit, for placed vehicles
 MIN_DURATION_S = 70.0  # [s] scenario files: duration_s 70
 DURATION_FOLLOW_FACTOR = 1.3  # [-] time limit >= this x the time to the goal behind the lead
@@ -51,7 +57,8 @@ VEHICLE_DECEL_MPS2 = 4.5  # [m/s^2] SUMO default
 VEHICLE_EMERGENCY_DECEL_MPS2 = 9.0  # [m/s^2] SUMO default
 VEHICLE_TAU_S = 1.0  # [s] SUMO default Krauss reaction time
 EGO_PLACEMENT_ID = "ego"
-INSERTION_SPEED_MARGIN = 0.9  # [-] placed speeds stay below this x the safe speed behind their leader
+# [-] placed speeds stay below this x the safe speed behind their leader
+INSERTION_SPEED_MARGIN = 0.9
 
 
 @dataclass(frozen=True)
@@ -76,13 +83,19 @@ class SumoScenario:
     ego_lane: int
     traffic: TrafficSpec
     lanes: int = 2
-    mission_lanes: tuple[int, ...] | None = None  # lanes that reach the mission edge at the split (None: all)
-    through_lanes: tuple[int, ...] | None = None  # lanes that reach the other edges at the split (None: all)
+    # lanes that reach the mission edge at the split (None: all)
+    mission_lanes: tuple[int, ...] | None = None
+    # lanes that reach the other edges at the split (None: all)
+    through_lanes: tuple[int, ...] | None = None
 
     def placed_route_is_mission(self, lane: int, rng: np.random.Generator) -> bool:
         """Route of a vehicle placed in ``lane`` near the split: one its lane can follow."""
-        to_mission = lane in (self.mission_lanes if self.mission_lanes is not None else range(self.lanes))
-        through = lane in (self.through_lanes if self.through_lanes is not None else range(self.lanes))
+        to_mission = lane in (
+            self.mission_lanes if self.mission_lanes is not None else range(self.lanes)
+        )
+        through = lane in (
+            self.through_lanes if self.through_lanes is not None else range(self.lanes)
+        )
         if to_mission and through:
             return bool(rng.random() < self.traffic.mission_share)
         return to_mission
@@ -94,19 +107,60 @@ class SumoScenario:
 
 
 SCENARIOS: dict[str, SumoScenario] = {
-    "lane_end": SumoScenario("lane_end", "left lane drops 2->1 (paper scenario 1)", 160.0, (110.0, 260.0), 0,
-                             TrafficSpec(300.0, 0.5)),
-    "exit": SumoScenario("exit", "exit ramp off the right lane (paper scenario 2)", 160.0, (110.0, 260.0), 0,
-                         TrafficSpec(300.0, 0.5, mission_share=0.3), mission_lanes=(0,), through_lanes=(0, 1)),
-    "intersection_left_turn": SumoScenario("intersection_left_turn", "left-turn lane at an intersection (Fig. 1c)",
-                                           180.0, (120.0, 280.0), 1, TrafficSpec(200.0, 0.5, mission_share=0.3),
-                                           mission_lanes=(1,), through_lanes=(0,)),
-    "lane_end_3to2": SumoScenario("lane_end_3to2", "three lanes narrowing to two (leftmost drops)", 160.0,
-                                  (110.0, 260.0), 1, TrafficSpec(300.0, 0.5), lanes=3),
-    "open_road": SumoScenario("open_road", "two lanes, nothing ends: overtaking is right", 160.0, (160.0, 160.0),
-                              0, TrafficSpec(300.0, 0.5)),
-    "open_road_3lane": SumoScenario("open_road_3lane", "three lanes, nothing ends", 160.0, (160.0, 160.0), 1,
-                                    TrafficSpec(300.0, 0.5), lanes=3),
+    "lane_end": SumoScenario(
+        "lane_end",
+        "left lane drops 2->1 (paper scenario 1)",
+        160.0,
+        (110.0, 260.0),
+        0,
+        TrafficSpec(300.0, 0.5),
+    ),
+    "exit": SumoScenario(
+        "exit",
+        "exit ramp off the right lane (paper scenario 2)",
+        160.0,
+        (110.0, 260.0),
+        0,
+        TrafficSpec(300.0, 0.5, mission_share=0.3),
+        mission_lanes=(0,),
+        through_lanes=(0, 1),
+    ),
+    "intersection_left_turn": SumoScenario(
+        "intersection_left_turn",
+        "left-turn lane at an intersection (Fig. 1c)",
+        180.0,
+        (120.0, 280.0),
+        1,
+        TrafficSpec(200.0, 0.5, mission_share=0.3),
+        mission_lanes=(1,),
+        through_lanes=(0,),
+    ),
+    "lane_end_3to2": SumoScenario(
+        "lane_end_3to2",
+        "three lanes narrowing to two (leftmost drops)",
+        160.0,
+        (110.0, 260.0),
+        1,
+        TrafficSpec(300.0, 0.5),
+        lanes=3,
+    ),
+    "open_road": SumoScenario(
+        "open_road",
+        "two lanes, nothing ends: overtaking is right",
+        160.0,
+        (160.0, 160.0),
+        0,
+        TrafficSpec(300.0, 0.5),
+    ),
+    "open_road_3lane": SumoScenario(
+        "open_road_3lane",
+        "three lanes, nothing ends",
+        160.0,
+        (160.0, 160.0),
+        1,
+        TrafficSpec(300.0, 0.5),
+        lanes=3,
+    ),
 }
 assert tuple(SCENARIOS) == SUMO_SCENARIO_NAMES
 
@@ -119,7 +173,8 @@ class VehiclePlacement:
     s_m: float  # [m] centre of the vehicle
     lane: int
     speed_mps: float
-    to_mission: bool = False  # route onto the mission edge (ramp / left turn) instead of the main road
+    # route onto the mission edge (ramp / left turn) instead of the main road
+    to_mission: bool = False
 
 
 @dataclass(frozen=True)
@@ -154,7 +209,9 @@ class EpisodeSpec:
 def get_scenario(name: str) -> SumoScenario:
     """The SUMO scenario called ``name`` (a ConfigError lists the known ones)."""
     if name not in SCENARIOS:
-        raise ConfigError(f"scenario: unknown SUMO scenario {name!r} (known: {', '.join(SCENARIOS)})")
+        raise ConfigError(
+            f"scenario: unknown SUMO scenario {name!r} (known: {', '.join(SCENARIOS)})"
+        )
     return SCENARIOS[name]
 
 
@@ -195,8 +252,13 @@ def _lane_usable_until_m(scenario: SumoScenario, lane: int, feature_s_m: float) 
     return feature_s_m - FEATURE_CLEARANCE_M
 
 
-def _place_background(scenario: SumoScenario, feature_s_m: float, lead: VehiclePlacement, count: int,
-                      rng: np.random.Generator) -> list[VehiclePlacement]:
+def _place_background(
+    scenario: SumoScenario,
+    feature_s_m: float,
+    lead: VehiclePlacement,
+    count: int,
+    rng: np.random.Generator,
+) -> list[VehiclePlacement]:
     placed: list[VehiclePlacement] = []
     attempts = 0
     while len(placed) < count and attempts < 50 * max(count, 1):
@@ -205,9 +267,15 @@ def _place_background(scenario: SumoScenario, feature_s_m: float, lead: VehicleP
         s = float(rng.uniform(*INITIAL_SPAN_M))
         speed = float(rng.uniform(*INITIAL_SPEED_FRACTION)) * SPEED_LIMIT_MPS
         to_mission = scenario.placed_route_is_mission(lane, rng)
-        if s > _lane_usable_until_m(scenario, lane, feature_s_m) or abs(s) < INITIAL_EGO_CLEARANCE_M:
+        if (
+            s > _lane_usable_until_m(scenario, lane, feature_s_m)
+            or abs(s) < INITIAL_EGO_CLEARANCE_M
+        ):
             continue
-        if lane == scenario.ego_lane and -INITIAL_EGO_CLEARANCE_M <= s <= lead.s_m + LEAD_CORRIDOR_MARGIN_M:
+        if (
+            lane == scenario.ego_lane
+            and -INITIAL_EGO_CLEARANCE_M <= s <= lead.s_m + LEAD_CORRIDOR_MARGIN_M
+        ):
             continue
         others = placed + [lead]
         if any(v.lane == lane and abs(v.s_m - s) < INITIAL_MIN_SPACING_M for v in others):
@@ -216,7 +284,9 @@ def _place_background(scenario: SumoScenario, feature_s_m: float, lead: VehicleP
     return placed
 
 
-def _arrivals(scenario: SumoScenario, duration_s: float, rng: np.random.Generator) -> list[Arrival]:
+def _arrivals(
+    scenario: SumoScenario, duration_s: float, rng: np.random.Generator
+) -> list[Arrival]:
     """Poisson arrivals per lane at the upstream end over the episode."""
     rate_per_s = scenario.traffic.demand_vph_per_lane / 3600.0
     arrivals: list[Arrival] = []
@@ -240,7 +310,7 @@ def safe_follow_speed_mps(gap_m: float, leader_speed_mps: float) -> float:
     """
     b, tau = VEHICLE_DECEL_MPS2, VEHICLE_TAU_S
     g = max(gap_m - VEHICLE_MIN_GAP_M, 0.0)
-    return max(-b * tau + math.sqrt((b * tau) ** 2 + leader_speed_mps ** 2 + 2.0 * b * g), 0.0)
+    return max(-b * tau + math.sqrt((b * tau) ** 2 + leader_speed_mps**2 + 2.0 * b * g), 0.0)
 
 
 def _cap_speeds(vehicles: list[VehiclePlacement]) -> list[VehiclePlacement]:
@@ -252,7 +322,9 @@ def _cap_speeds(vehicles: list[VehiclePlacement]) -> list[VehiclePlacement]:
         if ahead:
             leader = min(ahead, key=lambda v: v.s_m)
             gap = leader.s_m - vehicle.s_m - VEHICLE_LENGTH_M
-            speed = min(speed, INSERTION_SPEED_MARGIN * safe_follow_speed_mps(gap, leader.speed_mps))
+            speed = min(
+                speed, INSERTION_SPEED_MARGIN * safe_follow_speed_mps(gap, leader.speed_mps)
+            )
         capped[vehicle.vehicle_id] = dataclasses.replace(vehicle, speed_mps=speed)
     return [capped[v.vehicle_id] for v in vehicles]
 
@@ -264,12 +336,29 @@ def episode_spec(name: str, seed: int, nominal: bool = False) -> EpisodeSpec:
         feature = scenario.nominal_feature_s_m
         lead = VehiclePlacement("lead", 30.0, scenario.lead_lane, 20.0 / KPH_PER_MPS, True)
         duration = episode_duration_s(scenario, feature, lead.speed_mps)
-        return EpisodeSpec(name, seed, True, NetworkParams(name, feature), scenario.ego_lane, 20.0 / KPH_PER_MPS,
-                           lead, (), (), 0.0, 0.0, duration)
+        return EpisodeSpec(
+            name,
+            seed,
+            True,
+            NetworkParams(name, feature),
+            scenario.ego_lane,
+            20.0 / KPH_PER_MPS,
+            lead,
+            (),
+            (),
+            0.0,
+            0.0,
+            duration,
+        )
     rng = np.random.default_rng([seed, SUMO_SCENARIO_NAMES.index(name)])
     feature = _feature_s(scenario, rng)
-    lead = VehiclePlacement("lead", float(rng.uniform(20.0, 45.0)), scenario.lead_lane,
-                            float(rng.uniform(15.0, 30.0)) / KPH_PER_MPS, True)
+    lead = VehiclePlacement(
+        "lead",
+        float(rng.uniform(20.0, 45.0)),
+        scenario.lead_lane,
+        float(rng.uniform(15.0, 30.0)) / KPH_PER_MPS,
+        True,
+    )
     ego_speed = float(rng.uniform(15.0, 30.0)) / KPH_PER_MPS
     duration = episode_duration_s(scenario, feature, lead.speed_mps)
     low, high = scenario.traffic.initial_vehicles
@@ -278,9 +367,20 @@ def episode_spec(name: str, seed: int, nominal: bool = False) -> EpisodeSpec:
     ego = VehiclePlacement(EGO_PLACEMENT_ID, 0.0, scenario.ego_lane, ego_speed)
     capped = _cap_speeds([lead, ego] + background)
     lead, ego_speed, background = capped[0], capped[1].speed_mps, capped[2:]
-    return EpisodeSpec(name, seed, False, NetworkParams(name, feature), scenario.ego_lane, ego_speed, lead,
-                       tuple(background), tuple(arrivals), scenario.traffic.sigma,
-                       scenario.traffic.speed_factor_dev, duration)
+    return EpisodeSpec(
+        name,
+        seed,
+        False,
+        NetworkParams(name, feature),
+        scenario.ego_lane,
+        ego_speed,
+        lead,
+        tuple(background),
+        tuple(arrivals),
+        scenario.traffic.sigma,
+        scenario.traffic.speed_factor_dev,
+        duration,
+    )
 
 
 def upstream_start_s_m() -> float:
@@ -288,7 +388,9 @@ def upstream_start_s_m() -> float:
     return -UPSTREAM_M
 
 
-def with_overrides(spec: EpisodeSpec, ego_lane: int | None = None, feature_s_m: float | None = None) -> EpisodeSpec:
+def with_overrides(
+    spec: EpisodeSpec, ego_lane: int | None = None, feature_s_m: float | None = None
+) -> EpisodeSpec:
     """The same episode with the ego in another lane and/or the scenario feature elsewhere.
 
     Used by the ROS bridge and tests (e.g. an exit episode where the ego starts in the
@@ -297,9 +399,19 @@ def with_overrides(spec: EpisodeSpec, ego_lane: int | None = None, feature_s_m: 
     scenario = get_scenario(spec.scenario)
     if ego_lane is not None and not 0 <= ego_lane < scenario.lanes:
         raise ConfigError(f"ego_lane: lane {ego_lane} does not exist ({scenario.lanes} lanes)")
-    network = spec.network if feature_s_m is None else dataclasses.replace(spec.network, feature_s_m=feature_s_m)
-    spec = dataclasses.replace(spec, network=network, ego_lane=spec.ego_lane if ego_lane is None else ego_lane)
+    network = (
+        spec.network
+        if feature_s_m is None
+        else dataclasses.replace(spec.network, feature_s_m=feature_s_m)
+    )
+    spec = dataclasses.replace(
+        spec, network=network, ego_lane=spec.ego_lane if ego_lane is None else ego_lane
+    )
     if ego_lane is not None:
-        clear = [v for v in spec.background if v.lane != ego_lane or abs(v.s_m - spec.ego_s_m) >= INITIAL_MIN_SPACING_M]
+        clear = [
+            v
+            for v in spec.background
+            if v.lane != ego_lane or abs(v.s_m - spec.ego_s_m) >= INITIAL_MIN_SPACING_M
+        ]
         spec = dataclasses.replace(spec, background=tuple(clear))
     return spec

@@ -23,14 +23,21 @@ from cormcts_ros.planner import PlannerConfig, make_planner
 from support.scenes import nominal_scene
 p = make_planner("cor_mcts", PlannerConfig())
 decision = p.plan(nominal_scene("lane_end"))
-print(json.dumps({"numba_at_import": imported, "kernels": p.kernels.name, "compiled_loop": p.uses_compiled_loop,
-                  "maneuver": decision.maneuver.name, "values": [v.accumulated_value for v in decision.values]}))
+print(json.dumps({"numba_at_import": imported, "kernels": p.kernels.name,
+                  "compiled_loop": p.uses_compiled_loop, "maneuver": decision.maneuver.name,
+                  "values": [v.accumulated_value for v in decision.values]}))
 """
 
 
 def probe(**env: str) -> dict:
-    out = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, check=True, timeout=300,
-                         env={**os.environ, "PYTHONPATH": str(SUPPORT_DIR.parent), **env})
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(SUPPORT_DIR.parent), **env},
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -41,7 +48,9 @@ def test_an_unknown_backend_is_refused_by_name() -> None:
 
 def test_python_is_always_available_and_never_compiled() -> None:
     assert resolve_backend("python") == "python"
-    planner = make_planner("cor_mcts", dataclasses.replace(PlannerConfig(), search=SearchConfig(backend="python")))
+    planner = make_planner(
+        "cor_mcts", dataclasses.replace(PlannerConfig(), search=SearchConfig(backend="python"))
+    )
     assert planner.kernels.name == "python" and not planner.uses_compiled_loop
 
 
@@ -51,7 +60,9 @@ def test_auto_is_numba_when_it_is_installed() -> None:
 
 
 @pytest.mark.skipif(bool(numba_unavailable_reason()), reason=numba_unavailable_reason() or "-")
-def test_importing_the_planner_compiles_nothing_and_numba_disable_jit_gives_the_same_plan() -> None:
+def test_importing_the_planner_compiles_nothing_and_numba_disable_jit_gives_the_same_plan() -> (
+    None
+):
     default = probe()
     disabled = probe(NUMBA_DISABLE_JIT="1")
     assert not default["numba_at_import"] and not disabled["numba_at_import"]

@@ -49,7 +49,9 @@ def test_ucb_formula():
     parent = node()
     child = node(parent)
     child.accumulated, child.visits = 3.0, 4
-    assert ucb(child, 10, math.sqrt(2)) == pytest.approx(0.75 + math.sqrt(2) * math.sqrt(math.log(10) / 4))
+    assert ucb(child, 10, math.sqrt(2)) == pytest.approx(
+        0.75 + math.sqrt(2) * math.sqrt(math.log(10) / 4)
+    )
     child.visits = 0
     assert ucb(child, 10, math.sqrt(2)) == math.inf
 
@@ -79,7 +81,9 @@ def test_normalised_ucb_uses_the_tree_value_range():
     b.accumulated, b.visits = 5.0, 10  # 0.50
     bounds.update_path(a)
     bounds.update_path(b)
-    assert bounds.normalize(0.52) == pytest.approx(1.0) and bounds.normalize(0.50) == pytest.approx(0.0)
+    assert bounds.normalize(0.52) == pytest.approx(1.0) and bounds.normalize(
+        0.50
+    ) == pytest.approx(0.0)
     assert select_child(parent, 0.1, bounds) is a
 
 
@@ -91,7 +95,11 @@ def test_paper_backpropagation_discounts_by_distance_from_the_leaf():
     assert (b.accumulated, a.accumulated, root.accumulated) == pytest.approx((0.5, 0.45, 0.405))
     assert (b.visits, a.visits, root.visits) == (1, 1, 1)
     backpropagate(a, 0.8, 0.9)
-    assert a.accumulated == pytest.approx(1.25) and a.visits == 2 and root.accumulated == pytest.approx(1.125)
+    assert (
+        a.accumulated == pytest.approx(1.25)
+        and a.visits == 2
+        and root.accumulated == pytest.approx(1.125)
+    )
 
 
 def test_horizon_return_backup_arithmetic():
@@ -99,7 +107,9 @@ def test_horizon_return_backup_arithmetic():
     a = node(root, value=0.8)
     b = node(a, value=0.5)
     backpropagate_horizon_return(b, 0.9, horizon_depth=3)
-    leaf_raw = 0.5 + 0.9 * 0.5 * discounted_weight(1, 0.9)  # leaf value held for the remaining level
+    leaf_raw = 0.5 + 0.9 * 0.5 * discounted_weight(
+        1, 0.9
+    )  # leaf value held for the remaining level
     assert b.accumulated == pytest.approx(leaf_raw / discounted_weight(2, 0.9))
     assert a.accumulated == pytest.approx((0.8 + 0.9 * leaf_raw) / discounted_weight(3, 0.9))
     assert root.visits == 1 and root.accumulated == 0.0
@@ -128,8 +138,11 @@ def _two_children_tree():
 def test_mixed_return_backup_blends_the_mean_and_the_best_path(max_weight: float) -> None:
     """w = 0 is the horizon-return mean, w = 1 the max-return best path, in between the blend."""
     trees = {}
-    for name, backup in (("mean", backpropagate_horizon_return), ("best", backpropagate_max_return),
-                         ("mixed", None)):
+    for name, backup in (
+        ("mean", backpropagate_horizon_return),
+        ("best", backpropagate_max_return),
+        ("mixed", None),
+    ):
         root, a, good, bad = _two_children_tree()
         for leaf in (good, bad):
             if backup is None:
@@ -189,7 +202,9 @@ def test_deadline_overshoots_by_at_most_one_expansion(monkeypatch):
         return real_step(self, *args, **kwargs)
 
     monkeypatch.setattr(step_model.StepModel, "step", timed_step)
-    planner = make_planner("cor_mcts", config(node_budget=10_000, time_budget_s=0.0105), clock=clock)
+    planner = make_planner(
+        "cor_mcts", config(node_budget=10_000, time_budget_s=0.0105), clock=clock
+    )
     decision = planner.plan(scene([lead()]))
     assert decision.stop_reason == "deadline"
     assert 0.0105 <= decision.elapsed_s <= 0.0105 + 1e-3 + 1e-12
@@ -199,9 +214,17 @@ def test_deadline_overshoots_by_at_most_one_expansion(monkeypatch):
 def test_time_budget_argument_overrides_config(monkeypatch):
     clock = StepClock()
     real_step = step_model.StepModel.step
-    monkeypatch.setattr(step_model.StepModel, "step",
-                        lambda self, *a, **k: (setattr(clock, "now_s", clock.now_s + 1e-3), real_step(self, *a, **k))[1])
-    decision = make_planner("cor_mcts", config(node_budget=10_000), clock=clock).plan(scene([lead()]), 0.0035)
+    monkeypatch.setattr(
+        step_model.StepModel,
+        "step",
+        lambda self, *a, **k: (
+            setattr(clock, "now_s", clock.now_s + 1e-3),
+            real_step(self, *a, **k),
+        )[1],
+    )
+    decision = make_planner("cor_mcts", config(node_budget=10_000), clock=clock).plan(
+        scene([lead()]), 0.0035
+    )
     assert decision.nodes == 1 + 4
 
 
@@ -220,7 +243,9 @@ def test_decision_reports_all_six_maneuvers_and_marks_infeasible_ones():
     right = decision.value_of(Maneuver.CHANGE_LANE_RIGHT)
     assert not right.feasible and right.visits == 0  # no lane to the right
     assert 0 < sum(v.visits for v in decision.values) <= decision.iterations
-    assert decision.best_sequence[0] == decision.maneuver and decision.depth >= len(decision.best_sequence)
+    assert decision.best_sequence[0] == decision.maneuver and decision.depth >= len(
+        decision.best_sequence
+    )
     assert decision.horizon_s == pytest.approx(5.0 * len(decision.best_sequence))
     assert decision.reason
 
@@ -229,7 +254,9 @@ def test_decision_is_the_child_with_the_largest_accumulated_value():
     decision = make_planner("cor_mcts", config(backup="paper")).plan(scene([lead()]))
     best = max((v for v in decision.values if v.visits), key=lambda v: v.accumulated_value)
     assert decision.maneuver == best.maneuver
-    by_mean = make_planner("cor_mcts", config(backup="paper", decision_rule="max_mean")).plan(scene([lead()]))
+    by_mean = make_planner("cor_mcts", config(backup="paper", decision_rule="max_mean")).plan(
+        scene([lead()])
+    )
     best_mean = max((v for v in by_mean.values if v.visits), key=lambda v: v.mean_value)
     assert by_mean.maneuver == best_mean.maneuver
 
@@ -241,12 +268,16 @@ def test_without_pruning_infeasible_maneuvers_are_tried_and_terminal_leaves_revi
     assert pruned.value_of(Maneuver.CHANGE_LANE_RIGHT).visits == 0
     assert unpruned.value_of(Maneuver.CHANGE_LANE_RIGHT).visits > 0  # drove off the road, v = 0
     assert unpruned.value_of(Maneuver.CHANGE_LANE_RIGHT).immediate_value == 0.0
-    assert unpruned.iterations > unpruned.nodes  # "stuck in the tree": re-visits of terminal leaves
+    assert (
+        unpruned.iterations > unpruned.nodes
+    )  # "stuck in the tree": re-visits of terminal leaves
     assert pruned.iterations == pruned.nodes - 1
 
 
 def test_tree_is_exhausted_when_nothing_is_left_to_expand():
-    decision = make_planner("cor_mcts", config(max_depth=1, node_budget=1000)).plan(scene([lead()]))
+    decision = make_planner("cor_mcts", config(max_depth=1, node_budget=1000)).plan(
+        scene([lead()])
+    )
     assert decision.stop_reason == "exhausted"
     assert decision.nodes <= 1 + len(ALL_MANEUVERS)
 
@@ -263,6 +294,7 @@ def test_all_paper_planners_share_the_interface():
 def test_non_finite_ego_gives_the_fallback_without_searching(name):
     from cormcts_ros.planner import EgoState, Scene
     from support.scenes import two_lane_road
+
     sc = Scene.build(EgoState(float("nan"), 0.0, 5.0), [], two_lane_road())
     decision = make_planner(name, config()).plan(sc)
     assert decision.fallback and decision.stop_reason == "invalid_input"

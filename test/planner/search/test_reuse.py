@@ -66,11 +66,14 @@ def test_at_the_step_boundary_the_kept_subtree_becomes_the_root() -> None:
     assert sum(v.visits for v in d.values) >= best.visits
 
 
-@pytest.mark.parametrize("disturb, reason", [
-    ({"ego_shift_m": 3.0}, "ego left its predicted motion"),
-    ({"drop_agent": 1}, "agent 1 vanished"),
-    ({"extra_agent": Agent(99, 40.0, 3.5, 5.0)}, "agent 99 appeared"),
-])
+@pytest.mark.parametrize(
+    "disturb, reason",
+    [
+        ({"ego_shift_m": 3.0}, "ego left its predicted motion"),
+        ({"drop_agent": 1}, "agent 1 vanished"),
+        ({"extra_agent": Agent(99, 40.0, 3.5, 5.0)}, "agent 99 appeared"),
+    ],
+)
 def test_a_world_that_differs_from_the_prediction_rebuilds(disturb: dict, reason: str) -> None:
     p = planner()
     base = scene([lead()])
@@ -85,7 +88,11 @@ def test_an_unclear_choice_is_not_committed_to() -> None:
     p = planner(commit_share=1.0)  # no 50-node tree puts every root visit on one child
     base = nominal_scene("lane_end")
     assert p.plan(base, now_s=0.0).extra["tree_reuse"] == "rebuilt" and p.kept_tree is None
-    assert p.plan(base, now_s=CYCLE_S).extra["tree_reuse_reason"].startswith("choice not clear enough")
+    assert (
+        p.plan(base, now_s=CYCLE_S)
+        .extra["tree_reuse_reason"]
+        .startswith("choice not clear enough")
+    )
 
 
 def test_time_jumps_and_missing_stamps_rebuild() -> None:
@@ -109,7 +116,10 @@ def test_a_different_executed_maneuver_drops_the_tree() -> None:
     p.note_executed(other)
     assert p.kept_tree is None
     d = p.plan(base, now_s=CYCLE_S)
-    assert d.extra["tree_reuse"] == "rebuilt" and "executed instead of" in d.extra["tree_reuse_reason"]
+    assert (
+        d.extra["tree_reuse"] == "rebuilt"
+        and "executed instead of" in d.extra["tree_reuse_reason"]
+    )
 
 
 def test_same_inputs_give_the_same_decisions() -> None:
@@ -130,25 +140,40 @@ def test_a_finished_lane_change_continues_in_its_new_lane() -> None:
     model = StepModel(base, PlannerConfig())
     start = model.root_state()
     late = ManeuverConfig().lane_change_duration_s + 0.1
-    assert continuation_maneuver(model, start, Maneuver.CHANGE_LANE_LEFT, 0.5) is Maneuver.CHANGE_LANE_LEFT
-    assert continuation_maneuver(model, start, Maneuver.CHANGE_LANE_LEFT, late) is Maneuver.KEEP_LANE_ACCELERATE
+    assert (
+        continuation_maneuver(model, start, Maneuver.CHANGE_LANE_LEFT, 0.5)
+        is Maneuver.CHANGE_LANE_LEFT
+    )
+    assert (
+        continuation_maneuver(model, start, Maneuver.CHANGE_LANE_LEFT, late)
+        is Maneuver.KEEP_LANE_ACCELERATE
+    )
     at_limit = dataclasses.replace(start, speed_mps=base.road.speed_limit_mps(1))
-    assert continuation_maneuver(model, at_limit, Maneuver.CHANGE_LANE_LEFT, late) is \
-        Maneuver.KEEP_LANE_SAME_SPEED
+    assert (
+        continuation_maneuver(model, at_limit, Maneuver.CHANGE_LANE_LEFT, late)
+        is Maneuver.KEEP_LANE_SAME_SPEED
+    )
     assert continuation_maneuver(model, start, Maneuver.STOP, late) is Maneuver.STOP
 
 
 def test_a_step_that_ends_standing_is_not_committed_to() -> None:
     config = reuse_config()
-    config = dataclasses.replace(config, reuse=dataclasses.replace(config.reuse, min_commit_speed_mps=100.0))
+    config = dataclasses.replace(
+        config, reuse=dataclasses.replace(config.reuse, min_commit_speed_mps=100.0)
+    )
     p = make_planner("cor_mcts", config)
     p.plan(nominal_scene("open_road"), now_s=0.0)
     assert p.kept_tree is None
-    assert p.plan(nominal_scene("open_road"), now_s=CYCLE_S).extra["tree_reuse_reason"].startswith(
-        "the chosen step ends standing")
+    assert (
+        p.plan(nominal_scene("open_road"), now_s=CYCLE_S)
+        .extra["tree_reuse_reason"]
+        .startswith("the chosen step ends standing")
+    )
 
 
-def _node(parent: TreeNode | None, maneuver: Maneuver | None, outcome: Outcome = Outcome.RUNNING) -> TreeNode:
+def _node(
+    parent: TreeNode | None, maneuver: Maneuver | None, outcome: Outcome = Outcome.RUNNING
+) -> TreeNode:
     root = nominal_scene("open_road")
     state = StepModel(root, PlannerConfig()).root_state()
     node = TreeNode(maneuver, parent, state, 0.5, None, outcome)

@@ -38,28 +38,50 @@ def test_a_node_parameter_file_gives_the_core_settings_the_node_runs(name: str) 
 
 
 def test_the_vehicle_profile_is_the_deep_mixed_return_search() -> None:
-    config = planner_config_from_args(parse("--planner-config", str(ROOT / "config" / "planner_vehicle.yaml")))
+    config = planner_config_from_args(
+        parse("--planner-config", str(ROOT / "config" / "planner_vehicle.yaml"))
+    )
     search = config.search
-    assert (search.node_budget, search.backup, search.mixed_max_weight, search.time_budget_s) == \
-        (3000, "mixed_return", 0.5, 0.05)
+    assert (search.node_budget, search.backup, search.mixed_max_weight, search.time_budget_s) == (
+        3000,
+        "mixed_return",
+        0.5,
+        0.05,
+    )
 
 
 def test_flags_override_the_file(tmp_path: Path) -> None:
     path = tmp_path / "core.yaml"
     path.write_text("search: {node_budget: 400, exploration_c: 0.5}\n")
-    config = planner_config_from_args(parse("--planner-config", str(path), "--node-budget", "123",
-                                            "--time-budget-s", "0.2", "--tree-reuse"))
-    assert (config.search.node_budget, config.search.exploration_c, config.search.time_budget_s) == (123, 0.5, 0.2)
+    config = planner_config_from_args(
+        parse(
+            "--planner-config",
+            str(path),
+            "--node-budget",
+            "123",
+            "--time-budget-s",
+            "0.2",
+            "--tree-reuse",
+        )
+    )
+    assert (
+        config.search.node_budget,
+        config.search.exploration_c,
+        config.search.time_budget_s,
+    ) == (123, 0.5, 0.2)
     assert config.reuse.enabled
 
 
-@pytest.mark.parametrize("text, message", [
-    ("- 1\n", "top level must be a mapping"),
-    ("search: {node_budget: 1}\n", "search.node_budget"),
-    ("/**: {ros__parameters: {core.search.backup: banana}}\n", "search.backup"),
-    ("/**: {ros__parameters: [1]}\n", "ros__parameters must be a mapping"),
-    ("a: {ros__parameters: {}}\nb: {ros__parameters: {}}\n", "exactly one node"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("- 1\n", "top level must be a mapping"),
+        ("search: {node_budget: 1}\n", "search.node_budget"),
+        ("/**: {ros__parameters: {core.search.backup: banana}}\n", "search.backup"),
+        ("/**: {ros__parameters: [1]}\n", "ros__parameters must be a mapping"),
+        ("a: {ros__parameters: {}}\nb: {ros__parameters: {}}\n", "exactly one node"),
+    ],
+)
 def test_invalid_files_are_rejected_with_the_key(tmp_path: Path, text: str, message: str) -> None:
     path = tmp_path / "bad.yaml"
     path.write_text(text)

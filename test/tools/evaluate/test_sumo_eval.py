@@ -1,4 +1,5 @@
-"""The evaluation command in SUMO (``sumo_eval``): options, parallel workers, results rows and results.md."""
+"""The evaluation command in SUMO (``sumo_eval``): options, parallel workers, results rows and
+results.md."""
 
 from __future__ import annotations
 
@@ -19,8 +20,22 @@ from cormcts_ros.tools.evaluate.cli import plan_tasks, sumo_main  # noqa: E402
 from cormcts_ros.tools.evaluate.tasks import episode_seed  # noqa: E402
 from cormcts_ros.worlds.episode import plan_once  # noqa: E402
 
-ROW_KEYS = {"world", "scenario", "planner", "nominal", "episodes", "success_rate", "success_ci95", "collisions",
-            "stuck", "missed", "teleports", "mean_speed_mps", "plan_time_median_ms", "background_collisions"}
+ROW_KEYS = {
+    "world",
+    "scenario",
+    "planner",
+    "nominal",
+    "episodes",
+    "success_rate",
+    "success_ci95",
+    "collisions",
+    "stuck",
+    "missed",
+    "teleports",
+    "mean_speed_mps",
+    "plan_time_median_ms",
+    "background_collisions",
+}
 
 
 def _rows(out) -> dict[tuple[str, str, bool], dict]:
@@ -30,12 +45,31 @@ def _rows(out) -> dict[tuple[str, str, bool], dict]:
 
 def test_family_sweep_in_two_worker_processes(tmp_path) -> None:
     out = tmp_path / "sweep"
-    code = sumo_main(["--scenarios", "lane_end,exit", "--planners", "scripted_keep_lane,scripted_always_left",
-                      "--episodes", "2", "--seed", "40", "--out", str(out), "--jobs", "2", "--quiet"])
+    code = sumo_main(
+        [
+            "--scenarios",
+            "lane_end,exit",
+            "--planners",
+            "scripted_keep_lane,scripted_always_left",
+            "--episodes",
+            "2",
+            "--seed",
+            "40",
+            "--out",
+            str(out),
+            "--jobs",
+            "2",
+            "--quiet",
+        ]
+    )
     assert code == 0
     rows = _rows(out)
-    assert set(rows) == {(s, p, n) for s in ("lane_end", "exit") for p in ("scripted_keep_lane", "scripted_always_left")
-                         for n in (True, False)}
+    assert set(rows) == {
+        (s, p, n)
+        for s in ("lane_end", "exit")
+        for p in ("scripted_keep_lane", "scripted_always_left")
+        for n in (True, False)
+    }
     for row in rows.values():
         assert ROW_KEYS <= set(row) and row["world"] == "sumo" and row["errors"] == 0
         assert row["episodes"] == (1 if row["nominal"] else 2)
@@ -43,8 +77,11 @@ def test_family_sweep_in_two_worker_processes(tmp_path) -> None:
     assert rows[("exit", "scripted_keep_lane", False)]["success_rate"] == 1.0
     assert rows[("exit", "scripted_always_left", False)]["missed"] == 2
     episodes = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
-    family = [e for e in episodes if e["scenario"] == "exit" and e["planner"] == "scripted_keep_lane"
-              and not e["nominal"]]
+    family = [
+        e
+        for e in episodes
+        if e["scenario"] == "exit" and e["planner"] == "scripted_keep_lane" and not e["nominal"]
+    ]
     assert [e["seed"] for e in family] == [episode_seed(40, "exit", k) for k in range(2)]
     assert {e["outcome"] for e in family} == {"exit_taken"}
     md = (out / "results.md").read_text()
@@ -54,8 +91,25 @@ def test_family_sweep_in_two_worker_processes(tmp_path) -> None:
 
 def test_nominal_runs_one_deterministic_episode(tmp_path) -> None:
     out = tmp_path / "nominal"
-    assert sumo_main(["--scenarios", "lane_end", "--planners", "scripted_always_left", "--episodes", "5",
-                      "--nominal", "--out", str(out), "--jobs", "1", "--quiet"]) == 0
+    assert (
+        sumo_main(
+            [
+                "--scenarios",
+                "lane_end",
+                "--planners",
+                "scripted_always_left",
+                "--episodes",
+                "5",
+                "--nominal",
+                "--out",
+                str(out),
+                "--jobs",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     row = _rows(out)[("lane_end", "scripted_always_left", True)]
     assert row["episodes"] == 1 and row["stuck"] == 1 and row["success_rate"] == 0.0
 
@@ -70,9 +124,24 @@ def test_unknown_names_are_rejected(tmp_path, capsys) -> None:
 def test_planner_options_reach_every_episode(tmp_path) -> None:
     config = tmp_path / "planner.yaml"
     config.write_text("search: {exploration_c: 0.5}\n")
-    tasks = plan_tasks(["--scenarios", "exit", "--planners", "cor_mcts", "--episodes", "2", "--planner-config",
-                        str(config), "--node-budget", "123", "--tree-reuse", "--decision-period", "0.2"],
-                       default_world="sumo")
+    tasks = plan_tasks(
+        [
+            "--scenarios",
+            "exit",
+            "--planners",
+            "cor_mcts",
+            "--episodes",
+            "2",
+            "--planner-config",
+            str(config),
+            "--node-budget",
+            "123",
+            "--tree-reuse",
+            "--decision-period",
+            "0.2",
+        ],
+        default_world="sumo",
+    )
     assert len(tasks) == 3  # the nominal case and two family episodes
     for task in tasks:
         assert task.world == "sumo" and task.decision_rate_hz == 5.0
@@ -82,12 +151,20 @@ def test_planner_options_reach_every_episode(tmp_path) -> None:
 
 
 def test_invalid_planner_options_are_rejected(tmp_path, capsys) -> None:
-    assert sumo_main(["--planners", "cor_mcts", "--node-budget", "1", "--out", str(tmp_path), "--quiet"]) == 2
+    assert (
+        sumo_main(
+            ["--planners", "cor_mcts", "--node-budget", "1", "--out", str(tmp_path), "--quiet"]
+        )
+        == 2
+    )
     assert "search.node_budget" in capsys.readouterr().err
 
 
 def test_supervisor_option_reaches_every_episode() -> None:
-    on = plan_tasks(["--scenarios", "exit", "--planners", "cor_mcts", "--episodes", "2", "--supervisor"], "sumo")
+    on = plan_tasks(
+        ["--scenarios", "exit", "--planners", "cor_mcts", "--episodes", "2", "--supervisor"],
+        "sumo",
+    )
     off = plan_tasks(["--scenarios", "exit", "--planners", "cor_mcts", "--episodes", "2"], "sumo")
     assert [t.supervisor for t in on] == [True] * 3 and [t.supervisor for t in off] == [False] * 3
 
@@ -98,10 +175,22 @@ class AlwaysLeft:
     name = "always_left"
 
     def plan(self, scene, time_budget_s=None, now_s=None):
-        values = tuple(ManeuverValue(m, True, 0.5, 0.9 if m is Maneuver.CHANGE_LANE_LEFT else 0.5, 4.5, 5)
-                       for m in ALL_MANEUVERS)
-        return Decision(Maneuver.CHANGE_LANE_LEFT, values, "always_left", 7, 1, 6, 0.001,
-                        (Maneuver.CHANGE_LANE_LEFT,), "node_budget", 5.0)
+        values = tuple(
+            ManeuverValue(m, True, 0.5, 0.9 if m is Maneuver.CHANGE_LANE_LEFT else 0.5, 4.5, 5)
+            for m in ALL_MANEUVERS
+        )
+        return Decision(
+            Maneuver.CHANGE_LANE_LEFT,
+            values,
+            "always_left",
+            7,
+            1,
+            6,
+            0.001,
+            (Maneuver.CHANGE_LANE_LEFT,),
+            "node_budget",
+            5.0,
+        )
 
 
 class StillWorld:
@@ -126,9 +215,14 @@ def test_the_supervisor_refuses_a_lane_change_into_a_vehicle_alongside() -> None
     """A vehicle 6 m behind in the left lane, 4 m/s faster: the supervisor's RSS gate turns
     the planner's CHANGE_LANE_LEFT into a keep-lane maneuver; without it the change is sent."""
     road = Road((Lane(), Lane()))
-    scene = Scene.build(EgoState(0.0, 0.0, 8.0), [Agent(3, -6.0, road.lane_center_d_m(1), 12.0)], road)
+    scene = Scene.build(
+        EgoState(0.0, 0.0, 8.0), [Agent(3, -6.0, road.lane_center_d_m(1), 12.0)], road
+    )
     plain, supervised = StillWorld(scene), StillWorld(scene)
     assert plan_once(plain, AlwaysLeft(), None).maneuver == Maneuver.CHANGE_LANE_LEFT
     record = plan_once(supervised, AlwaysLeft(), TacticalSupervisor())
     assert record.maneuver != Maneuver.CHANGE_LANE_LEFT and record.rule == "gate"
-    assert plain.commanded == [Maneuver.CHANGE_LANE_LEFT] and not supervised.commanded[0].is_lane_change
+    assert (
+        plain.commanded == [Maneuver.CHANGE_LANE_LEFT]
+        and not supervised.commanded[0].is_lane_change
+    )

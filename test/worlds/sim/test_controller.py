@@ -47,7 +47,9 @@ def test_acceleration_and_jerk_stay_bounded_under_random_maneuver_switches() -> 
 def test_speed_targets_per_maneuver() -> None:
     ego = make(8.0)
     drive(ego, Maneuver.KEEP_LANE_ACCELERATE, 20.0)
-    assert abs(ego.speed_mps - LIMIT_MPS) < 0.05 and ego.speed_mps <= LIMIT_MPS + 0.05  # no overshoot
+    assert (
+        abs(ego.speed_mps - LIMIT_MPS) < 0.05 and ego.speed_mps <= LIMIT_MPS + 0.05
+    )  # no overshoot
     ego = make(8.0)
     drive(ego, Maneuver.KEEP_LANE_SAME_SPEED, 10.0)
     assert abs(ego.speed_mps - 8.0) < 1e-9
@@ -104,7 +106,9 @@ def test_aeb_brakes_for_a_standing_obstacle_and_counts_one_intervention() -> Non
     assert ego.speed_mps < 0.5
     assert ego.s_m + 2.25 < obstacle_s - 2.25  # stopped before touching it
     assert ego.aeb_interventions == 1
-    assert min(accels) < -ControllerConfig().max_accel_mps2  # emergency braking, beyond the normal bound
+    assert (
+        min(accels) < -ControllerConfig().max_accel_mps2
+    )  # emergency braking, beyond the normal bound
 
 
 def test_aeb_disabled_drives_into_the_obstacle() -> None:
@@ -130,14 +134,18 @@ def test_opposite_lane_change_aborts_back_to_the_origin_lane() -> None:
     assert 3.5 < d_abort < 5.25
     assert not ego.command(Maneuver.CHANGE_LANE_LEFT)  # same direction: continues, no new change
     assert ego.lane == 2 and ego.lane_change_aborts == 0
-    assert not ego.command(Maneuver.CHANGE_LANE_RIGHT)  # opposite direction: abort, not a new change
+    assert not ego.command(
+        Maneuver.CHANGE_LANE_RIGHT
+    )  # opposite direction: abort, not a new change
     assert ego.lane == 1 and ego.lane_change_aborts == 1 and ego.changing_lane
     d = [ego.d_m]
     while ego.changing_lane and len(d) < 100:
         ego.command(Maneuver.CHANGE_LANE_LEFT)  # ignored while returning: the abort is final
         ego.step(DT, None)
         d.append(ego.d_m)
-    assert all(b <= a + 1e-12 for a, b in zip(d, d[1:]))  # straight back, never toward lane 2 again
+    assert all(
+        b <= a + 1e-12 for a, b in zip(d, d[1:])
+    )  # straight back, never toward lane 2 again
     assert max(d) <= d_abort + 1e-12 and d[-1] == 3.5
     assert ego.lane_changes_started == 1 and ego.lane_change_aborts == 1
 
@@ -160,4 +168,6 @@ def test_abort_before_any_lateral_motion_cancels_the_change() -> None:
     ego = make(8.0)
     ego.command(Maneuver.CHANGE_LANE_RIGHT)
     ego.command(Maneuver.CHANGE_LANE_LEFT)
-    assert not ego.changing_lane and ego.lane == 1 and ego.d_m == 3.5 and ego.lane_change_aborts == 1
+    assert (
+        not ego.changing_lane and ego.lane == 1 and ego.d_m == 3.5 and ego.lane_change_aborts == 1
+    )

@@ -39,13 +39,34 @@ def test_episode_record_and_row_keys() -> None:
     record["world"] = "sim"
     crashed = dict(record, outcome="collision", success=False, aeb_interventions=1)
     own = aggregate([record, crashed])
-    assert own["aeb_interventions"] == record["aeb_interventions"] + 1 and own["reversals"] == 2 * record["reversals"]
+    assert (
+        own["aeb_interventions"] == record["aeb_interventions"] + 1
+        and own["reversals"] == 2 * record["reversals"]
+    )
     (row,) = results.aggregate([record, crashed])
     assert row["episodes"] == 2 and row["success_rate"] == 0.5 and row["collisions"] == 1
-    for key in ("scenario", "planner", "nominal", "episodes", "success_rate", "collisions", "stuck", "missed",
-                "mean_speed_mps", "time_to_complete_s", "lane_changes_per_km", "max_abs_accel_mps2",
-                "max_abs_jerk_mps3", "min_ttc_s", "plan_time_median_ms", "plan_time_p95_ms", "plan_time_max_ms",
-                "decision_changes_per_min", "reversals", "success_ci95"):
+    for key in (
+        "scenario",
+        "planner",
+        "nominal",
+        "episodes",
+        "success_rate",
+        "collisions",
+        "stuck",
+        "missed",
+        "mean_speed_mps",
+        "time_to_complete_s",
+        "lane_changes_per_km",
+        "max_abs_accel_mps2",
+        "max_abs_jerk_mps3",
+        "min_ttc_s",
+        "plan_time_median_ms",
+        "plan_time_p95_ms",
+        "plan_time_max_ms",
+        "decision_changes_per_min",
+        "reversals",
+        "success_ci95",
+    ):
         assert key in row
 
 
@@ -57,16 +78,26 @@ def test_reference_driver_returns_a_valid_decision() -> None:
     assert not decision.value_of(Maneuver.CHANGE_LANE_RIGHT).feasible  # no lane right of lane 0
 
 
-def test_reference_driver_overtakes_on_open_road_and_keeps_the_lane_before_lane_end_and_exit() -> None:
+def test_reference_driver_overtakes_on_open_road_and_keeps_the_lane_before_lane_end_and_exit() -> (
+    None
+):
     open_road = run_episode(load_scenario("open_road").nominal(), make_eval_planner("idm_mobil"))
     assert open_road.outcome is EpisodeOutcome.GOAL_REACHED and open_road.lane_changes >= 1
-    for name, outcome in (("lane_end", EpisodeOutcome.GOAL_REACHED), ("exit", EpisodeOutcome.EXIT_TAKEN)):
+    for name, outcome in (
+        ("lane_end", EpisodeOutcome.GOAL_REACHED),
+        ("exit", EpisodeOutcome.EXIT_TAKEN),
+    ):
         run = run_episode(load_scenario(name).nominal(), make_eval_planner("idm_mobil"))
         assert run.outcome is outcome and run.lane_changes == 0
 
 
 def test_reference_driver_merges_out_of_an_ending_lane() -> None:
-    inst = instance(road(ends={1: 150.0}), [VehicleSpec(1, 60.0, 0, 12.0)], ego_lane=1, ego_speed_mps=12.0,
-                    goal_s_m=250.0)
+    inst = instance(
+        road(ends={1: 150.0}),
+        [VehicleSpec(1, 60.0, 0, 12.0)],
+        ego_lane=1,
+        ego_speed_mps=12.0,
+        goal_s_m=250.0,
+    )
     run = run_episode(inst, make_eval_planner("idm_mobil"))
     assert run.outcome is EpisodeOutcome.GOAL_REACHED and run.lane_changes == 1

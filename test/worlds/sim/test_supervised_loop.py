@@ -20,17 +20,25 @@ from support.sim_worlds import instance, road
 LANE_BOUNDARY_D_M = 1.75  # [m] between lane 0 (d = 0) and lane 1 (d = 3.5)
 
 
-@pytest.mark.parametrize("scenario", ["exit", "intersection_left_turn"])  # lane_end: the planner alone is calm
+@pytest.mark.parametrize(
+    "scenario", ["exit", "intersection_left_turn"]
+)  # lane_end: the planner alone is calm
 def test_supervisor_reduces_decision_changes_on_a_nominal_scenario(scenario: str) -> None:
     records = {}
     for supervised in (False, True):
-        run = run_episode(load_scenario(scenario).nominal(), make_eval_planner("cor_mcts"),
-                          EpisodeConfig(supervisor=supervised))
+        run = run_episode(
+            load_scenario(scenario).nominal(),
+            make_eval_planner("cor_mcts"),
+            EpisodeConfig(supervisor=supervised),
+        )
         assert run.outcome.success, (scenario, supervised, run.outcome)
         records[supervised] = episode_record(run, 0.1, nominal=True)
     plain, supervised = records[False], records[True]
     assert supervised["supervisor"] and not plain["supervisor"]
-    assert supervised["decision_changes_per_min"] < plain["decision_changes_per_min"], (plain, supervised)
+    assert supervised["decision_changes_per_min"] < plain["decision_changes_per_min"], (
+        plain,
+        supervised,
+    )
     assert supervised["supervisor_rules"]["hysteresis"] > 0  # the rule that did it is recorded
     assert sum(plain["supervisor_rules"].values()) == 0
 
@@ -41,14 +49,24 @@ def test_supervisor_aborts_a_lane_change_when_a_fast_vehicle_appears_behind() ->
     follower = VehicleSpec(1, -36.0, 1, 15.0)
     inst = instance(road(lanes=2), [follower], ego_speed_mps=8.0, duration_s=5.0)
     world = WorldConfig(sensing_behind_m=30.0)
-    run = run_episode(inst, constant_policy(Maneuver.CHANGE_LANE_LEFT), EpisodeConfig(supervisor=True), world)
+    run = run_episode(
+        inst, constant_policy(Maneuver.CHANGE_LANE_LEFT), EpisodeConfig(supervisor=True), world
+    )
     rules = [p.rule for p in run.plans]
     assert rules[0] == "planner" and "commit" in rules and "abort" in rules, rules
-    assert run.outcome is EpisodeOutcome.TIMEOUT and run.traffic_collisions == 0  # no collision, still driving
+    assert (
+        run.outcome is EpisodeOutcome.TIMEOUT and run.traffic_collisions == 0
+    )  # no collision, still driving
     assert run.lane_changes == 1 and run.lane_change_aborts == 1
     d = run.trace.d_m
     peak = d.index(max(d))
     assert 0.0 < max(d) < LANE_BOUNDARY_D_M  # never crossed into the target lane
-    assert d[-1] == 0.0 and all(b <= a + 1e-12 for a, b in zip(d[peak:], d[peak + 1:]))  # straight back
-    unsupervised = run_episode(inst, constant_policy(Maneuver.CHANGE_LANE_LEFT), EpisodeConfig(), world)
-    assert unsupervised.lane_change_aborts == 0 and max(unsupervised.trace.d_m) >= 3.5  # no abort without it
+    assert d[-1] == 0.0 and all(
+        b <= a + 1e-12 for a, b in zip(d[peak:], d[peak + 1 :])
+    )  # straight back
+    unsupervised = run_episode(
+        inst, constant_policy(Maneuver.CHANGE_LANE_LEFT), EpisodeConfig(), world
+    )
+    assert (
+        unsupervised.lane_change_aborts == 0 and max(unsupervised.trace.d_m) >= 3.5
+    )  # no abort without it

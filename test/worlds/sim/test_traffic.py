@@ -1,4 +1,5 @@
-"""World traffic mechanics: IDM following, MOBIL lane changes, lane ends, turning, reacting to the ego."""
+"""World traffic mechanics: IDM following, MOBIL lane changes, lane ends, turning, reacting to the
+ego."""
 
 from __future__ import annotations
 
@@ -27,7 +28,9 @@ def test_idm_free_road_accelerates_to_desired_speed_and_stops_behind_standing_le
     p = IdmParams()
     assert idm_accel(5.0, 10.0, np.inf, 0.0, p) > 0.0
     assert abs(float(idm_accel(10.0, 10.0, np.inf, 0.0, p))) < 1e-9
-    assert float(idm_accel(10.0, 10.0, 5.0, 0.0, p)) == -p.max_decel_mps2  # clipped to the braking limit
+    assert (
+        float(idm_accel(10.0, 10.0, 5.0, 0.0, p)) == -p.max_decel_mps2
+    )  # clipped to the braking limit
 
 
 def test_idm_follower_settles_behind_slow_lead_at_its_speed() -> None:
@@ -39,7 +42,9 @@ def test_idm_follower_settles_behind_slow_lead_at_its_speed() -> None:
     assert abs(traffic.speed_mps[follower] - 5.0) < 0.1
     assert abs(traffic.speed_mps[lead] - 5.0) < 1e-6  # the lead keeps its set speed
     p = WorldConfig().idm
-    assert p.min_gap_m + 5.0 * p.time_headway_s <= gap <= 1.5 * (p.min_gap_m + 5.0 * p.time_headway_s)
+    assert (
+        p.min_gap_m + 5.0 * p.time_headway_s <= gap <= 1.5 * (p.min_gap_m + 5.0 * p.time_headway_s)
+    )
 
 
 def test_idm_traffic_brakes_for_the_ego_as_a_leader() -> None:
@@ -61,7 +66,9 @@ def test_mobil_rules() -> None:
     p = WorldConfig().mobil
     gain = MobilInputs(own_now=-1.0, own_after=0.5)
     assert mobil_accepts(gain, to_right=False, mandatory=False, params=p)
-    assert not mobil_accepts(MobilInputs(0.0, 0.1), to_right=False, mandatory=False, params=p)  # below threshold
+    assert not mobil_accepts(
+        MobilInputs(0.0, 0.1), to_right=False, mandatory=False, params=p
+    )  # below threshold
     unsafe = MobilInputs(-1.0, 1.0, new_follower_now=0.0, new_follower_after=-5.0)
     assert not mobil_accepts(unsafe, to_right=False, mandatory=True, params=p)
     assert mobil_accepts(MobilInputs(0.0, -0.5), to_right=True, mandatory=True, params=p)
@@ -79,13 +86,22 @@ def test_mobil_overtakes_a_slow_lead_when_the_left_lane_is_free() -> None:
 
 
 def test_mobil_waits_for_a_safe_gap() -> None:
-    """A fast car coming up in the left lane: the slow-lead follower changes only once it has passed."""
-    vehicles = (VehicleSpec(1, 0.0, 0, 13.0), VehicleSpec(2, 25.0, 0, 5.0, role="lead"),
-                VehicleSpec(3, -8.0, 1, 13.9))
+    """A fast car coming up in the left lane: the slow-lead follower changes only once it has
+    passed."""
+    vehicles = (
+        VehicleSpec(1, 0.0, 0, 13.0),
+        VehicleSpec(2, 25.0, 0, 5.0, role="lead"),
+        VehicleSpec(3, -8.0, 1, 13.9),
+    )
     traffic = Traffic(road(lanes=2), vehicles, WorldConfig(), np.random.default_rng(0))
     seen: list[tuple[float, float, int]] = []
-    run(traffic, 20.0, each=lambda t, tr: seen.append((tr.s_m[tr.index_of(1)], tr.s_m[tr.index_of(3)],
-                                                        int(tr.lane[tr.index_of(1)]))))
+    run(
+        traffic,
+        20.0,
+        each=lambda t, tr: seen.append(
+            (tr.s_m[tr.index_of(1)], tr.s_m[tr.index_of(3)], int(tr.lane[tr.index_of(1)]))
+        ),
+    )
     first_change = next(k for k, (_, _, lane) in enumerate(seen) if lane == 1)
     car_s, fast_s, _ = seen[first_change]
     assert fast_s - car_s > 4.5  # the fast car was ahead when the change started
@@ -94,7 +110,9 @@ def test_mobil_waits_for_a_safe_gap() -> None:
 
 def test_vehicle_waits_at_its_lane_end_until_the_gap_opens_then_merges() -> None:
     vehicles = (VehicleSpec(1, 20.0, 1, 10.0),)
-    traffic = Traffic(road(lanes=2, ends={1: 100.0}), vehicles, WorldConfig(), np.random.default_rng(0))
+    traffic = Traffic(
+        road(lanes=2, ends={1: 100.0}), vehicles, WorldConfig(), np.random.default_rng(0)
+    )
     blocking = {"on": True}
 
     def ego(t: float, tr: Traffic) -> Body:  # the ego drives beside it, then leaves far ahead
@@ -115,8 +133,12 @@ def test_vehicle_waits_at_its_lane_end_until_the_gap_opens_then_merges() -> None
 def test_turning_vehicles_leave_at_the_stop_line() -> None:
     inter = Intersection(100.0, 1)
     vehicles = (VehicleSpec(1, 50.0, 1, 8.0, role="lead"), VehicleSpec(2, 40.0, 0, 8.0))
-    traffic = Traffic(road(lanes=2, ends={1: 100.0}, intersection=inter), vehicles, WorldConfig(),
-                      np.random.default_rng(0))
+    traffic = Traffic(
+        road(lanes=2, ends={1: 100.0}, intersection=inter),
+        vehicles,
+        WorldConfig(),
+        np.random.default_rng(0),
+    )
     run(traffic, 10.0)
     assert traffic.index_of(1) is None  # turned left and left the world
     assert traffic.index_of(2) is not None and traffic.s_m[traffic.index_of(2)] > 100.0

@@ -25,7 +25,9 @@ M = Maneuver
 
 
 def first_then(first: Maneuver, then: Maneuver) -> ScriptedPolicy:
-    return ScriptedPolicy(lambda scene, t: first if t < 0.1 else then, f"{first.name}_then_{then.name}")
+    return ScriptedPolicy(
+        lambda scene, t: first if t < 0.1 else then, f"{first.name}_then_{then.name}"
+    )
 
 
 def max_d(run) -> float:
@@ -33,8 +35,11 @@ def max_d(run) -> float:
 
 
 def test_scene_is_built_from_the_world_state_within_sensing_range() -> None:
-    vehicles = [VehicleSpec(1, 30.0, 0, 5.0, role="lead"), VehicleSpec(2, 500.0, 1, 10.0),
-                VehicleSpec(3, -50.0, 1, 10.0)]
+    vehicles = [
+        VehicleSpec(1, 30.0, 0, 5.0, role="lead"),
+        VehicleSpec(2, 500.0, 1, 10.0),
+        VehicleSpec(3, -50.0, 1, 10.0),
+    ]
     world = World(instance(road(), vehicles, ego_speed_mps=6.0))
     scene = world.scene()
     assert isinstance(scene, Scene)
@@ -44,8 +49,11 @@ def test_scene_is_built_from_the_world_state_within_sensing_range() -> None:
 
 
 def test_driving_into_the_lead_collides_without_aeb() -> None:
-    run = run_episode(load_scenario("lane_end").nominal(), constant_policy(M.KEEP_LANE_ACCELERATE),
-                      world_config=NO_AEB)
+    run = run_episode(
+        load_scenario("lane_end").nominal(),
+        constant_policy(M.KEEP_LANE_ACCELERATE),
+        world_config=NO_AEB,
+    )
     assert run.outcome is EpisodeOutcome.COLLISION
     assert run.aeb_interventions == 0
 
@@ -54,12 +62,16 @@ def test_aeb_prevents_the_rear_end_collision_and_counts_interventions() -> None:
     run = run_episode(load_scenario("lane_end").nominal(), constant_policy(M.KEEP_LANE_ACCELERATE))
     assert run.outcome is not EpisodeOutcome.COLLISION
     assert run.aeb_interventions >= 1
-    assert min(run.trace.accel_mps2) < -ControllerConfig().max_accel_mps2  # emergency braking was used
+    assert (
+        min(run.trace.accel_mps2) < -ControllerConfig().max_accel_mps2
+    )  # emergency braking was used
 
 
 def test_lane_change_into_an_occupied_gap_collides_even_with_aeb() -> None:
     vehicles = [VehicleSpec(1, 1.0, 1, 8.0)]  # beside the ego in the left lane
-    run = run_episode(instance(road(), vehicles, ego_speed_mps=8.0), constant_policy(M.CHANGE_LANE_LEFT))
+    run = run_episode(
+        instance(road(), vehicles, ego_speed_mps=8.0), constant_policy(M.CHANGE_LANE_LEFT)
+    )
     assert run.outcome is EpisodeOutcome.COLLISION
     assert run.duration_s < 3.0
 
@@ -71,7 +83,9 @@ def test_changing_left_into_an_ending_lane_gets_stuck_with_aeb_and_off_road_with
     assert stuck.outcome is EpisodeOutcome.STUCK
     assert stuck.trace.lane[-1] == 1 and stuck.trace.s_m[-1] + 2.25 <= lane_end
     assert stuck.aeb_interventions >= 1
-    off = run_episode(scenario, first_then(M.CHANGE_LANE_LEFT, M.KEEP_LANE_ACCELERATE), world_config=NO_AEB)
+    off = run_episode(
+        scenario, first_then(M.CHANGE_LANE_LEFT, M.KEEP_LANE_ACCELERATE), world_config=NO_AEB
+    )
     assert off.outcome is EpisodeOutcome.OFF_ROAD
     assert off.trace.s_m[-1] + 2.25 > lane_end
 
@@ -86,7 +100,9 @@ def test_stopping_is_stuck_after_the_stuck_time() -> None:
     config = WorldConfig()
     run = run_episode(load_scenario("open_road").nominal(), constant_policy(M.STOP))
     assert run.outcome is EpisodeOutcome.STUCK
-    slow_since = next(t for t, v in zip(run.trace.time_s, run.trace.speed_mps) if v < config.stuck_speed_mps)
+    slow_since = next(
+        t for t, v in zip(run.trace.time_s, run.trace.speed_mps) if v < config.stuck_speed_mps
+    )
     assert config.stuck_time_s - 1e-6 <= run.duration_s - slow_since <= config.stuck_time_s + 0.3
 
 
@@ -106,11 +122,17 @@ def test_keeping_the_lane_takes_the_exit_inside_its_window() -> None:
 
 def test_a_lane_change_back_that_is_too_late_misses_the_exit() -> None:
     ramp = ExitRamp(0, 50.0, 60.0)
-    inst = instance(road(exits=(ramp,)), [], ego_lane=1, ego_speed_mps=10.0, mission=Mission.take_exit(ramp))
-    late = ScriptedPolicy(lambda scene, t: M.CHANGE_LANE_RIGHT if scene.ego.s_m > 40.0 else M.KEEP_LANE_SAME_SPEED)
+    inst = instance(
+        road(exits=(ramp,)), [], ego_lane=1, ego_speed_mps=10.0, mission=Mission.take_exit(ramp)
+    )
+    late = ScriptedPolicy(
+        lambda scene, t: M.CHANGE_LANE_RIGHT if scene.ego.s_m > 40.0 else M.KEEP_LANE_SAME_SPEED
+    )
     run = run_episode(inst, late)
     assert run.outcome is EpisodeOutcome.MISSED_EXIT  # 10 m at 10 m/s is 1 s: the change needs 3 s
-    early = ScriptedPolicy(lambda scene, t: M.CHANGE_LANE_RIGHT if scene.ego.s_m > 15.0 else M.KEEP_LANE_SAME_SPEED)
+    early = ScriptedPolicy(
+        lambda scene, t: M.CHANGE_LANE_RIGHT if scene.ego.s_m > 15.0 else M.KEEP_LANE_SAME_SPEED
+    )
     assert run_episode(inst, early).outcome is EpisodeOutcome.EXIT_TAKEN
 
 
@@ -127,15 +149,22 @@ def test_turn_lane_at_the_stop_line_is_a_turn_and_another_lane_a_missed_turn() -
 def test_drive_on_succeeds_at_the_goal_and_times_out_otherwise() -> None:
     inst = instance(road(), [], ego_speed_mps=10.0, goal_s_m=100.0, duration_s=30.0)
     run = run_episode(inst, constant_policy(M.KEEP_LANE_SAME_SPEED))
-    assert run.outcome is EpisodeOutcome.GOAL_REACHED and run.duration_s == pytest.approx(10.0, abs=0.11)
+    assert run.outcome is EpisodeOutcome.GOAL_REACHED and run.duration_s == pytest.approx(
+        10.0, abs=0.11
+    )
     slow = instance(road(), [], ego_speed_mps=2.0, goal_s_m=1000.0, duration_s=5.0)
-    assert run_episode(slow, constant_policy(M.KEEP_LANE_SAME_SPEED)).outcome is EpisodeOutcome.TIMEOUT
+    assert (
+        run_episode(slow, constant_policy(M.KEEP_LANE_SAME_SPEED)).outcome
+        is EpisodeOutcome.TIMEOUT
+    )
 
 
 def test_replanning_rate_sets_the_number_of_planner_calls() -> None:
     inst = instance(road(), [], ego_speed_mps=10.0, goal_s_m=1e9, duration_s=10.0)
     for rate_hz, expected in ((2.0, 20), (5.0, 50), (10.0, 100)):
-        run = run_episode(inst, constant_policy(M.KEEP_LANE_SAME_SPEED), EpisodeConfig(replan_rate_hz=rate_hz))
+        run = run_episode(
+            inst, constant_policy(M.KEEP_LANE_SAME_SPEED), EpisodeConfig(replan_rate_hz=rate_hz)
+        )
         assert len(run.plans) == expected
     with pytest.raises(ValueError):
         EpisodeConfig(replan_rate_hz=3.0).replan_every_steps(0.1)

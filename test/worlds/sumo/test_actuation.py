@@ -1,4 +1,5 @@
-"""Maneuver -> SUMO command mapping, checked against a recording stand-in for libsumo (no SUMO needed)."""
+"""Maneuver -> SUMO command mapping, checked against a recording stand-in for libsumo (no SUMO
+needed)."""
 
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ class RecordingVehicle:
     def __getattr__(self, name: str):
         def record(*args):
             self.calls.append((name, *args))
+
         return record
 
 
@@ -47,8 +49,12 @@ def test_engage_sets_the_documented_modes_and_not_31(actuator: ManeuverActuator)
     assert ("setSpeedMode", "ego", SPEED_MODE_PLANNER) in calls
     assert SPEED_MODE_PLANNER & 1 == 0, "bit 0 (safe speed) would hide rear-end collisions"
     assert SPEED_MODE_PLANNER != 31
-    assert LANE_CHANGE_MODE_PLANNER & 0xFF == 0, "bits 0-7: SUMO must make no lane change of its own"
-    assert (LANE_CHANGE_MODE_PLANNER >> 8) & 3 == 1, "bits 8-9 = 1: requests refused only on overlap"
+    assert LANE_CHANGE_MODE_PLANNER & 0xFF == 0, (
+        "bits 0-7: SUMO must make no lane change of its own"
+    )
+    assert (LANE_CHANGE_MODE_PLANNER >> 8) & 3 == 1, (
+        "bits 8-9 = 1: requests refused only on overlap"
+    )
 
 
 def test_release_hands_the_ego_back_to_sumo(actuator: ManeuverActuator) -> None:
@@ -74,16 +80,20 @@ def test_running_lane_change_is_not_re_requested(actuator: ManeuverActuator) -> 
     assert actuator.sim.vehicle.calls == []
 
 
-@pytest.mark.parametrize(("maneuver", "speed_mps", "expected_mps"), [
-    (Maneuver.KEEP_LANE_ACCELERATE, 5.0, 5.0 + M.accel_mps2 * DT_S),
-    (Maneuver.KEEP_LANE_ACCELERATE, LIMIT_MPS, LIMIT_MPS),  # capped at the limit
-    (Maneuver.KEEP_LANE_DECELERATE, 5.0, 5.0 - M.decel_mps2 * DT_S),
-    (Maneuver.STOP, 5.0, 5.0 - M.stop_decel_mps2 * DT_S),
-    (Maneuver.STOP, 0.1, 0.0),  # not below standstill
-    (Maneuver.CHANGE_LANE_LEFT, 5.0, 5.0 + M.lane_change_accel_mps2 * DT_S),
-])
-def test_speed_follows_the_core_kinematics(actuator: ManeuverActuator, maneuver: Maneuver, speed_mps: float,
-                                           expected_mps: float) -> None:
+@pytest.mark.parametrize(
+    ("maneuver", "speed_mps", "expected_mps"),
+    [
+        (Maneuver.KEEP_LANE_ACCELERATE, 5.0, 5.0 + M.accel_mps2 * DT_S),
+        (Maneuver.KEEP_LANE_ACCELERATE, LIMIT_MPS, LIMIT_MPS),  # capped at the limit
+        (Maneuver.KEEP_LANE_DECELERATE, 5.0, 5.0 - M.decel_mps2 * DT_S),
+        (Maneuver.STOP, 5.0, 5.0 - M.stop_decel_mps2 * DT_S),
+        (Maneuver.STOP, 0.1, 0.0),  # not below standstill
+        (Maneuver.CHANGE_LANE_LEFT, 5.0, 5.0 + M.lane_change_accel_mps2 * DT_S),
+    ],
+)
+def test_speed_follows_the_core_kinematics(
+    actuator: ManeuverActuator, maneuver: Maneuver, speed_mps: float, expected_mps: float
+) -> None:
     actuator.command(maneuver, EgoState(10.0, 0.0, speed_mps))
     assert actuator.step(speed_mps, DT_S) == pytest.approx(expected_mps)
     assert actuator.sim.vehicle.calls[-1] == ("setSpeed", "ego", pytest.approx(expected_mps))

@@ -42,15 +42,21 @@ def test_collision_is_detected_when_the_ego_rams_the_lead() -> None:
     result = run_episode(spec, "scripted_ram")
     assert result.outcome == Outcome.COLLISION.value and result.ego_collisions == 1
     assert "ran into lead" in result.detail
-    lead_rear_s_m = spec.lead.s_m + spec.lead.speed_mps * result.sim_time_s - 4.5  # the lead holds 20 km/h
-    assert result.final_s_m == pytest.approx(lead_rear_s_m, abs=2.0), "bumper to bumper with the lead"
+    lead_rear_s_m = (
+        spec.lead.s_m + spec.lead.speed_mps * result.sim_time_s - 4.5
+    )  # the lead holds 20 km/h
+    assert result.final_s_m == pytest.approx(lead_rear_s_m, abs=2.0), (
+        "bumper to bumper with the lead"
+    )
 
 
 def test_stuck_at_the_lane_end_is_detected() -> None:
     result = run_episode(nominal("lane_end"), "scripted_always_left")
     assert result.outcome == Outcome.STUCK.value
     assert result.final_lane == 1 and result.lane_changes == 1
-    assert "before the end of lane 1" in result.detail and "crash into the lane end" in result.detail
+    assert (
+        "before the end of lane 1" in result.detail and "crash into the lane end" in result.detail
+    )
     spec_end = 160.0
     assert spec_end - 15.0 < result.final_s_m < spec_end, "stuck at the end of the dropped lane"
 
@@ -66,19 +72,26 @@ def test_missed_turn_is_detected_by_the_edge_reached() -> None:
 
 
 def test_ego_teleport_is_a_failure() -> None:
-    config = HarnessConfig(stuck_time_s=0.0, time_to_teleport_s=5.0)  # our stuck test off: SUMO must catch it
+    config = HarnessConfig(
+        stuck_time_s=0.0, time_to_teleport_s=5.0
+    )  # our stuck test off: SUMO must catch it
     result = run_episode(nominal("lane_end"), "scripted_stop", config)
     assert result.outcome == Outcome.TELEPORT.value and "teleported" in result.detail
 
 
 def test_timeout_when_never_passing_the_slow_lead_on_the_open_road() -> None:
     result = run_episode(nominal("open_road"), "scripted_keep_lane")
-    assert result.outcome == Outcome.TIMEOUT.value and result.sim_time_s == pytest.approx(70.0, abs=0.2)
-    assert result.mean_speed_mps == pytest.approx(20.0 / 3.6, abs=0.4), "it followed the 20 km/h lead"
+    assert result.outcome == Outcome.TIMEOUT.value and result.sim_time_s == pytest.approx(
+        70.0, abs=0.2
+    )
+    assert result.mean_speed_mps == pytest.approx(20.0 / 3.6, abs=0.4), (
+        "it followed the 20 km/h lead"
+    )
 
 
-@pytest.mark.parametrize(("name", "edge"), [("lane_end", "after"), ("exit", "ramp"),
-                                             ("intersection_left_turn", "left")])
+@pytest.mark.parametrize(
+    ("name", "edge"), [("lane_end", "after"), ("exit", "ramp"), ("intersection_left_turn", "left")]
+)
 def test_a_sensible_driver_succeeds(name: str, edge: str) -> None:
     result = run_episode(nominal(name), "scripted_keep_lane")
     assert Outcome(result.outcome).success, result.detail
@@ -87,7 +100,11 @@ def test_a_sensible_driver_succeeds(name: str, edge: str) -> None:
 
 def test_sumo_driver_takes_the_exit_on_its_route() -> None:
     result = run_episode(nominal("exit"), "sumo_driver")
-    assert result.outcome == Outcome.EXIT_TAKEN.value and result.final_edge == "ramp" and result.decisions == 0
+    assert (
+        result.outcome == Outcome.EXIT_TAKEN.value
+        and result.final_edge == "ramp"
+        and result.decisions == 0
+    )
 
 
 def test_our_planner_runs_closed_loop_and_is_judged() -> None:
@@ -110,8 +127,15 @@ def test_planner_lane_change_requests_wait_while_the_lane_is_taken() -> None:
     spec = episode_spec("open_road", SEED, nominal=True)
     with SumoEpisode(spec) as episode:
         ego_front_m = episode.sim.vehicle.getLanePosition(EGO_ID)
-        episode.sim.vehicle.add("blocker", "mission", typeID="bg", depart="now", departLane="1",
-                                departPos=f"{ego_front_m + 0.6:.2f}", departSpeed=f"{spec.ego_speed_mps:.2f}")
+        episode.sim.vehicle.add(
+            "blocker",
+            "mission",
+            typeID="bg",
+            depart="now",
+            departLane="1",
+            departPos=f"{ego_front_m + 0.6:.2f}",
+            departSpeed=f"{spec.ego_speed_mps:.2f}",
+        )
         episode.step()  # inserts the blocker (no decision yet: the ego holds its lane and speed)
         assert "blocker" in episode.sim.vehicle.getIDList()
         episode.sim.vehicle.setSpeedMode("blocker", 0)
@@ -119,7 +143,9 @@ def test_planner_lane_change_requests_wait_while_the_lane_is_taken() -> None:
             episode.sim.vehicle.setSpeed("blocker", episode.sim.vehicle.getSpeed(EGO_ID))
             episode.command(Maneuver.CHANGE_LANE_LEFT)
             episode.step()
-        assert episode.sim.vehicle.getLaneIndex(EGO_ID) == 0, "the change must wait while the lane is taken"
+        assert episode.sim.vehicle.getLaneIndex(EGO_ID) == 0, (
+            "the change must wait while the lane is taken"
+        )
         assert episode.actuator.lane_change_requests >= 1
         episode.sim.vehicle.remove("blocker")
         for _ in range(40):  # the same requests, with the lane free: the change happens
@@ -141,8 +167,15 @@ def test_lane_change_safety_is_judged_by_the_planner_not_by_sumo() -> None:
     with SumoEpisode(spec) as episode:
         vehicle = episode.sim.vehicle
         ego_rear_m = vehicle.getLanePosition(EGO_ID) - vehicle.getLength(EGO_ID)
-        vehicle.add("follower", "mission", typeID="bg", depart="now", departLane="1",
-                    departPos=f"{ego_rear_m - 2.0:.2f}", departSpeed=f"{spec.ego_speed_mps:.2f}")
+        vehicle.add(
+            "follower",
+            "mission",
+            typeID="bg",
+            depart="now",
+            departLane="1",
+            departPos=f"{ego_rear_m - 2.0:.2f}",
+            departSpeed=f"{spec.ego_speed_mps:.2f}",
+        )
         episode.step()
         assert "follower" in vehicle.getIDList()
         vehicle.setLaneChangeMode("follower", 0)
@@ -150,7 +183,9 @@ def test_lane_change_safety_is_judged_by_the_planner_not_by_sumo() -> None:
             vehicle.setSpeed("follower", spec.ego_speed_mps)
             episode.command(Maneuver.CHANGE_LANE_LEFT)
             episode.step()
-        assert vehicle.getLaneIndex(EGO_ID) == 1, "the planner's request must not wait for SUMO's secure gap"
+        assert vehicle.getLaneIndex(EGO_ID) == 1, (
+            "the planner's request must not wait for SUMO's secure gap"
+        )
 
 
 def test_unknown_policy_is_a_clear_error() -> None:

@@ -1,4 +1,5 @@
-"""Generated networks: straight along x, lanes aligned from the right, connections as intended, cached."""
+"""Generated networks: straight along x, lanes aligned from the right, connections as intended,
+cached."""
 
 from __future__ import annotations
 
@@ -40,7 +41,9 @@ def test_main_road_lanes_are_straight_at_the_planners_offsets(name: str) -> None
     for edge_id in network.plain.main_edges:
         for lane in net.getEdge(edge_id).getLanes():
             assert {round(y, 2) for _, y in lane.getShape()} == {round(lane.getIndex() * 3.5, 2)}
-            assert lane.getWidth() == pytest.approx(3.5) and lane.getSpeed() == pytest.approx(50.0 / 3.6, abs=0.01)
+            assert lane.getWidth() == pytest.approx(3.5) and lane.getSpeed() == pytest.approx(
+                50.0 / 3.6, abs=0.01
+            )
     assert network.frame.to_road(12.0, 3.5) == (12.0, 3.5)
 
 
@@ -54,7 +57,9 @@ def test_lane_drop_leftmost_lane_has_no_successor(name: str) -> None:
     end = network.road.lane_end_s_m(lanes - 1)
     assert 160.0 - JUNCTION_TOLERANCE_M <= end <= 160.0
     assert all(math.isinf(network.road.lane_end_s_m(i)) for i in range(lanes - 1))
-    assert network.mission.kind is MissionKind.DRIVE_ON and network.goal_s_m == pytest.approx(end + 50.0)
+    assert network.mission.kind is MissionKind.DRIVE_ON and network.goal_s_m == pytest.approx(
+        end + 50.0
+    )
 
 
 def test_exit_ramp_leaves_lane_zero_only() -> None:
@@ -63,8 +68,12 @@ def test_exit_ramp_leaves_lane_zero_only() -> None:
     assert _successors(net, "approach_0") == {"ramp", "main"}
     assert _successors(net, "approach_1") == {"main"}
     (ramp,) = network.road.exits
-    assert ramp.from_lane == 0 and ramp.diverge_end_s_m - ramp.diverge_start_s_m == pytest.approx(EXIT_WINDOW_M)
-    assert 220.0 - JUNCTION_TOLERANCE_M <= ramp.diverge_end_s_m <= 220.0  # split = diverge start + 60 m
+    assert ramp.from_lane == 0 and ramp.diverge_end_s_m - ramp.diverge_start_s_m == pytest.approx(
+        EXIT_WINDOW_M
+    )
+    assert (
+        220.0 - JUNCTION_TOLERANCE_M <= ramp.diverge_end_s_m <= 220.0
+    )  # split = diverge start + 60 m
     assert network.mission.kind is MissionKind.TAKE_EXIT and network.mission.target_lane == 0
 
 
@@ -77,7 +86,10 @@ def test_intersection_left_turn_only_from_the_left_lane() -> None:
     assert inter is not None and inter.left_turn_lane == 1
     assert 180.0 - 1.0 <= inter.stop_line_s_m <= 180.0 + 1.0
     assert network.road.lane_end_s_m(1) == inter.stop_line_s_m
-    assert network.mission.kind is MissionKind.TURN_LEFT and network.mission.close_s_m == inter.stop_line_s_m
+    assert (
+        network.mission.kind is MissionKind.TURN_LEFT
+        and network.mission.close_s_m == inter.stop_line_s_m
+    )
 
 
 def test_networks_are_cached_by_content(sumo_cache) -> None:

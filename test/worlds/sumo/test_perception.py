@@ -1,4 +1,5 @@
-"""The SUMO -> core adapter: frames, front bumper -> centre, neighbours, the road (with SUMO running)."""
+"""The SUMO -> core adapter: frames, front bumper -> centre, neighbours, the road (with SUMO
+running)."""
 
 from __future__ import annotations
 
@@ -26,7 +27,9 @@ def test_front_bumper_becomes_the_centre_and_speed_is_projected() -> None:
     network = build_network(NetworkParams("open_road"))
     straight = reading_from_values("a", network, 52.25, 3.5, 90.0, 10.0, 4.5, 1.8, "road", 1)
     assert (straight.s_m, straight.d_m, straight.speed_mps) == pytest.approx((50.0, 3.5, 10.0))
-    turning = reading_from_values("b", network, 10.0, 0.0, 60.0, 10.0, 4.0, 1.8, "road", 0)  # 30 deg to the left
+    turning = reading_from_values(
+        "b", network, 10.0, 0.0, 60.0, 10.0, 4.0, 1.8, "road", 0
+    )  # 30 deg to the left
     assert turning.heading_rad == pytest.approx(math.radians(30.0))
     assert turning.speed_mps == pytest.approx(10.0 * math.cos(math.radians(30.0)))
     assert turning.s_m == pytest.approx(10.0 - 2.0 * math.cos(math.radians(30.0)))
@@ -36,10 +39,14 @@ def test_scene_from_a_running_simulation_matches_the_episode_spec() -> None:
     spec = episode_spec("lane_end", seed=0, nominal=True)
     with SumoEpisode(spec) as episode:
         scene = episode.scene()
-        assert scene.ego.s_m == pytest.approx(0.0, abs=0.6) and scene.ego.d_m == pytest.approx(0.0, abs=1e-6)
+        assert scene.ego.s_m == pytest.approx(0.0, abs=0.6) and scene.ego.d_m == pytest.approx(
+            0.0, abs=1e-6
+        )
         assert scene.ego.speed_mps == pytest.approx(spec.ego_speed_mps, abs=0.3)
         (lead,) = scene.agents.to_agents()
-        assert lead.s_m == pytest.approx(30.0, abs=1.0) and lead.d_m == pytest.approx(0.0, abs=1e-6)
+        assert lead.s_m == pytest.approx(30.0, abs=1.0) and lead.d_m == pytest.approx(
+            0.0, abs=1e-6
+        )
         assert lead.speed_mps == pytest.approx(20.0 / 3.6, abs=0.2) and lead.length_m == 4.5
         assert scene.road is episode.network.road and scene.road.lane_end_s_m(1) < 160.0
 

@@ -1,4 +1,5 @@
-"""Episode specs: reproducible from the seed, the paper's nominal case, sane placements (no SUMO needed)."""
+"""Episode specs: reproducible from the seed, the paper's nominal case, sane placements (no SUMO
+needed)."""
 
 from __future__ import annotations
 
@@ -18,8 +19,18 @@ KPH = 1.0 / 3.6
 
 
 def test_every_evaluation_scenario_exists() -> None:
-    assert set(SCENARIOS) == {"lane_end", "exit", "intersection_left_turn", "lane_end_3to2", "open_road",
-                              "open_road_3lane"} == set(SUMO_SCENARIO_NAMES)
+    assert (
+        set(SCENARIOS)
+        == {
+            "lane_end",
+            "exit",
+            "intersection_left_turn",
+            "lane_end_3to2",
+            "open_road",
+            "open_road_3lane",
+        }
+        == set(SUMO_SCENARIO_NAMES)
+    )
 
 
 @pytest.mark.parametrize("name", SUMO_SCENARIO_NAMES)
@@ -37,10 +48,15 @@ def test_family_is_reproducible_and_varies_with_the_seed(name: str) -> None:
     specs = [episode_spec(name, seed) for seed in range(6)]
     assert len({(s.lead.s_m, s.ego_speed_mps) for s in specs}) == 6
     for spec in specs:
-        assert 20.0 <= spec.lead.s_m <= 45.0 and 15.0 * KPH - 1e-9 <= spec.lead.speed_mps <= 30.0 * KPH
+        assert (
+            20.0 <= spec.lead.s_m <= 45.0
+            and 15.0 * KPH - 1e-9 <= spec.lead.speed_mps <= 30.0 * KPH
+        )
         low, high = SCENARIOS[name].feature_range_m
         assert low <= spec.network.feature_s_m <= high and spec.network.feature_s_m % 10.0 == 0.0
-        assert spec.sigma == SCENARIOS[name].traffic.sigma and spec.arrivals, "background demand is missing"
+        assert spec.sigma == SCENARIOS[name].traffic.sigma and spec.arrivals, (
+            "background demand is missing"
+        )
 
 
 @pytest.mark.parametrize("name", SUMO_SCENARIO_NAMES)
@@ -48,9 +64,15 @@ def test_placed_vehicles_do_not_overlap_and_can_be_inserted(name: str) -> None:
     for seed in range(10):
         spec = episode_spec(name, seed)
         ego = ("ego", 0.0, spec.ego_lane, spec.ego_speed_mps)
-        everyone = [ego] + [(v.vehicle_id, v.s_m, v.lane, v.speed_mps) for v in (spec.lead, *spec.background)]
+        everyone = [ego] + [
+            (v.vehicle_id, v.s_m, v.lane, v.speed_mps) for v in (spec.lead, *spec.background)
+        ]
         for i, (_, s_i, lane_i, v_i) in enumerate(everyone):
-            ahead = [(s, v) for j, (_, s, lane, v) in enumerate(everyone) if j != i and lane == lane_i and s > s_i]
+            ahead = [
+                (s, v)
+                for j, (_, s, lane, v) in enumerate(everyone)
+                if j != i and lane == lane_i and s > s_i
+            ]
             if not ahead:
                 continue
             s_lead, v_lead = min(ahead)
