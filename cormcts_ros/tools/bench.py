@@ -164,7 +164,7 @@ def run(
         "vehicles": float(vehicles),
         "scenes": float(len(scenes)),
         "numba_kernels": 1.0 if kernels.name == "numba" else 0.0,
-        "compiled_search": 1.0 if make_planner("cor_mcts", config).uses_compiled_loop else 0.0,
+        "compiled_tree": 1.0 if make_planner("cor_mcts", config).uses_compiled_loop else 0.0,
     }
     for name, key in (
         ("cor_mp", "cor_mp"),
@@ -229,7 +229,7 @@ def format_report(r: dict[str, float]) -> str:
         "backend: "
         + ("numba" if r["numba_kernels"] else "python (no numba, NUMBA_DISABLE_JIT, or chosen)")
         + "; "
-        f"search loop: {'compiled' if r.get('compiled_search') else 'Python'}",
+        f"search loop: {'compiled' if r.get('compiled_tree') else 'Python'}",
         f"{'planner':24s} {'median':>9s} {'p95':>9s} {'p99':>9s} {'max':>9s}  [ms]",
     ]
     for key, label in (

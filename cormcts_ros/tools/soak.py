@@ -32,6 +32,7 @@ from typing import Sequence
 import numpy as np
 
 from cormcts_ros.planner import PlannerConfig, make_planner
+from cormcts_ros.planner.backends import warm_up
 from cormcts_ros.planner.supervisor import TacticalSupervisor
 from cormcts_ros.tools.bench import random_scenes
 
@@ -119,6 +120,7 @@ def run_soak(cycles: int, seed: int = 0, supervisor: bool = False) -> SoakResult
             config.search, node_budget=NODE_BUDGET, time_budget_s=DEADLINE_S
         ),
     )
+    warm_up(config.search.backend)  # compile before the clock starts
     planner = make_planner("cor_mcts", config)
     gate = TacticalSupervisor(ego_length_m=config.vehicle.length_m) if supervisor else None
     result = SoakResult(cycles, seed, supervisor)

@@ -1,6 +1,6 @@
-"""A hostile perception stand-in (run as its own process): a burst of messages at ~1 kHz.
+"""A hostile perception stand-in (run as its own process): a burst of messages (aimed at ~1 kHz).
 
-``python test/burst_publisher.py RATE_HZ DURATION_S OBJECTS`` publishes ego odometry and
+``python test/support/burst_publisher.py RATE_HZ DURATION_S OBJECTS`` publishes ego odometry and
 object lists at ``RATE_HZ`` for ``DURATION_S`` seconds, mixing in-order stamps,
 out-of-order stamps (1 s in the past), duplicate stamps and wrong frame ids (``odom``),
 then prints one JSON line with what it sent. Messages are built once and only restamped,
