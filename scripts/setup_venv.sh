@@ -18,7 +18,7 @@ wanted="$(cat "${INPUTS[@]}" | sha256sum | cut -d' ' -f1)"
 if [[ -f "$STAMP" && "$(cat "$STAMP")" == "$wanted" && -x "$VENV/bin/python" ]]; then
     exit 0  # up to date
 fi
-echo "== creating $VENV (pinned dependencies from PyPI; about 1.2 GB on disk) =="
+echo "== creating $VENV (pinned dependencies from PyPI; about 1.9 GB on disk) =="
 start=$(date +%s)
 if [[ ! -x "$VENV/bin/python" ]]; then
     "$PYTHON" -m venv "$VENV" || {
