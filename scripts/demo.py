@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import tempfile
 import time
@@ -71,16 +70,11 @@ def main(argv: list[str] | None = None) -> int:
         ("fake_perception", "cormcts_ros.ros.fake_perception"),
         ("planner_node", "cormcts_ros.ros.planner_node"),
     ):
-        with open(logs / f"{name}.log", "wb") as log:
-            processes.append(
-                subprocess.Popen(
-                    ros_env.node_command(name, module) + extra,
-                    env=env,
-                    stdout=log,
-                    stderr=subprocess.STDOUT,
-                    stdin=subprocess.DEVNULL,
-                )
+        processes.append(
+            ros_env.start_logged(
+                ros_env.node_command(name, module) + extra, env, logs / f"{name}.log"
             )
+        )
     print(
         f"demo: planner_node + fake_perception on ROS domain {domain_id} (LOCALHOST), scenario "
         f"{args.scenario or 'lane_end (default)'}; node logs in {logs}"

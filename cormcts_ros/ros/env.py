@@ -102,6 +102,22 @@ def ros_child_env(
     return env
 
 
+def start_logged(
+    argv: Sequence[str], env: dict[str, str], log_path: Path, new_session: bool = False
+) -> subprocess.Popen[bytes]:
+    """Start ``argv`` with stdout and stderr into ``log_path`` and no stdin; ``new_session``
+    puts it in its own process group (so that a signal to the group reaches its children)."""
+    with open(log_path, "wb") as log:  # the child holds its own descriptor
+        return subprocess.Popen(
+            list(argv),
+            env=env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=new_session,
+        )
+
+
 def stop_processes(processes: Sequence[subprocess.Popen], timeout_s: float = 10.0) -> None:
     """SIGINT every still-running node process (the Jazzy shutdown path), then wait for
     each up to ``timeout_s`` and kill the ones that do not exit."""

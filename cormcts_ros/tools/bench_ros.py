@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from cormcts_ros.ros import env as ros_env
-from cormcts_ros.ros.env import node_command
+from cormcts_ros.ros.env import node_command, start_logged
 
 LATE_TICK_FRACTION = 0.5  # [-] a tick later than this fraction of the period counts as an overrun
 DISCOVERY_DEADLINE_S = 30.0  # [s]
@@ -153,24 +153,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "-p",
         "log_decisions:=false",
     ]
-    import subprocess
-
     processes = []
     for name, module, extra in (
         ("fake_perception", "cormcts_ros.ros.fake_perception", perception_args),
         ("planner_node", "cormcts_ros.ros.planner_node", planner_args),
     ):
-        log = open(logs / f"{name}.log", "wb")  # noqa: SIM115 - closed right after start
         processes.append(
-            subprocess.Popen(
-                node_command(name, module) + extra,
-                env=env,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL,
-            )
+            start_logged(node_command(name, module) + extra, env, logs / f"{name}.log")
         )
-        log.close()
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     samples: list[dict[str, Any]] = []

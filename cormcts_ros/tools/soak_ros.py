@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from cormcts_ros.ros import env as ros_env
-from cormcts_ros.ros.env import node_command
+from cormcts_ros.ros.env import node_command, start_logged
 
 DISCOVERY_DEADLINE_S = 30.0  # [s] for the first decision
 # planned cycles before the start RSS is taken (imports, DDS pools, caches settle)
@@ -73,16 +73,8 @@ class NodeProc:
     exit_codes: list[int] = field(default_factory=list)
 
     def start(self) -> None:
-        log = open(self.log_dir / f"{self.name}-{self.starts}.log", "wb")  # noqa: SIM115 - closed after start
-        self.process = subprocess.Popen(
-            self.argv,
-            env=self.env,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL,
-            start_new_session=True,
-        )
-        log.close()
+        log_path = self.log_dir / f"{self.name}-{self.starts}.log"
+        self.process = start_logged(self.argv, self.env, log_path, new_session=True)
         self.starts += 1
 
     def check(self) -> bool:

@@ -274,6 +274,13 @@ class _SceneView:
         limit = self.scene.road.speed_limit_mps(lane)
         return idm_accel_scalar(float(self.v[j]), limit, gap_m, leader_speed_mps, self.config.idm)
 
+    def _accel_behind_agent(self, j: int, leader: int, lane: int) -> float:
+        """Agent ``j``'s IDM acceleration in ``lane`` behind agent ``leader`` (-1: free road)."""
+        if leader < 0:
+            return self._other_accel(j, math.inf, 0.0, lane)
+        gap_m = float(self.s[leader] - self.s[j] - 0.5 * (self.length[leader] + self.length[j]))
+        return self._other_accel(j, gap_m, float(self.v[leader]), lane)
+
     def change_inputs(self, target: int, mandatory: bool) -> MobilInputs | None:
         """MOBIL's accelerations for changing to ``target``; None if not possible or unsafe."""
         if not self.lane_usable(target):
@@ -288,17 +295,7 @@ class _SceneView:
         own_after = self.own_accel(target, new_leader, self.lane_end_gap_m(target))
         n_now = n_after = o_now = o_after = 0.0
         if new_follower >= 0:
-            lead_gap = (
-                float(
-                    self.s[new_leader]
-                    - self.s[new_follower]
-                    - 0.5 * (self.length[new_leader] + self.length[new_follower])
-                )
-                if new_leader >= 0
-                else math.inf
-            )
-            lead_v = float(self.v[new_leader]) if new_leader >= 0 else 0.0
-            n_now = self._other_accel(new_follower, lead_gap, lead_v, target)
+            n_now = self._accel_behind_agent(new_follower, new_leader, target)
             n_after = self._other_accel(
                 new_follower, self._gap_behind_ego_m(new_follower), self.ego.speed_mps, target
             )
@@ -308,18 +305,7 @@ class _SceneView:
             o_now = self._other_accel(
                 old_follower, self._gap_behind_ego_m(old_follower), self.ego.speed_mps, self.lane
             )
-            gap = (
-                float(
-                    self.s[old_leader]
-                    - self.s[old_follower]
-                    - 0.5 * (self.length[old_leader] + self.length[old_follower])
-                )
-                if old_leader >= 0
-                else math.inf
-            )
-            o_after = self._other_accel(
-                old_follower, gap, float(self.v[old_leader]) if old_leader >= 0 else 0.0, self.lane
-            )
+            o_after = self._accel_behind_agent(old_follower, old_leader, self.lane)
         inputs = MobilInputs(own_now, own_after, n_now, n_after, o_now, o_after)
         if mandatory and not mobil_safe(inputs, c.mobil):
             return None

@@ -63,26 +63,16 @@ def both_plans(config: PlannerConfig, scene: Scene) -> tuple[tuple[Decision, Cor
     return (compiled.plan(scene), compiled), (reference.plan(scene), reference)
 
 
+# every field of a node but its links (those are compared as the tree's shape)
+NODE_FIELDS = tuple(name for name in TreeNode.__slots__ if name not in ("parent", "children"))
+
+
 def assert_same_nodes(fast: TreeNode, ref: TreeNode) -> None:
     """Every field of every node equal, to the last bit, in the same child order."""
     stack = [(fast, ref)]
     while stack:
         a, b = stack.pop()
-        for name in (
-            "maneuver",
-            "depth",
-            "state",
-            "value",
-            "visits",
-            "accumulated",
-            "outcome",
-            "levels",
-            "closed",
-            "untried",
-            "failed",
-            "best_return",
-            "return_sum",
-        ):
+        for name in NODE_FIELDS:
             assert getattr(a, name) == getattr(b, name), (name, getattr(a, name), getattr(b, name))
         assert len(a.children) == len(b.children)
         assert all(child.parent is a for child in a.children)

@@ -10,28 +10,7 @@ import pytest
 from cormcts_ros.tools.evaluate.cli import main, plan_tasks
 from cormcts_ros.tools.evaluate.results import read_episodes, wilson_interval
 from cormcts_ros.tools.evaluate.tasks import episode_seed
-
-REQUIRED_ROW_KEYS = (
-    "scenario",
-    "planner",
-    "nominal",
-    "episodes",
-    "success_rate",
-    "collisions",
-    "stuck",
-    "missed",
-    "mean_speed_mps",
-    "time_to_complete_s",
-    "lane_changes_per_km",
-    "max_abs_accel_mps2",
-    "max_abs_jerk_mps3",
-    "min_ttc_s",
-    "plan_time_median_ms",
-    "plan_time_p95_ms",
-    "plan_time_max_ms",
-    "decision_changes_per_min",
-    "reversals",
-)
+from support.results import RESULT_ROW_KEYS
 
 
 def test_cli_writes_results_with_required_keys(tmp_path: Path) -> None:
@@ -63,7 +42,7 @@ def test_cli_writes_results_with_required_keys(tmp_path: Path) -> None:
     ]
     for row in rows:
         assert row["scenario"] == "exit" and row["world"] == "sim"
-        for key in REQUIRED_ROW_KEYS:
+        for key in RESULT_ROW_KEYS:
             assert key in row, key
         assert 0.0 <= row["success_rate"] <= 1.0 and row["plan_time_median_ms"] > 0.0
         successes = round(row["success_rate"] * row["episodes"])

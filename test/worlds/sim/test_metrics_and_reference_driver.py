@@ -16,6 +16,7 @@ from cormcts_ros.worlds.sim import (
     episode_record,
     run_episode,
 )
+from support.results import RESULT_ROW_KEYS
 from support.sim_worlds import instance, road
 
 A, B, C = 2, 3, 4
@@ -45,28 +46,7 @@ def test_episode_record_and_row_keys() -> None:
     )
     (row,) = results.aggregate([record, crashed])
     assert row["episodes"] == 2 and row["success_rate"] == 0.5 and row["collisions"] == 1
-    for key in (
-        "scenario",
-        "planner",
-        "nominal",
-        "episodes",
-        "success_rate",
-        "collisions",
-        "stuck",
-        "missed",
-        "mean_speed_mps",
-        "time_to_complete_s",
-        "lane_changes_per_km",
-        "max_abs_accel_mps2",
-        "max_abs_jerk_mps3",
-        "min_ttc_s",
-        "plan_time_median_ms",
-        "plan_time_p95_ms",
-        "plan_time_max_ms",
-        "decision_changes_per_min",
-        "reversals",
-        "success_ci95",
-    ):
+    for key in RESULT_ROW_KEYS:
         assert key in row
 
 
