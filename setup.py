@@ -46,6 +46,7 @@ setup(
     entry_points={
         "console_scripts": [
             "planner_node = cormcts_ros.ros.planner_node:main",
+            "planner_lifecycle_node = cormcts_ros.ros.planner_lifecycle_node:main",
             "fake_perception = cormcts_ros.ros.fake_perception:main",
             "cormcts_bench = cormcts_ros.tools.bench:main",
             "cormcts_bench_ros = cormcts_ros.tools.bench_ros:main",

@@ -27,6 +27,12 @@ from cormcts_ros.planner.config import (
 from cormcts_ros.planner.decision import Decision, ManeuverValue
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
 from cormcts_ros.planner.profit import RESOURCE_NAMES, ResourceLevels
+from cormcts_ros.planner.reference_line import (
+    CurvatureSpeedConfig,
+    ReferenceLine,
+    ReferenceLineFrame,
+    curvature_speed_limit_mps,
+)
 from cormcts_ros.planner.registry import PLANNER_NAMES, Planner, make_planner, note_executed
 from cormcts_ros.planner.road import (
     ExitRamp,
@@ -46,6 +52,7 @@ __all__ = [
     "Agent",
     "AgentArrays",
     "ConfigError",
+    "CurvatureSpeedConfig",
     "CorMctsPlanner",
     "CorMpPlanner",
     "Decision",
@@ -70,6 +77,8 @@ __all__ = [
     "ResourceReferences",
     "ResourceWeights",
     "ReuseConfig",
+    "ReferenceLine",
+    "ReferenceLineFrame",
     "Road",
     "RulesConfig",
     "RoadFrame",
@@ -81,6 +90,7 @@ __all__ = [
     "VehicleConfig",
     "config_from_dict",
     "config_to_dict",
+    "curvature_speed_limit_mps",
     "fallback_maneuver",
     "make_planner",
     "note_executed",

@@ -6,15 +6,15 @@ numbered from the right: lane 0 is the rightmost; lane ``i`` has its centre at
 ``start_s_m`` and ``end_s_m``; past its end it is not drivable.
 
 The mapping between this frame and a world frame (map/odom) is behind the
-:class:`RoadFrame` protocol; :class:`StraightRoadFrame` is the straight-road case used
-now, a curved reference line can implement the same protocol later.
+:class:`RoadFrame` protocol: :class:`StraightRoadFrame` here, a curved reference line in
+:class:`cormcts_ros.planner.reference_line.ReferenceLineFrame` (docs/road_model.md).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -156,7 +156,10 @@ class Road:
 
 
 class RoadFrame(Protocol):
-    """Mapping between a world frame (x, y, yaw) and road coordinates (s, d)."""
+    """Mapping between a world frame (x, y, yaw) and road coordinates (s, d).
+
+    Scalar methods for one point, ``*_array`` methods for numpy arrays (broadcast).
+    """
 
     frame_id: str
 
@@ -168,6 +171,34 @@ class RoadFrame(Protocol):
 
     def road_heading_rad(self, s_m: float) -> float:
         """World yaw of the road direction at station s."""
+
+    def velocity_to_road(self, s_m: float, vx_mps: float, vy_mps: float) -> tuple[float, float]:
+        """World velocity at station s -> (speed along the road, lateral speed d-dot)."""
+
+    def to_road_array(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World positions -> (s, d)."""
+
+    def to_world_array(
+        self, s_m: np.ndarray, d_m: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(s, d) -> world (x, y, yaw of the road there)."""
+
+    def heading_array(self, s_m: np.ndarray) -> np.ndarray:
+        """World yaw of the road direction at stations s."""
+
+    def curvature_array(self, s_m: np.ndarray) -> np.ndarray:
+        """Curvature at stations s [1/m], positive to the left."""
+
+    def velocity_to_road_array(
+        self, s_m: np.ndarray, vx_mps: np.ndarray, vy_mps: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """World velocities at stations s -> (speed along the road, lateral speed d-dot)."""
+
+    def placed(
+        self, origin_x_m: float, origin_y_m: float, heading_rad: float, frame_id: str
+    ) -> RoadFrame:
+        """This frame moved rigidly (rotate by ``heading_rad``, shift to the origin) into
+        ``frame_id``."""
 
 
 @dataclass(frozen=True)
@@ -197,3 +228,56 @@ class StraightRoadFrame:
 
     def road_heading_rad(self, s_m: float) -> float:
         return self.heading_rad
+
+    def curvature_per_m(self, s_m: float) -> float:
+        """Curvature at station s [1/m]: 0."""
+        return 0.0
+
+    def velocity_to_road(self, s_m: float, vx_mps: float, vy_mps: float) -> tuple[float, float]:
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        return vx_mps * c + vy_mps * s, -vx_mps * s + vy_mps * c
+
+    # the vectorised methods compute exactly what the scalar ones do, element by element
+
+    def to_road_array(self, x_m: Any, y_m: Any) -> tuple[np.ndarray, np.ndarray]:
+        dx = np.asarray(x_m, dtype=float) - self.origin_x_m
+        dy = np.asarray(y_m, dtype=float) - self.origin_y_m
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        return dx * c + dy * s, -dx * s + dy * c
+
+    def to_world_array(self, s_m: Any, d_m: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s_arr, d_arr = np.broadcast_arrays(
+            np.asarray(s_m, dtype=float), np.asarray(d_m, dtype=float)
+        )
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        return (
+            self.origin_x_m + s_arr * c - d_arr * s,
+            self.origin_y_m + s_arr * s + d_arr * c,
+            np.full(s_arr.shape, self.heading_rad),
+        )
+
+    def heading_array(self, s_m: Any) -> np.ndarray:
+        return np.full(np.shape(s_m), self.heading_rad)
+
+    def curvature_array(self, s_m: Any) -> np.ndarray:
+        return np.zeros(np.shape(s_m))
+
+    def velocity_to_road_array(
+        self, s_m: Any, vx_mps: Any, vy_mps: Any
+    ) -> tuple[np.ndarray, np.ndarray]:
+        vx, vy = np.asarray(vx_mps, dtype=float), np.asarray(vy_mps, dtype=float)
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        return vx * c + vy * s, -vx * s + vy * c
+
+    def placed(
+        self, origin_x_m: float, origin_y_m: float, heading_rad: float, frame_id: str
+    ) -> StraightRoadFrame:
+        """This frame moved rigidly (rotate by ``heading_rad``, shift to the origin) into
+        ``frame_id``."""
+        c, s = math.cos(heading_rad), math.sin(heading_rad)
+        return StraightRoadFrame(
+            origin_x_m + c * self.origin_x_m - s * self.origin_y_m,
+            origin_y_m + s * self.origin_x_m + c * self.origin_y_m,
+            heading_rad + self.heading_rad,
+            frame_id,
+        )

@@ -2,8 +2,10 @@
 
 Publishes ego odometry (``ego/odometry``) and the tracked objects
 (``perception/objects``, the MarkerArray encoding of :mod:`msg_adapters.objects`) at
-``publish_rate_hz``; subscribes to ``planner/maneuver`` and moves the ego with the simple
-kinematics of :mod:`cormcts_ros.worlds.fake_world`. The episode's outcome (running, success,
+``publish_rate_hz``, in world coordinates on the scenario's road (its ``geometry``,
+straight or curved, placed by ``road_frame.*`` as the planner node places it);
+subscribes to ``planner/maneuver`` and moves the ego with the simple kinematics of
+:mod:`cormcts_ros.worlds.fake_world`. The episode's outcome (running, success,
 failure, timeout, with a message such as "ego passed the lane end in lane 0, not
 stuck") is logged and published as JSON on ``fake_perception/outcome`` (transient local).
 When the episode ends the world holds its final state (``on_finish: hold``) or restarts
@@ -24,7 +26,7 @@ from cormcts_ros.ros.node_main import run_node
 from cormcts_ros.ros.params import (
     ParamsError,
     ParamSpec,
-    check_no_unknown_parameters,
+    check_unknown_parameters,
     declare_specs,
     road_frame_from_values,
 )
@@ -133,9 +135,19 @@ def fake_perception_specs() -> list[ParamSpec]:
             "World frame of the published messages (same as the planner's).",
             **ro,
         ),
-        ParamSpec("road_frame.origin_x_m", 0.0, "[m] World x of the road origin.", **ro),
+        ParamSpec(
+            "road_frame.origin_x_m",
+            0.0,
+            "[m] World x of the road origin (a curved scenario's line is shifted by it).",
+            **ro,
+        ),
         ParamSpec("road_frame.origin_y_m", 0.0, "[m] World y of the road origin.", **ro),
-        ParamSpec("road_frame.heading_rad", 0.0, "[rad] World yaw of the road direction.", **ro),
+        ParamSpec(
+            "road_frame.heading_rad",
+            0.0,
+            "[rad] World yaw of the road direction (a curved scenario's line is rotated by it).",
+            **ro,
+        ),
     ]
 
 
@@ -145,8 +157,7 @@ class FakePerceptionNode(WorldBridgeNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, topics.OUTCOME_TOPIC, **kwargs)
         values = declare_specs(self, fake_perception_specs())
-        check_no_unknown_parameters(self)
-        self._frame = road_frame_from_values(values)
+        check_unknown_parameters(self, fake_perception_specs(), strict=False)
         rate_hz = float(values["publish_rate_hz"])
         try:
             scenario = load_scenario(str(values["scenario"]))
@@ -164,6 +175,7 @@ class FakePerceptionNode(WorldBridgeNode):
             )
         except ConfigError as exc:
             raise ParamsError(f"scenario: {exc}") from exc
+        self._frame = road_frame_from_values(values, instance.frame)  # the planner's frame
         self._world = FakeWorld(instance, config)
         self._loop = values["on_finish"] == "loop"
         self._episode = 1

@@ -4,7 +4,9 @@ Jazzy idiom: spin until SIGINT/SIGTERM (``KeyboardInterrupt`` /
 ``ExternalShutdownException``), then ``destroy_node()`` and ``rclpy.try_shutdown()``.
 One race is handled on top: when the signal handler shuts the context down while the
 executor is between two waits, rclpy raises ``RCLError`` ("the given context is not
-valid") instead of ExternalShutdownException; that is a shutdown too, not a crash.
+valid") instead of ExternalShutdownException; that is a shutdown too, not a crash. Any
+other exception escaping a callback while running is logged and the node goes on
+(:func:`spin_resiliently`).
 A :class:`ParamsError` while building the node is reported by name and exits with 2;
 ``startup_errors`` maps further exception types raised while building or spinning to a
 message and an exit code (the SUMO bridge: a missing extra; ``SystemExit`` from a node
@@ -17,27 +19,45 @@ import gc
 from typing import Callable, Mapping
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
+from cormcts_ros.ros.gc_policy import adopt_cycle_gc_policy
 from cormcts_ros.ros.params import ParamsError
 
 STARTUP_ERROR_EXIT_CODE = 2
 
 
-def freeze_startup_objects() -> None:
-    """Move everything allocated so far (imports, the node) out of the garbage collector's reach.
-
-    The ~1e5 objects of numpy, numba and rclpy are long-lived; left in the collector's
-    oldest generation, each full collection walks them all (~40 ms measured), which lands
-    inside a planning cycle now and then. Frozen, they are never scanned (gc.freeze).
-    """
-    gc.collect()
-    gc.freeze()
-
-
 ErrorReport = Callable[[BaseException], str]  # the fatal log message for an exception
+CALLBACK_ERROR_THROTTLE_S = 2.0  # [s] a failing callback is logged at most this often
+
+
+def spin_resiliently(node: Node, fatal: tuple[type[BaseException], ...] = ()) -> None:
+    """Spin ``node`` until shutdown; an exception escaping one callback is logged and counted,
+    and the node goes on (a malformed message taken from DDS must not end it). Exceptions of
+    the ``fatal`` types, and shutdown, end the spin."""
+    context = node.context
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    failures = 0
+    try:
+        while context.ok():
+            try:
+                executor.spin_once()
+            except (ExternalShutdownException, *fatal):
+                raise
+            except Exception as exc:  # noqa: BLE001 - keep the node alive, say what failed
+                if not context.ok():
+                    break  # the shutdown race: not a failure
+                failures += 1
+                node.get_logger().error(
+                    f"a callback failed ({failures} so far), the node goes on: "
+                    f"{type(exc).__name__}: {exc}",
+                    throttle_duration_sec=CALLBACK_ERROR_THROTTLE_S,
+                )
+    finally:
+        executor.shutdown()
 
 
 def run_node(
@@ -56,8 +76,8 @@ def run_node(
     reports.update(startup_errors or {})
     try:
         node = factory()
-        freeze_startup_objects()
-        rclpy.spin(node)
+        adopt_cycle_gc_policy()
+        spin_resiliently(node, tuple(reports))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:  # a node that ends itself (e.g. the SUMO bridge's on_finish: exit)
@@ -70,6 +90,7 @@ def run_node(
         if rclpy.ok():
             raise  # a real error, not the shutdown race
     finally:
+        gc.enable()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

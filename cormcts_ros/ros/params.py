@@ -25,6 +25,7 @@ Parameter groups (docs/ros_interface.md lists them all):
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import inspect
 import math
 import re
@@ -42,10 +43,12 @@ from cormcts_ros.planner import (
     Mission,
     PlannerConfig,
     Road,
+    RoadFrame,
     StraightRoadFrame,
     config_from_dict,
 )
 from cormcts_ros.planner.supervisor import SupervisorConfig
+from cormcts_ros.ros.input_checks import InputChecks
 from cormcts_ros.worlds.scenario import (
     DEFAULT_SCENARIO,
     KPH_PER_MPS,
@@ -59,6 +62,10 @@ class ParamsError(ConfigError):
 
 
 CORE_PREFIX = "core."
+INPUT_PREFIX = "input."
+QOS_OVERRIDES_PREFIX = "qos_overrides."  # declared by rclpy for topics with QoS overriding
+STRICT_PARAMETERS = "strict_parameters"
+MANEUVER_TRANSIENT_LOCAL = "maneuver_transient_local"
 SUPERVISOR_PREFIX = "supervisor."
 SUPERVISOR_ENABLED = "supervisor.enabled"
 GATE_MESSAGE_PREFIX = "safety_gate"  # the core's SafetyGateConfig names its errors like this
@@ -426,9 +433,48 @@ def debug_specs() -> list[ParamSpec]:
     ]
 
 
+def input_specs() -> list[ParamSpec]:
+    """One parameter per field of :class:`InputChecks`, named ``input.<field>``."""
+    return [
+        dataclasses.replace(
+            spec, description=spec.description.replace("; validated by the planner core", "")
+        )
+        for spec in dataclass_specs(InputChecks(), INPUT_PREFIX, origin="input")
+    ]
+
+
+def interface_specs() -> list[ParamSpec]:
+    """How the node meets its stack: parameter strictness, the maneuver's durability."""
+    ro = {"read_only": True}
+    return [
+        ParamSpec(
+            STRICT_PARAMETERS,
+            False,
+            "Stop at startup on a parameter this node does not declare (false: warn and ignore "
+            "it, so stack-wide /** parameter files may carry other nodes' keys).",
+            **ro,
+        ),
+        ParamSpec(
+            MANEUVER_TRANSIENT_LOCAL,
+            False,
+            "Publish planner/maneuver transient-local (latched: a late subscriber gets the last "
+            "decision); qos_overrides./<ns>/planner/maneuver.publisher.durability also sets it.",
+            **ro,
+        ),
+    ]
+
+
 def planner_specs() -> list[ParamSpec]:
     """Every parameter of the planner node."""
-    return node_specs() + road_specs() + core_specs() + supervisor_specs() + debug_specs()
+    return (
+        node_specs()
+        + interface_specs()
+        + input_specs()
+        + road_specs()
+        + core_specs()
+        + supervisor_specs()
+        + debug_specs()
+    )
 
 
 # --- settings -------------------------------------------------------------------------------
@@ -438,7 +484,7 @@ def planner_specs() -> list[ParamSpec]:
 class RoadSettings:
     """Where the road is and what the ego must do on it (fixed at startup)."""
 
-    frame: StraightRoadFrame
+    frame: RoadFrame  # straight, or the curved line of a scenario's geometry
     road: Road
     mission: Mission
     source: str  # "scenario lane_end (/path/lane_end.yaml)" or "parameters"
@@ -459,6 +505,7 @@ class PlanningSettings:
     supervisor: SupervisorConfig = dataclasses.field(default_factory=SupervisorConfig)
     dump_tree: bool = False
     tree_max_depth: int = DEFAULT_TREE_MAX_DEPTH
+    inputs: InputChecks = dataclasses.field(default_factory=InputChecks)
 
     @property
     def period_s(self) -> float:
@@ -519,7 +566,19 @@ def planning_settings_from_values(values: Mapping[str, Any]) -> PlanningSettings
         supervisor,
         bool(values["debug.dump_tree"]),
         depth,
+        input_checks_from_values(values),
     )
+
+
+def input_checks_from_values(values: Mapping[str, Any]) -> InputChecks:
+    """Validated input checks from the ``input.*`` parameters (raises :class:`ParamsError`)."""
+    fields = {
+        f.name: values.get(f"{INPUT_PREFIX}{f.name}") for f in dataclasses.fields(InputChecks)
+    }
+    try:
+        return InputChecks(**{k: v for k, v in fields.items() if v is not None})
+    except (ConfigError, TypeError) as exc:
+        raise ParamsError(str(exc)) from exc
 
 
 def nested_values(
@@ -565,8 +624,15 @@ def core_config_from_values(values: Mapping[str, Any]) -> PlannerConfig:
         raise ParamsError(f"{CORE_PREFIX}{exc}") from exc
 
 
-def road_frame_from_values(values: Mapping[str, Any]) -> StraightRoadFrame:
-    """The straight road frame from ``road_frame.*``."""
+def road_frame_from_values(
+    values: Mapping[str, Any], scenario_frame: RoadFrame | None = None
+) -> RoadFrame:
+    """The road frame: the straight frame of ``road_frame.*``, or ``scenario_frame`` (the
+    frame of a scenario's ``geometry`` section) placed in the world by ``road_frame.*``.
+
+    Placing moves the scenario's line rigidly: rotated by ``road_frame.heading_rad``, then
+    shifted by ``road_frame.origin_*``; the defaults (0, 0, 0) leave it where the file puts it.
+    """
     frame_id = str(values["road_frame.frame_id"])
     _require(bool(frame_id), "road_frame.frame_id", "must not be empty")
     numbers = {
@@ -574,9 +640,10 @@ def road_frame_from_values(values: Mapping[str, Any]) -> StraightRoadFrame:
     }
     for key, number in numbers.items():
         _require(math.isfinite(number), f"road_frame.{key}", f"must be finite, got {number!r}")
-    return StraightRoadFrame(
-        numbers["origin_x_m"], numbers["origin_y_m"], numbers["heading_rad"], frame_id
-    )
+    x_m, y_m, heading_rad = numbers["origin_x_m"], numbers["origin_y_m"], numbers["heading_rad"]
+    if scenario_frame is None:
+        return StraightRoadFrame(x_m, y_m, heading_rad, frame_id)
+    return scenario_frame.placed(x_m, y_m, heading_rad, frame_id)
 
 
 def road_settings_from_values(
@@ -584,10 +651,11 @@ def road_settings_from_values(
 ) -> RoadSettings:
     """Road, mission and frame; from the scenario file when ``scenario`` is non-empty.
 
-    ``explicitly_set`` are the names given in params files / overrides: giving road.* or
-    mission.* together with a scenario is an error, since one of them would be ignored.
+    A scenario gives the frame too (its ``geometry``: straight, arc, S-curve...), placed by
+    ``road_frame.*``. ``explicitly_set`` are the names given in params files / overrides:
+    giving road.* or mission.* together with a scenario is an error, since one of them
+    would be ignored.
     """
-    frame = road_frame_from_values(values)
     scenario = str(values["scenario"]).strip()
     if scenario:
         conflicting = sorted(k for k in explicitly_set if k.startswith(("road.", "mission.")))
@@ -603,8 +671,12 @@ def road_settings_from_values(
         except ConfigError as exc:
             raise ParamsError(f"scenario: {exc}") from exc
         return RoadSettings(
-            frame, instance.road, instance.mission, f"scenario {loaded.name} ({loaded.source})"
+            road_frame_from_values(values, instance.frame),
+            instance.road,
+            instance.mission,
+            f"scenario {loaded.name} ({loaded.source})",
         )
+    frame = road_frame_from_values(values)
     road = road_from_values(values)
     mission = mission_from_values(values, road)
     return RoadSettings(frame, road, mission, "parameters")
@@ -759,13 +831,39 @@ def explicit_parameter_names(node: Any) -> set[str]:
     return set(overrides) if overrides else set()
 
 
-def check_no_unknown_parameters(node: Any) -> None:
-    """Raise ParamsError naming the first given parameter that the node does not declare."""
-    unknown = sorted(
-        name for name in explicit_parameter_names(node) if not node.has_parameter(name)
+def unknown_parameters(node: Any) -> list[str]:
+    """Given parameters (params files, ``-p``) that the node does not declare, sorted.
+
+    ``qos_overrides.*`` keys are the QoS overrides rclpy reads itself; they count as known.
+    """
+    return sorted(
+        name
+        for name in explicit_parameter_names(node)
+        if not node.has_parameter(name) and not name.startswith(QOS_OVERRIDES_PREFIX)
     )
-    if unknown:
+
+
+def describe_unknown(name: str, known: Iterable[str]) -> str:
+    """``"core.search.node_budgt (did you mean core.search.node_budget?)"``."""
+    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.8)
+    return f"{name} (did you mean {match[0]}?)" if match else name
+
+
+def check_unknown_parameters(node: Any, specs: Iterable[ParamSpec], strict: bool) -> None:
+    """Warn about given parameters the node does not declare (``strict``: raise ParamsError).
+
+    Stack-wide ``/**`` params files carry other nodes' keys, so by default they are logged
+    and ignored; a close match to a declared name is suggested (a likely typo).
+    """
+    known = [spec.name for spec in specs]
+    unknown = [describe_unknown(name, known) for name in unknown_parameters(node)]
+    if unknown and strict:
         raise ParamsError(
             f"{unknown[0]}: unknown parameter (not declared by {node.get_name()}; "
-            f"see docs/ros_interface.md for the list)"
+            f"see docs/ros_interface.md for the list; {STRICT_PARAMETERS} is true)"
+        )
+    if unknown:
+        node.get_logger().warning(
+            f"ignoring {len(unknown)} parameter(s) this node does not declare: "
+            f"{', '.join(unknown)}"
         )

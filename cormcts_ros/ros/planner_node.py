@@ -1,14 +1,19 @@
 """The COR-MCTS planner node: cached inputs, a planning timer, decisions out.
 
-Subscriptions only cache the newest message (and its arrival time). A timer at
-``planning_rate_hz`` snapshots the cache, runs one planning cycle
-(:mod:`cormcts_ros.ros.planning_cycle`: decode, check, plan once within
-``core.search.time_budget_s`` of the tick, or fall back) and publishes the maneuver,
-the per-maneuver values, /diagnostics and RViz markers. Every decision goes through the
-core's TacticalSupervisor (:mod:`cormcts_ros.ros.cycle_supervision`: lane-change commitment, RSS
-gate, hold time, hysteresis, stuck recovery; ``supervisor.*``); the supervised maneuver
-is what ``planner/maneuver`` carries, and ``planner/debug`` explains it. Topics, QoS,
-parameters and the fallback are documented in docs/ros_interface.md.
+Subscriptions only cache the newest message (and its arrival time); the object list is
+taken serialized (a ``raw`` subscription) and decoded vectorised in the cycle, only the
+objects near the ego in full. A timer at ``planning_rate_hz`` snapshots the cache, runs
+one planning cycle (:mod:`cormcts_ros.ros.planning_cycle`: decode, check stamps and
+plausibility, plan once within ``core.search.time_budget_s`` of the tick, or fall back)
+and publishes the maneuver, the per-maneuver values, /diagnostics and RViz markers. Every
+decision goes through the core's TacticalSupervisor
+(:mod:`cormcts_ros.ros.cycle_supervision`). A wall-clock watchdog reports a node clock
+that does not advance (``use_sim_time`` without ``/clock``). Topics, QoS, parameters and
+the fallback are documented in docs/ros_interface.md.
+
+Two executables share this behaviour (:class:`PlannerBehaviour`): ``planner_node``
+(:class:`PlannerNode`, plans from startup) and ``planner_lifecycle_node``
+(:mod:`cormcts_ros.ros.planner_lifecycle_node`, a managed node: configure, activate, ...).
 
 Run: ``planner_node`` (console script) or ``python -m cormcts_ros.ros.planner_node``, with
 ``--ros-args --params-file config/planner.yaml`` or ``-p name:=value``.
@@ -16,16 +21,22 @@ Run: ``planner_node`` (console script) or ``python -m cormcts_ros.ros.planner_no
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.qos_overriding_options import QoSOverridingOptions, QoSPolicyKind
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
@@ -33,12 +44,16 @@ from cormcts_ros.planner import make_planner, note_executed, warm_up
 from cormcts_ros.planner.search.tree import tree_to_dict
 from cormcts_ros.ros import topics
 from cormcts_ros.ros.cycle_supervision import Supervision, make_supervisor, supervise
+from cormcts_ros.ros.gc_policy import collect_between_cycles
+from cormcts_ros.ros.input_checks import ClockJump, ClockMonitor
 from cormcts_ros.ros.node_main import run_node
 from cormcts_ros.ros.params import (
+    MANEUVER_TRANSIENT_LOCAL,
+    STRICT_PARAMETERS,
     ParamsError,
     PlanningSettings,
     RoadSettings,
-    check_no_unknown_parameters,
+    check_unknown_parameters,
     declare_specs,
     explicit_parameter_names,
     planner_specs,
@@ -46,6 +61,7 @@ from cormcts_ros.ros.params import (
     road_settings_from_values,
 )
 from cormcts_ros.ros.planning_cycle import (
+    CachedInput,
     CycleResult,
     InputSnapshot,
     diagnostic_summary,
@@ -60,98 +76,209 @@ from msg_adapters import (
     diagnostics_msg,
     gate_dict,
     maneuver_to_msg,
+    ns_from_time,
     status_msg,
 )
+from msg_adapters.marker_cdr import supports_representation, warm_up_marker_parser
+from msg_adapters.objects import objects_stamp_ns
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]  # the cormcts_ros package (logged at startup)
 NODE_NAME = "cormcts_planner"
 DIAGNOSTIC_NAME = "cormcts_ros: planner"
 WARN_THROTTLE_S = 2.0  # [s] per-tick warnings are logged at most this often
 NS_PER_S = 1e9  # [ns/s]
+WATCHDOG_PERIOD_S = 1.0  # [s] wall-clock period of the no-clock watchdog
+# [s] no planning tick for this long (and 3 periods) on the wall clock: the clock is missing
+MIN_SILENCE_S = 2.0
+# policies a qos_overrides.<topic>.publisher|subscription.<policy> parameter may set
+OVERRIDABLE_POLICIES = (
+    QoSPolicyKind.HISTORY,
+    QoSPolicyKind.DEPTH,
+    QoSPolicyKind.RELIABILITY,
+    QoSPolicyKind.DURABILITY,
+)
 
 
-class PlannerNode(Node):
-    """Subscribes ego odometry + tracked objects; plans on a timer; publishes the decision."""
+def qos_overrides() -> QoSOverridingOptions:
+    """The QoS overriding options of every topic of the node (``qos_overrides.*`` params)."""
+    return QoSOverridingOptions(policy_kinds=OVERRIDABLE_POLICIES)
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(NODE_NAME, **kwargs)
-        self._specs = planner_specs()
-        self._values = declare_specs(self, self._specs)
-        check_no_unknown_parameters(self)
+
+class PlannerBehaviour:
+    """The planner node's behaviour, mixed into an rclpy ``Node`` or ``LifecycleNode``.
+
+    ``_declare`` (in the constructor) declares and checks parameters; ``_configure`` builds
+    the planner and the topics; ``_activate`` starts the timers; ``_deactivate`` stops them;
+    ``_cleanup`` releases everything ``_configure`` made.
+    """
+
+    _make_publisher: Callable[..., Any]
+
+    def _declare(self: Any) -> None:
+        specs = planner_specs()
+        self._values = declare_specs(self, specs)
+        check_unknown_parameters(self, specs, bool(self._values[STRICT_PARAMETERS]))
+        self._settings: PlanningSettings | None = None
+        self._road: RoadSettings | None = None
+        self._pending: tuple[dict[str, Any], PlanningSettings] | None = None
+        self._timer = self._watchdog = None
+        self._own_publishers: list[Any] = []
+        self._own_subscriptions: list[Any] = []
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+
+    def _configure(self: Any) -> None:
+        """Validate the parameters, warm the planner up, create the topics (ParamsError)."""
         self._road = road_settings_from_values(self._values, explicit_parameter_names(self))
         self._settings = planning_settings_from_values(self._values)
         warm_started = time.perf_counter()
-        kernels = warm_up(
-            self._settings.core.search.backend
-        )  # compile now, not in the first cycle
+        kernels = warm_up(self._settings.core.search.backend)  # compile now, not in cycle 1
+        warm_up_marker_parser()
         warm_up_s = time.perf_counter() - warm_started
         self._planner = make_planner(self._settings.planner_name, self._settings.core)
         self._supervisor = make_supervisor(self._settings)
-        self._pending: tuple[dict[str, Any], PlanningSettings] | None = None
-        self._ego: tuple[Odometry, int] | None = None
-        self._objects: tuple[MarkerArray, int] | None = None
-        self._cycle = 0
-        self._overruns = 0
-        self._was_degraded = False
-
-        self.create_subscription(
-            Odometry, topics.EGO_ODOMETRY_TOPIC, self._on_ego, topics.SENSOR_QOS
-        )
-        self.create_subscription(
-            MarkerArray, topics.OBJECTS_TOPIC, self._on_objects, topics.SENSOR_QOS
-        )
-        self._maneuver_pub = self.create_publisher(
-            String, topics.MANEUVER_TOPIC, topics.DECISION_QOS
-        )
-        self._values_pub = self.create_publisher(String, topics.VALUES_TOPIC, topics.DECISION_QOS)
-        self._markers_pub = self.create_publisher(
-            MarkerArray, topics.MARKERS_TOPIC, topics.MARKERS_QOS
-        )
-        self._debug_pub = self.create_publisher(String, topics.DEBUG_TOPIC, topics.DECISION_QOS)
-        self._diag_pub = self.create_publisher(
-            DiagnosticArray, topics.DIAGNOSTICS_TOPIC, topics.DIAGNOSTICS_QOS
-        )
-        self._timer = self.create_timer(self._settings.period_s, self._on_timer)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        self._reset_inputs()
+        self._create_topics()
         self.get_logger().info(
-            f"planning with {self._settings.planner_name} at {self._settings.planning_rate_hz:g} "
-            f"Hz, budget "
+            f"planning with {self._settings.planner_name} at "
+            f"{self._settings.planning_rate_hz:g} Hz, budget "
             f"{self._settings.core.search.node_budget} nodes / "
             f"{self._settings.core.search.time_budget_s:g} s; "
             f"road from {self._road.source}: {self._road.road.lane_count} lanes, mission "
             f"{self._road.mission.kind.value}, frame {self._road.frame.frame_id!r}; "
-            f"{kernels.name} backend ready in "
-            f"{warm_up_s:.1f} s; package at {PACKAGE_DIR}"
+            f"{kernels.name} backend ready in {warm_up_s:.1f} s; package at {PACKAGE_DIR}"
         )
+
+    def _reset_inputs(self: Any) -> None:
+        self._ego: CachedInput | None = None
+        self._objects: CachedInput | None = None
+        self._last_ego = None
+        self._clock_monitor = ClockMonitor()
+        self._cycle = self._overruns = 0
+        self._dropped_total = self._out_of_order = 0
+        self._was_degraded = False
+        self._last_tick_monotonic_ns = time.monotonic_ns()
+
+    def _create_topics(self: Any) -> None:
+        maneuver_qos = copy.copy(topics.DECISION_QOS)
+        if self._values[MANEUVER_TRANSIENT_LOCAL]:
+            maneuver_qos = topics.LATCHED_DECISION_QOS
+        pub = self._publisher
+        self._maneuver_pub = pub(String, topics.MANEUVER_TOPIC, maneuver_qos)
+        self._values_pub = pub(String, topics.VALUES_TOPIC, topics.DECISION_QOS)
+        self._markers_pub = pub(MarkerArray, topics.MARKERS_TOPIC, topics.MARKERS_QOS)
+        self._debug_pub = pub(String, topics.DEBUG_TOPIC, topics.DECISION_QOS)
+        self._diag_pub = pub(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, topics.DIAGNOSTICS_QOS)
+        self._own_subscriptions = [
+            self.create_subscription(
+                Odometry,
+                topics.EGO_ODOMETRY_TOPIC,
+                self._on_ego,
+                copy.copy(topics.SENSOR_QOS),
+                qos_overriding_options=qos_overrides(),
+            ),
+            self.create_subscription(
+                MarkerArray,
+                topics.OBJECTS_TOPIC,
+                self._on_objects,
+                copy.copy(topics.SENSOR_QOS),
+                qos_overriding_options=qos_overrides(),
+                raw=True,
+            ),
+        ]
+
+    def _publisher(self: Any, msg_type: Any, topic: str, qos: QoSProfile) -> Any:
+        publisher = self._make_publisher(
+            msg_type, topic, copy.copy(qos), qos_overriding_options=qos_overrides()
+        )
+        self._own_publishers.append(publisher)
+        return publisher
+
+    def _activate(self: Any) -> None:
+        assert self._settings is not None
+        self._last_tick_monotonic_ns = time.monotonic_ns()
+        self._timer = self.create_timer(self._settings.period_s, self._on_timer)
+        self._watchdog = self.create_timer(
+            WATCHDOG_PERIOD_S, self._on_watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
+
+    def _deactivate(self: Any) -> None:
+        for timer in (self._timer, self._watchdog):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._timer = self._watchdog = None
+
+    def _cleanup(self: Any) -> None:
+        self._deactivate()
+        for subscription in self._own_subscriptions:
+            self.destroy_subscription(subscription)
+        for publisher in self._own_publishers:
+            self.destroy_publisher(publisher)
+        self._own_subscriptions, self._own_publishers = [], []
+        self._settings = self._road = None
+        self._planner = self._supervisor = None
 
     @property
     def settings(self) -> PlanningSettings:
         """The planning settings in force (changes with valid parameter updates)."""
+        assert self._settings is not None, "not configured"
         return self._settings
 
     @property
     def road_settings(self) -> RoadSettings:
-        """Road, mission and frame (fixed at startup)."""
+        """Road, mission and frame (fixed at configuration)."""
+        assert self._road is not None, "not configured"
         return self._road
 
     # --- callbacks: cache only ----------------------------------------------------------
 
-    def _now_ns(self) -> int:
+    def _now_ns(self: Any) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _on_ego(self, msg: Odometry) -> None:
-        self._ego = (msg, self._now_ns())
+    def _on_ego(self: Any, msg: Odometry) -> None:
+        if self._is_out_of_order(self._ego, ns_from_time(msg.header.stamp)):
+            return
+        self._ego = CachedInput(msg, self._now_ns(), self._clock_monitor.epoch)
 
-    def _on_objects(self, msg: MarkerArray) -> None:
-        self._objects = (msg, self._now_ns())
+    def _on_objects(self: Any, data: bytes | MarkerArray) -> None:
+        """Cache the serialized list (rclpy deserializes what the fast parser does not read)."""
+        if isinstance(data, bytes) and not supports_representation(data):
+            try:
+                data = deserialize_message(data, MarkerArray)
+            except Exception:  # noqa: BLE001 - unreadable: decoding reports it in the cycle
+                pass
+        if self._is_out_of_order(self._objects, objects_stamp_ns(data)):
+            return
+        self._objects = CachedInput(data, self._now_ns(), self._clock_monitor.epoch)
+
+    def _is_out_of_order(self: Any, cached: CachedInput | None, stamp_ns: int | None) -> bool:
+        """True (and counted) for a message stamped before the one already cached."""
+        if cached is None or stamp_ns is None or cached.epoch != self._clock_monitor.epoch:
+            return False
+        msg = cached.msg
+        cached_ns = (
+            ns_from_time(msg.header.stamp) if hasattr(msg, "header") else objects_stamp_ns(msg)
+        )
+        tolerance_ns = int(self._settings.inputs.stamp_tolerance_s * NS_PER_S)
+        if cached_ns is None or cached_ns > self._now_ns() + tolerance_ns:
+            return False  # the cached one is from the future: never let it block newer data
+        if 0 < stamp_ns < cached_ns:
+            self._out_of_order += 1
+            return True
+        return False
 
     # --- parameters ---------------------------------------------------------------------
 
-    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        """Validate the update as a whole; reject with the reason, keeping the old values."""
+    def _on_set_parameters(self: Any, parameters: list[Parameter]) -> SetParametersResult:
+        """Validate the update as a whole; reject with the reason, keeping the old values.
+
+        A list given to ``set_parameters_atomically`` is one update: all or nothing.
+        """
+        ours = [p for p in parameters if p.name in self._values]
+        if not ours:  # e.g. rclpy declaring the qos_overrides.* parameters
+            return SetParametersResult(successful=True)
         values = dict(self._values)
-        for parameter in parameters:
+        for parameter in ours:
             values[parameter.name] = parameter.value
         try:
             settings = planning_settings_from_values(values)
@@ -160,98 +287,164 @@ class PlannerNode(Node):
         self._pending = (values, settings)
         return SetParametersResult(successful=True)
 
-    def _after_set_parameters(self, parameters: list[Parameter]) -> None:
+    def _after_set_parameters(self: Any, parameters: list[Parameter]) -> None:
         if self._pending is None:
             return
         values, settings = self._pending
         self._pending = None
-        rate_changed = settings.planning_rate_hz != self._settings.planning_rate_hz
-        supervisor_changed = (settings.supervisor, settings.core.vehicle) != (
-            self._settings.supervisor,
-            self._settings.core.vehicle,
-        )
-        self._values, self._settings = values, settings
+        old = self._settings
+        self._values = values
+        if old is None:  # not configured: the values are used at configuration
+            return
+        self._settings = settings
         self._planner = make_planner(settings.planner_name, settings.core)
-        if supervisor_changed:
+        if (settings.supervisor, settings.core.vehicle) != (old.supervisor, old.core.vehicle):
             self._supervisor = make_supervisor(settings)  # new rules: start from a clean state
-        if rate_changed:
+        if settings.planning_rate_hz != old.planning_rate_hz and self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = self.create_timer(settings.period_s, self._on_timer)
         self.get_logger().info(f"parameters updated: {', '.join(p.name for p in parameters)}")
 
     # --- the planning cycle -------------------------------------------------------------
 
-    def _on_timer(self) -> None:
+    def _on_timer(self: Any) -> None:
         tick_perf_s = time.perf_counter()
-        tick_wall_ns = time.time_ns()
-        ego, objects = self._ego, self._objects
+        now = self.get_clock().now()
+        self._last_tick_monotonic_ns = time.monotonic_ns()
+        jump = self._clock_monitor.tick(now.nanoseconds, self._last_tick_monotonic_ns)
+        if jump is not None:
+            self._after_clock_jump(jump)
         snapshot = InputSnapshot(
-            ego[0] if ego else None,
-            ego[1] if ego else None,
-            objects[0] if objects else None,
-            objects[1] if objects else None,
-            self._now_ns(),
+            self._ego, self._objects, now.nanoseconds, self._clock_monitor.epoch, self._last_ego
         )
-        result = run_cycle(snapshot, self._road, self._settings, self._planner, tick_perf_s)
-        supervision = supervise(
-            self._supervisor, result, self._settings, snapshot.now_ns / NS_PER_S
-        )
-        note_executed(
-            self._planner, supervision.supervised.maneuver
-        )  # a kept tree must match what runs
+        settings, road = self._settings, self._road
+        result = run_cycle(snapshot, road, settings, self._planner, tick_perf_s)
+        if jump is not None:
+            result = dataclasses.replace(
+                result,
+                level=max(result.level, Level.WARN),
+                problems=result.problems + (jump.describe(),),
+            )
+        self._note_inputs(result)
+        supervision = supervise(self._supervisor, result, settings, snapshot.now_ns / NS_PER_S)
+        note_executed(self._planner, supervision.supervised.maneuver)  # a kept tree must match
         self._maneuver_pub.publish(maneuver_to_msg(supervision.supervised.maneuver))
         latency_ms = 1000.0 * (time.perf_counter() - tick_perf_s)
         self._cycle += 1
-        if latency_ms > 1000.0 * self._settings.period_s:
+        if latency_ms > 1000.0 * settings.period_s:
             self._overruns += 1
-        self._publish_details(
-            result, supervision, tick_wall_ns, latency_ms, input_stamps_ns(snapshot)
-        )
+        self._publish_details(result, supervision, now, latency_ms, input_stamps_ns(result))
         self._log_cycle(result, supervision)
+        collect_between_cycles()
+
+    def _after_clock_jump(self: Any, jump: ClockJump) -> None:
+        """Time-based state is void after a jump: the kept tree, the supervisor's timers."""
+        self.get_logger().warning(f"{jump.describe()}: inputs received before it are stale")
+        assert self._settings is not None
+        self._planner = make_planner(self._settings.planner_name, self._settings.core)
+        self._supervisor.reset()
+        self._last_ego = None
+
+    def _note_inputs(self: Any, result: CycleResult) -> None:
+        """Remember the good ego (for jump checks); count dropped objects; drop the tree on a
+        localization jump."""
+        a = result.assessment
+        if a.ego is not None and a.ego_stamp_ns is not None:
+            self._last_ego = (a.ego, a.ego_stamp_ns)
+        if a.ego_jump_m is not None:
+            drop = getattr(self._planner, "drop_tree", None)
+            if drop is not None:
+                drop("ego position jumped")
+        if a.objects is not None:
+            self._dropped_total += a.objects.dropped_count
+
+    def _on_watchdog(self: Any) -> None:
+        """Report a planning timer that does not fire (no /clock, paused clock) on /diagnostics."""
+        assert self._settings is not None
+        silent_s = (time.monotonic_ns() - self._last_tick_monotonic_ns) / NS_PER_S
+        if silent_s < max(MIN_SILENCE_S, 3.0 * self._settings.period_s):
+            return
+        now = self.get_clock().now()
+        if self.get_parameter("use_sim_time").value:
+            what = (
+                "no clock: use_sim_time is true and /clock has not been received"
+                if now.nanoseconds == 0
+                else f"clock paused at {now.nanoseconds / NS_PER_S:.3f} s (use_sim_time)"
+            )
+        else:
+            what = "planning timer stalled"
+        message = f"{what}; no planning cycle for {silent_s:.1f} s"
+        self.get_logger().error(message, throttle_duration_sec=WARN_THROTTLE_S)
+        status = status_msg(
+            DIAGNOSTIC_NAME,
+            self.get_fully_qualified_name(),
+            Level.ERROR,
+            message,
+            {"cycle": self._cycle, "silent_s": round(silent_s, 3)},
+        )
+        self._diag_pub.publish(diagnostics_msg(now.to_msg(), [status]))
 
     def _publish_details(
-        self,
+        self: Any,
         result: CycleResult,
         supervision: Supervision,
-        tick_wall_ns: int,
+        now: Any,
         latency_ms: float,
         stamps_ns: dict[str, int | None],
     ) -> None:
-        stamp = self.get_clock().now().to_msg()
+        stamp = now.to_msg()
+        settings, road = self._settings, self._road
         a, sup = result.assessment, supervision.supervised
         cycle_fields = {
             "chosen": sup.maneuver.name,
             "planner_maneuver": result.decision.maneuver.name,
             "supervisor_rule": sup.rule,
             "cycle": self._cycle,
-            "stamp_ns": tick_wall_ns,
+            "stamp_ns": now.nanoseconds,
             "latency_ms": round(latency_ms, 4),
-            "period_s": self._settings.period_s,
+            "period_s": settings.period_s,
             "overruns": self._overruns,
             "level": supervision.level.name,
             "problems": list(supervision.problems),
-            "ego": ego_summary(a.ego, self._road),
+            "ego": ego_summary(a.ego, road),
             "objects": None if a.agents is None else len(a.agents),
+            "objects_in_message": None if a.objects is None else a.objects.object_count,
+            "inputs_ms": round(result.inputs_ms, 4),
             "input_stamps_ns": stamps_ns,
         }
         self._values_pub.publish(decision_to_values_msg(result.decision, cycle_fields))
         self._debug_pub.publish(debug_to_msg(sup, cycle_fields, self._tree_dump(result)))
         message, values = diagnostic_summary(
-            result, self._cycle, latency_ms, self._overruns, self._settings
+            result, self._cycle, latency_ms, self._overruns, settings
         )
         if supervision.problems != result.problems:
             message = "; ".join(supervision.problems)
         values.update(supervision_diagnostics(supervision))
+        values.update(self._input_counters(result))
         status = status_msg(
             DIAGNOSTIC_NAME, self.get_fully_qualified_name(), supervision.level, message, values
         )
         self._diag_pub.publish(diagnostics_msg(stamp, [status]))
         if a.ego is not None:
             self._markers_pub.publish(
-                decision_to_markers(result.decision, a.ego, self._road.frame, stamp)
+                decision_to_markers(result.decision, a.ego, road.frame, stamp)
             )
 
-    def _tree_dump(self, result: CycleResult) -> dict[str, Any] | None:
+    def _input_counters(self: Any, result: CycleResult) -> dict[str, Any]:
+        """The input checks' counts for /diagnostics (this cycle and since startup)."""
+        decoded = result.assessment.objects
+        values: dict[str, Any] = {
+            "objects_dropped_total": self._dropped_total,
+            "out_of_order_dropped_total": self._out_of_order,
+        }
+        if decoded is not None:
+            values["objects_in_message"] = decoded.object_count
+            values["objects_dropped"] = decoded.dropped_count
+            values["objects_out_of_range"] = decoded.out_of_range
+            values.update({f"dropped_{r}": n for r, n in (decoded.dropped or {}).items()})
+        return values
+
+    def _tree_dump(self: Any, result: CycleResult) -> dict[str, Any] | None:
         """The tree of this cycle's plan when ``debug.dump_tree`` is on (None otherwise / no
         tree)."""
         root = getattr(self._planner, "last_root", None)
@@ -259,7 +452,7 @@ class PlannerNode(Node):
             return None
         return tree_to_dict(root, self._settings.tree_max_depth)
 
-    def _log_cycle(self, result: CycleResult, supervision: Supervision) -> None:
+    def _log_cycle(self: Any, result: CycleResult, supervision: Supervision) -> None:
         logger = self.get_logger()
         level, problems = supervision.level, supervision.problems
         maneuver = supervision.supervised.maneuver
@@ -295,19 +488,25 @@ class PlannerNode(Node):
             )
 
 
-def input_stamps_ns(snapshot: InputSnapshot) -> dict[str, int | None]:
-    """Header stamps [ns] of the inputs this cycle used (bag replay matches decisions to inputs by
-    them)."""
+class PlannerNode(PlannerBehaviour, Node):
+    """Subscribes ego odometry + tracked objects; plans on a timer from startup; publishes the
+    decision. A bad parameter at startup raises :class:`ParamsError`."""
 
-    def stamp_ns(header: Any) -> int:
-        return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+    def __init__(self, **kwargs: Any) -> None:
+        Node.__init__(self, NODE_NAME, **kwargs)
+        self._make_publisher = self.create_publisher
+        self._declare()
+        self._configure()
+        self._activate()
 
-    objects = snapshot.objects_msg
+
+def input_stamps_ns(result: CycleResult) -> dict[str, int | None]:
+    """Header stamps [ns] of the inputs this cycle used (bag replay matches decisions to inputs
+    by them)."""
+    a = result.assessment
     return {
-        "ego": None if snapshot.ego_msg is None else stamp_ns(snapshot.ego_msg.header),
-        "objects": None
-        if objects is None or not objects.markers
-        else stamp_ns(objects.markers[0].header),
+        "ego": a.ego_stamp_ns,
+        "objects": None if a.objects is None else a.objects.stamp_ns,
     }
 
 

@@ -21,9 +21,6 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from nav_msgs.msg import Odometry
-from visualization_msgs.msg import MarkerArray
-
 from cormcts_ros.planner import (
     ALL_MANEUVERS,
     Agent,
@@ -35,22 +32,40 @@ from cormcts_ros.planner import (
     Scene,
 )
 from cormcts_ros.planner.step_kernel import STANDSTILL_MPS
+from cormcts_ros.ros.input_checks import InputChecks, ego_jump_m, ego_problem, stamp_age_s
 from cormcts_ros.ros.params import PlanningSettings, RoadSettings
-from msg_adapters import AdapterError, Level, decode_objects, odometry_to_ego
+from msg_adapters import (
+    AdapterError,
+    DecodedObjects,
+    Level,
+    decode_objects,
+    ns_from_time,
+    odometry_to_ego,
+)
+from msg_adapters.objects import RelevanceWindow, StampWindow
 
 NS_PER_S = 1e9  # [ns/s]
 MIN_PLAN_BUDGET_S = 1e-3  # [s] the core always gets at least this much time
 
 
 @dataclass(frozen=True)
-class InputSnapshot:
-    """The newest cached messages and when they arrived (node clock, ns)."""
+class CachedInput:
+    """The newest message of one input (an rclpy message or serialized bytes) and its arrival."""
 
-    ego_msg: Odometry | None
-    ego_received_ns: int | None
-    objects_msg: MarkerArray | None
-    objects_received_ns: int | None
+    msg: Any
+    received_ns: int  # node clock
+    epoch: int = 0  # the ClockMonitor epoch it arrived in (older epochs: before a jump back)
+
+
+@dataclass(frozen=True)
+class InputSnapshot:
+    """The newest cached inputs, the tick's time (node clock, ns) and the last good ego."""
+
+    ego: CachedInput | None
+    objects: CachedInput | None
     now_ns: int
+    epoch: int = 0
+    last_ego: tuple[EgoState, int] | None = None  # the previous good ego and its stamp [ns]
 
 
 @dataclass(frozen=True)
@@ -61,67 +76,169 @@ class InputAssessment:
     agents: tuple[Agent, ...] | None  # None when missing / stale / invalid
     ego_age_s: float  # inf when never received
     objects_age_s: float
-    level: Level  # OK, WARN (not received yet) or ERROR (stale / invalid)
+    level: Level  # OK, WARN (not received yet, objects dropped, ego jumped) or ERROR
     problems: tuple[str, ...] = ()
     ignored_markers: int = 0
+    ego_stamp_ns: int | None = None
+    objects: DecodedObjects | None = None  # what decoding kept and dropped
+    ego_jump_m: float | None = None  # [m] a localization jump seen this cycle
 
     @property
     def usable(self) -> bool:
         return self.ego is not None and self.agents is not None
 
 
-def _age_s(received_ns: int | None, now_ns: int) -> float:
-    return math.inf if received_ns is None else max(0.0, (now_ns - received_ns) / NS_PER_S)
+@dataclass(frozen=True)
+class _Checked:
+    """One input after its checks."""
+
+    value: Any
+    age_s: float
+    level: Level
+    problems: tuple[str, ...] = ()
 
 
-def _check_input(
-    name: str, msg: Any, age_s: float, stale_s: float, decode: Callable[[Any], Any]
-) -> tuple[Any, Level, str | None]:
-    """(decoded value or None, level, problem) of one cached input."""
-    if msg is None:
-        return None, Level.WARN, f"{name}: not received yet"
+def _arrival_problem(
+    name: str, cached: CachedInput | None, snapshot: InputSnapshot, stale_s: float
+) -> _Checked | None:
+    """The problem of an input's presence and arrival time (None: go on and decode it)."""
+    if cached is None:
+        return _Checked(None, math.inf, Level.WARN, (f"{name}: not received yet",))
+    age_s = max(0.0, (snapshot.now_ns - cached.received_ns) / NS_PER_S)
+    if cached.epoch != snapshot.epoch:
+        return _Checked(
+            None, math.inf, Level.ERROR, (f"{name}: received before the node clock jumped back",)
+        )
     if age_s > stale_s:
-        return None, Level.ERROR, f"{name}: stale (age {age_s:.2f} s > {stale_s:g} s)"
+        return _Checked(
+            None, age_s, Level.ERROR, (f"{name}: stale (age {age_s:.2f} s > {stale_s:g} s)",)
+        )
+    return None
+
+
+def _assess_ego(
+    snapshot: InputSnapshot, road: RoadSettings, settings: PlanningSettings
+) -> tuple[_Checked, int | None, float | None]:
+    """(checked ego, its stamp [ns], the jump [m] seen) of the snapshot."""
+    name, checks = "ego odometry", settings.inputs
+    early = _arrival_problem(name, snapshot.ego, snapshot, settings.stale_timeout_s)
+    if early is not None:
+        return early, None, None
+    assert snapshot.ego is not None
+    msg = snapshot.ego.msg
+    arrival_s = max(0.0, (snapshot.now_ns - snapshot.ego.received_ns) / NS_PER_S)
     try:
-        return decode(msg), Level.OK, None
+        ego = odometry_to_ego(msg, road.frame)
+        stamp_ns = ns_from_time(msg.header.stamp)
+    except (AdapterError, AttributeError, TypeError) as exc:
+        return _Checked(None, arrival_s, Level.ERROR, (str(exc),)), None, None
+    age_s, stamp_problem = stamp_age_s(
+        name, stamp_ns, snapshot.now_ns, settings.stale_timeout_s, checks.stamp_tolerance_s
+    )
+    problem = stamp_problem or ego_problem(ego, checks)
+    if problem is not None:
+        return _Checked(None, max(arrival_s, age_s), Level.ERROR, (problem,)), stamp_ns, None
+    jump = None
+    if snapshot.last_ego is not None:
+        jump = ego_jump_m(*snapshot.last_ego, ego, stamp_ns, checks)
+    if jump is not None:
+        note = f"{name}: position jumped {jump:.1f} m (localization reset?); tree dropped"
+        return _Checked(ego, max(arrival_s, age_s), Level.WARN, (note,)), stamp_ns, jump
+    return _Checked(ego, max(arrival_s, age_s), Level.OK), stamp_ns, None
+
+
+def relevance_window(ego: EgoState, road: RoadSettings, checks: InputChecks) -> RelevanceWindow:
+    """The objects kept around ``ego``: along the road ahead/behind, within the road's band."""
+    r = road.road
+    right_edge_m = -0.5 * r.lanes[0].width_m
+    left_edge_m = r.lane_center_d_m(r.lane_count - 1) + 0.5 * r.lanes[-1].width_m
+    return RelevanceWindow(
+        ego.s_m,
+        checks.range_ahead_m,
+        checks.range_behind_m,
+        right_edge_m - checks.lateral_margin_m,
+        left_edge_m + checks.lateral_margin_m,
+        checks.max_objects,
+    )
+
+
+def _assess_objects(
+    snapshot: InputSnapshot,
+    road: RoadSettings,
+    settings: PlanningSettings,
+    ego: EgoState | None,
+) -> tuple[_Checked, DecodedObjects | None]:
+    """(checked agents, what decoding kept and dropped) of the snapshot's object list."""
+    name, checks = "objects", settings.inputs
+    early = _arrival_problem(name, snapshot.objects, snapshot, settings.stale_timeout_s)
+    if early is not None:
+        return early, None
+    assert snapshot.objects is not None
+    stale_ns = int(settings.stale_timeout_s * NS_PER_S)
+    window = StampWindow(
+        snapshot.now_ns - stale_ns, snapshot.now_ns + int(checks.stamp_tolerance_s * NS_PER_S)
+    )
+    arrival_s = max(0.0, (snapshot.now_ns - snapshot.objects.received_ns) / NS_PER_S)
+    try:
+        decoded = decode_objects(
+            snapshot.objects.msg,
+            road.frame,
+            settings.objects_namespace,
+            checks.object_limits(),
+            window,
+            None if ego is None else relevance_window(ego, road, checks),
+        )
     except AdapterError as exc:
-        return None, Level.ERROR, str(exc)
+        return _Checked(None, arrival_s, Level.ERROR, (str(exc),)), None
+    age_s = arrival_s
+    if decoded.stamp_ns is not None:
+        stamp_age, problem = stamp_age_s(
+            name,
+            decoded.stamp_ns,
+            snapshot.now_ns,
+            settings.stale_timeout_s,
+            checks.stamp_tolerance_s,
+        )
+        age_s = max(arrival_s, stamp_age)
+        if problem is not None:
+            return _Checked(None, age_s, Level.ERROR, (problem,)), decoded
+    dropped, total = decoded.dropped_count, decoded.object_count
+    if not dropped:
+        return _Checked(decoded.agents, age_s, Level.OK), decoded
+    detail = f"{dropped} of {total} objects dropped ({decoded.dropped_summary()})"
+    if decoded.frame_id not in ("", road.frame.frame_id):
+        detail += (
+            f"; list in frame {decoded.frame_id!r}, not the road frame {road.frame.frame_id!r}"
+        )
+    if dropped > checks.max_dropped_fraction * total:
+        return _Checked(None, age_s, Level.ERROR, (f"{name}: unusable, {detail}",)), decoded
+    return _Checked(decoded.agents, age_s, Level.WARN, (f"{name}: {detail}",)), decoded
 
 
 def assess_inputs(
     snapshot: InputSnapshot, road: RoadSettings, settings: PlanningSettings
 ) -> InputAssessment:
     """Decode and check the snapshot's inputs (pure; no exception escapes for bad input)."""
-    ego_age = _age_s(snapshot.ego_received_ns, snapshot.now_ns)
-    objects_age = _age_s(snapshot.objects_received_ns, snapshot.now_ns)
-    ego, ego_level, ego_problem = _check_input(
-        "ego odometry",
-        snapshot.ego_msg,
-        ego_age,
-        settings.stale_timeout_s,
-        lambda msg: odometry_to_ego(msg, road.frame),
-    )
-    decoded, objects_level, objects_problem = _check_input(
-        "objects",
-        snapshot.objects_msg,
-        objects_age,
-        settings.stale_timeout_s,
-        lambda msg: decode_objects(msg, road.frame, settings.objects_namespace),
-    )
-    agents = decoded.agents if decoded is not None else None
-    ignored = decoded.ignored_markers if decoded is not None else 0
-    problems = tuple(p for p in (ego_problem, objects_problem) if p is not None)
+    ego, ego_stamp_ns, jump_m = _assess_ego(snapshot, road, settings)
+    objects, decoded = _assess_objects(snapshot, road, settings, ego.value)
     return InputAssessment(
-        ego, agents, ego_age, objects_age, max(ego_level, objects_level), problems, ignored
+        ego.value,
+        objects.value,
+        ego.age_s,
+        objects.age_s,
+        max(ego.level, objects.level),
+        ego.problems + objects.problems,
+        decoded.ignored_markers if decoded is not None else 0,
+        ego_stamp_ns,
+        decoded,
+        jump_m,
     )
 
 
 def scene_time_s(snapshot: InputSnapshot) -> float:
     """The time of the scene on the node clock [s]: when the ego odometry arrived (the ego
     state is the one the tree-reuse check compares with its prediction), else the tick."""
-    received_ns = (
-        snapshot.ego_received_ns if snapshot.ego_received_ns is not None else snapshot.now_ns
-    )
+    received_ns = snapshot.ego.received_ns if snapshot.ego is not None else snapshot.now_ns
     return received_ns / NS_PER_S
 
 
@@ -163,6 +280,7 @@ class CycleResult:
     extra: dict[str, Any] = field(default_factory=dict)
     # the scene the planner planned on (None: input fallback / planner raised)
     scene: Scene | None = None
+    inputs_ms: float = 0.0  # [ms] decoding and checking the inputs (tick -> scene)
 
 
 def run_cycle(
@@ -176,6 +294,7 @@ def run_cycle(
     """Assess the inputs and plan once within the deadline ``tick + time_budget_s``, or fall
     back."""
     assessment = assess_inputs(snapshot, road, settings)
+    inputs_ms = 1000.0 * (clock() - tick_perf_s)
     if not assessment.usable:
         reason = "; ".join(assessment.problems)
         return CycleResult(
@@ -183,6 +302,7 @@ def run_cycle(
             assessment,
             assessment.level,
             assessment.problems,
+            inputs_ms=inputs_ms,
         )
     assert assessment.ego is not None and assessment.agents is not None
     scene = Scene.build(assessment.ego, assessment.agents, road.road, road.mission)
@@ -199,9 +319,10 @@ def run_cycle(
             Level.ERROR,
             assessment.problems + (error,),
             plan_error=error,
+            inputs_ms=inputs_ms,
         )
     level, problems = cycle_level(decision, assessment, settings)
-    return CycleResult(decision, assessment, level, problems, scene=scene)
+    return CycleResult(decision, assessment, level, problems, scene=scene, inputs_ms=inputs_ms)
 
 
 def cycle_level(

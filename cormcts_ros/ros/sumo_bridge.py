@@ -35,7 +35,7 @@ from cormcts_ros.ros.node_main import run_node
 from cormcts_ros.ros.params import (
     ParamsError,
     ParamSpec,
-    check_no_unknown_parameters,
+    check_unknown_parameters,
     declare_specs,
 )
 from cormcts_ros.ros.world_bridge import WorldBridgeNode
@@ -127,7 +127,7 @@ class SumoBridgeNode(WorldBridgeNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, OUTCOME_TOPIC, **kwargs)
         values = declare_specs(self, bridge_specs())
-        check_no_unknown_parameters(self)
+        check_unknown_parameters(self, bridge_specs(), strict=False)
         self._episode = _start_episode(values)
         network = self._episode.network
         self._frame = network.frame

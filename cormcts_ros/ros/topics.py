@@ -9,7 +9,10 @@ QoS per topic (see docs/ros_interface.md):
   volatile). A best-effort subscriber accepts both reliable and best-effort publishers;
   only the newest message matters.
 - decisions, values and debug: reliable, keep last 10, volatile (every decision reaches every
-  subscriber that keeps up; late joiners do not get old decisions).
+  subscriber that keeps up; late joiners do not get old decisions); with
+  ``maneuver_transient_local`` the maneuver is reliable, keep last 1, transient local.
+- every topic's QoS can be overridden with ``qos_overrides.<topic>.publisher|subscription.
+  <history|depth|reliability|durability>`` parameters (rclpy's QoS overriding).
 - diagnostics: reliable, keep last 10 (what diagnostic aggregators expect).
 - markers: reliable, keep last 1 (RViz' default is reliable; only the newest matters).
 - fake perception outcome: reliable, keep last 1, transient local (a late subscriber
@@ -41,6 +44,13 @@ DECISION_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
+)
+# planner/maneuver with maneuver_transient_local: a late subscriber gets the last decision
+LATCHED_DECISION_QOS = QoSProfile(
+    depth=1,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 DIAGNOSTICS_QOS = QoSProfile(
     depth=10,

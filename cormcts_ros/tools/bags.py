@@ -7,14 +7,17 @@ subscribes *raw* (serialized CDR, no decoding) to the planner's input topics
 time into a rosbag2 bag (rosbags' writer; MCAP by default).
 
 ``python -m cormcts_ros.tools.bags replay --bag DIR`` reproduces the recorded decisions
-with a running ``planner_node`` (started by the user with the same parameters and seed):
+with a running ``planner_node`` (started by the user with the same parameters and seed, and
+``use_sim_time:=true``: the replay publishes ``/clock``, as ``ros2 bag play --clock`` does, so
+that the recorded stamps are fresh on the planner's clock):
 it reads the recorded decisions (``planner/maneuver_values``); each names the header
 stamps of the odometry and object list it planned on (``input_stamps_ns``). For each
 recorded decision in turn, the replay publishes exactly that input pair (the recorded
 bytes, refreshed at :data:`REFRESH_HZ` so that it never goes stale) until the planner
 publishes a decision made on it, then compares the planner's two choices (the planner's
 own maneuver; the supervised one is reported beside it, see :class:`ReplayReport`) and
-moves on.
+moves on. While one pair is replayed, ``/clock`` runs in real time from the pair's newest
+stamp (it steps back to the next pair's stamp when a pair took longer than the recorded gap).
 This *lockstep* replay makes the comparison independent of the timer phase: a replay
 at recorded timing would let the new node's timer sample other odometry messages than
 the recorded one did, so its decisions would differ for that reason alone. It prints
@@ -55,6 +58,7 @@ REFRESH_HZ = 20.0
 DECISION_TIMEOUT_S = 15.0
 DISCOVERY_TIMEOUT_S = 20.0  # [s] wait this long for the planner's first decision
 NS_PER_S = 1_000_000_000
+CLOCK_QOS_DEPTH = 10  # /clock: reliable, keep last 10 (rclpy's time source reads best effort)
 
 
 def _ros_classes() -> dict[str, Any]:
@@ -239,6 +243,7 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
     """Replay the bag's inputs decision by decision into a running planner_node and compare."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
     run = read_bag(path)
@@ -263,13 +268,15 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
         node.create_subscription(
             String, VALUES_TOPIC, lambda m: seen.append(json.loads(m.data)), _qos(VALUES_TOPIC)
         )
+        clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS_DEPTH)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         for index, decision in enumerate(wanted):
             stamps = decision["input_stamps_ns"]
             pair = (run.odometry[stamps["ego"]], run.objects[stamps["objects"]])
             timeout_s = decision_timeout_s + (DISCOVERY_TIMEOUT_S if index == 0 else 0.0)
-            payload = _decide_on(executor, ego_pub, objects_pub, pair, stamps, seen, timeout_s)
+            publishers = (ego_pub, objects_pub, clock_pub)
+            payload = _decide_on(executor, publishers, pair, stamps, seen, timeout_s)
             report.replayed.append(None if payload is None else planner_choice(payload))
             report.replayed_supervised.append(None if payload is None else str(payload["chosen"]))
     finally:
@@ -280,27 +287,34 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
 
 def _decide_on(
     executor: Any,
-    ego_pub: Any,
-    objects_pub: Any,
+    publishers: tuple[Any, Any, Any],
     pair: tuple[bytes, bytes],
     stamps: dict[str, int],
     seen: list[dict[str, Any]],
     timeout_s: float,
 ) -> dict[str, Any] | None:
-    """Publish one recorded input pair until the planner decides on it; its values payload (None:
-    timeout)."""
+    """Publish one recorded input pair (and /clock from its stamps on) until the planner decides
+    on it; its values payload (None: timeout)."""
+    from rosgraph_msgs.msg import Clock
+
+    ego_pub, objects_pub, clock_pub = publishers
     start = len(seen)
-    deadline = time.monotonic() + timeout_s
-    next_publish = 0.0
-    while time.monotonic() < deadline:
+    started_ns = time.monotonic_ns()
+    deadline_ns = started_ns + int(timeout_s * NS_PER_S)
+    base_ns = max(stamps.values())
+    next_publish = 0
+    while time.monotonic_ns() < deadline_ns:
         for payload in seen[start:]:
             if payload.get("input_stamps_ns") == stamps:
                 return payload
-        now = time.monotonic()
-        if now >= next_publish:
+        now_ns = time.monotonic_ns()
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = divmod(base_ns + now_ns - started_ns, NS_PER_S)
+        clock_pub.publish(clock)
+        if now_ns >= next_publish:
             ego_pub.publish(pair[0])
             objects_pub.publish(pair[1])
-            next_publish = now + 1.0 / REFRESH_HZ
+            next_publish = now_ns + int(NS_PER_S / REFRESH_HZ)
         executor.spin_once(timeout_sec=0.01)
     return None
 

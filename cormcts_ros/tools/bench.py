@@ -7,7 +7,10 @@ evaluation (predict the ego for one maneuver, check it against the predicted age
 score it with COR-MP), from the root and (second figure) at the states a 50-node tree
 visits; nodes reached at a 100 ms deadline; the tree's own overhead, (50-node plan time)
 / (evaluations x one evaluation), with either evaluation figure; and how the cost grows
-with nodes and vehicles. Figures are wall-clock on whatever machine runs it: compare ratios.
+with nodes and vehicles; and the road projection of 50 agents (position and velocity) on
+a curved 600 m reference line, with and without rebuilding the window around the ego
+(``--projection`` prints that figure alone). Figures are wall-clock on whatever machine
+runs it: compare ratios.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ from cormcts_ros.planner import (
     make_planner,
     warm_up,
 )
+from cormcts_ros.planner.reference_line import ReferenceLineFrame
+from cormcts_ros.planner.road_geometry import Placement, s_curve_line
 from cormcts_ros.planner.search.tree import TreeNode
 from cormcts_ros.worlds.scenario import SCENARIO_NAMES, load_scenario
 
@@ -43,6 +48,11 @@ DEFAULT_SCENES = 40
 SPAWN_AHEAD_M = 300.0  # [m] vehicles are placed between SPAWN_BEHIND_M and this around the ego
 SPAWN_BEHIND_M = -80.0  # [m]
 MIN_SPACING_M = 20.0  # [m] between vehicles of one lane, and from the ego
+PROJECTION_AGENTS = 50  # [-] agents projected per cycle in the projection figure
+PROJECTION_LINE_M = 600.0  # [m] length of the curved reference line
+PROJECTION_RADIUS_M = 300.0  # [m] radius of its S-curve
+PROJECTION_WINDOW_M = (-100.0, 250.0)  # [m] window around the ego: behind, ahead
+PROJECTION_REPEATS = 2000  # [-] timed cycles
 
 
 def random_scenes(count: int, vehicles: int, seed: int) -> list[Scene]:
@@ -198,6 +208,7 @@ def run(
     )
     results["deep_plans"] = float(len(deep_plans))
     results.update(scaling(config, seed))
+    results.update(projection_figures(seed=seed))
     return results
 
 
@@ -219,6 +230,60 @@ def scaling(config: PlannerConfig, seed: int) -> dict[str, float]:
             )
         )
     return out
+
+
+def projection_figures(repeats: int = PROJECTION_REPEATS, seed: int = 0) -> dict[str, float]:
+    """Median time of one cycle's projection of PROJECTION_AGENTS agents (to_road_array and
+    velocity_to_road_array) on a curved line; the same after rebuilding the window around
+    the ego; the worst world -> road error of those agents [m]."""
+    line = s_curve_line(
+        PROJECTION_RADIUS_M,
+        Placement(start_s_m=-100.0, length_m=PROJECTION_LINE_M),
+        curve_start_s_m=50.0,
+        arc_length_m=150.0,
+        transition_m=50.0,
+    )
+    frame = ReferenceLineFrame(line)
+    rng = np.random.default_rng(seed)
+    ego_s_m = 150.0
+    s = ego_s_m + rng.uniform(*PROJECTION_WINDOW_M, PROJECTION_AGENTS)
+    d = rng.uniform(-7.0, 7.0, PROJECTION_AGENTS)
+    x, y, yaw = frame.to_world_array(s, d)
+    speed = rng.uniform(5.0, 15.0, PROJECTION_AGENTS)
+    vx, vy = speed * np.cos(yaw), speed * np.sin(yaw)
+
+    def project(on: ReferenceLineFrame) -> tuple[np.ndarray, np.ndarray]:
+        s_m, d_m = on.to_road_array(x, y)
+        on.velocity_to_road_array(s_m, vx, vy)
+        return s_m, d_m
+
+    def with_window() -> tuple[np.ndarray, np.ndarray]:
+        low, high = PROJECTION_WINDOW_M
+        return project(ReferenceLineFrame(line.window(ego_s_m + low, ego_s_m + high)))
+
+    out: dict[str, float] = {}
+    for key, cycle in (
+        ("projection_50_ms", lambda: project(frame)),
+        ("projection_50_window_ms", with_window),
+    ):
+        cycle()  # warm-up
+        times = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            cycle()
+            times.append((time.perf_counter() - start) * 1e3)
+        out[key] = statistics.median(times)
+    s_back, d_back = with_window()
+    out["projection_max_error_m"] = float(max(np.abs(s_back - s).max(), np.abs(d_back - d).max()))
+    return out
+
+
+def format_projection(r: dict[str, float]) -> str:
+    return (
+        f"road projection, {PROJECTION_AGENTS} agents on a curved {PROJECTION_LINE_M:.0f} m line "
+        f"(median per cycle): {r['projection_50_ms']:.3f} ms, with the window rebuilt "
+        f"{r['projection_50_window_ms']:.3f} ms; worst error {r['projection_max_error_m']:.1e} m"
+    )
 
 
 def format_report(r: dict[str, float]) -> str:
@@ -259,6 +324,7 @@ def format_report(r: dict[str, float]) -> str:
         "cost vs vehicles (200 nodes): "
         + ", ".join(f"{n} veh {r[f'scaling_vehicles_{n}_ms']:.1f} ms" for n in (0, 10, 30, 100)),
         "vehicles considered: the nearest 32 (by |s - s_ego|) within 250 m ahead / 100 m behind",
+        format_projection(r),
     ]
     return "\n".join(lines)
 
@@ -283,7 +349,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="gc.freeze() after the imports: the ~1e5 objects of numpy/numba are then left out of "
         "the garbage collector's full passes (each ~40 ms otherwise)",
     )
+    parser.add_argument(
+        "--projection", action="store_true", help="only the road projection figure (seconds)"
+    )
     args = parser.parse_args(argv)
+    if args.projection:
+        figures = projection_figures(seed=args.seed)
+        print(
+            json.dumps(figures, indent=2, sort_keys=True)
+            if args.json
+            else format_projection(figures)
+        )
+        return 0
     if args.freeze_gc:
         gc.collect()
         gc.freeze()

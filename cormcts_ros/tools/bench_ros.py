@@ -1,15 +1,21 @@
 """End-to-end benchmark of the planner node over DDS: ``python -m cormcts_ros.bench_ros``.
 
-Starts fake_perception (20 tracked objects at 20 Hz by default) and planner_node (the vehicle
-profile: 10 Hz, 50 ms deadline, 3000 nodes, mixed-return backup) as two separate processes on a
-private ROS domain with LOCALHOST discovery, listens to ``planner/maneuver_values`` from this third
-process, and reports per planning cycle:
+Starts a perception stand-in and planner_node (the vehicle profile: 10 Hz, 50 ms deadline,
+3000 nodes, mixed-return backup) as two separate processes on a private ROS domain with LOCALHOST
+discovery, listens to ``planner/maneuver_values`` from this third process, and reports per
+planning cycle. The stand-in is fake_perception (a closed-loop world, 20 objects at 20 Hz by
+default) for up to ``FAKE_PERCEPTION_MAX_OBJECTS`` objects, and the object flood
+(:mod:`cormcts_ros.tools.object_flood`: a static city-scale object list, e.g. ``--objects
+10000``) beyond that (``--perception`` chooses). Reported:
 
 - latency: timer tick -> decision published (the node measures it around publish());
 - delivery: timer tick -> decision received here (includes DDS transport);
 - overruns: cycles whose latency exceeded the period, plus ticks that came late by more
   than half a period (a missed deadline of the timer itself);
-- planning time and nodes of the core.
+- planning time and nodes of the core; input decoding time (parse, checks and the relevance
+  filter, tick -> scene); the objects per message and those kept by the relevance filter;
+- stale ego: cycles in which the ego odometry was stale or missing (the node did not keep up
+  with its input).
 
 ``--json`` prints one JSON object with ``latency_median_ms``, ``latency_p99_ms``,
 ``overruns`` and ``cycles`` (and more). A benchmark, not a test: it asserts nothing.
@@ -31,6 +37,7 @@ import numpy as np
 from cormcts_ros.ros import env as ros_env
 from cormcts_ros.ros.env import node_command, start_logged
 
+FAKE_PERCEPTION_MAX_OBJECTS = 200  # beyond this the flood publisher stands in for perception
 LATE_TICK_FRACTION = 0.5  # [-] a tick later than this fraction of the period counts as an overrun
 DISCOVERY_DEADLINE_S = 30.0  # [s]
 
@@ -69,7 +76,17 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--planner", default="cor_mcts", help="planner name (default cor_mcts)")
     parser.add_argument("--objects", type=int, default=20, help="tracked objects (default 20)")
     parser.add_argument(
-        "--perception-hz", type=float, default=20.0, help="perception rate (default 20)"
+        "--perception-hz",
+        type=float,
+        default=None,
+        help="perception rate (default 20 for fake_perception, 10 for the flood)",
+    )
+    parser.add_argument(
+        "--perception",
+        choices=("auto", "fake", "flood"),
+        default="auto",
+        help=f"fake_perception, the object flood, or auto (flood above "
+        f"{FAKE_PERCEPTION_MAX_OBJECTS} objects)",
     )
     parser.add_argument(
         "--json", action="store_true", help="print one JSON object instead of a table"
@@ -86,6 +103,7 @@ def summarize(samples: list[dict[str, Any]], period_s: float) -> dict[str, Any]:
     latency = [s["latency_ms"] for s in samples]
     delivery = [s["delivery_ms"] for s in samples]
     planning = [s["planning_time_ms"] for s in samples]
+    inputs = [s["inputs_ms"] for s in samples]
     stamps = [s["stamp_ns"] for s in samples]
     gaps_ms = [(b - a) / 1e6 for a, b in zip(stamps, stamps[1:])]
     period_ms = 1000.0 * period_s
@@ -100,8 +118,14 @@ def summarize(samples: list[dict[str, Any]], period_s: float) -> dict[str, Any]:
         "delivery_p99_ms": _percentile(delivery, 99.0),
         "planning_median_ms": statistics.median(planning) if planning else float("nan"),
         "planning_p99_ms": _percentile(planning, 99.0),
+        "inputs_median_ms": statistics.median(inputs) if inputs else float("nan"),
+        "inputs_p99_ms": _percentile(inputs, 99.0),
         "nodes_median": statistics.median([s["nodes"] for s in samples]) if samples else 0,
         "objects_min": min((s["objects"] for s in samples), default=0),
+        "objects_kept_median": statistics.median([s["kept"] for s in samples]) if samples else 0,
+        "cycles_per_s": (len(stamps) - 1) / ((stamps[-1] - stamps[0]) / 1e9)
+        if len(stamps) > 1
+        else float("nan"),
         "tick_period_median_ms": statistics.median(gaps_ms) if gaps_ms else float("nan"),
         "tick_period_max_ms": max(gaps_ms, default=float("nan")),
         "overruns": slow + late,
@@ -123,17 +147,32 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     domain_id = ros_env.claim_domain_id()
     env = ros_env.ros_child_env(domain_id)
     logs = Path(tempfile.mkdtemp(prefix="cormcts_bench_ros_"))
-    perception_args = [
-        "--ros-args",
-        "-p",
-        "scenario:=open_road",
-        "-p",
-        f"publish_rate_hz:={args.perception_hz}",
-        "-p",
-        f"extra_vehicles:={max(0, args.objects - 1)}",
-        "-p",
-        "on_finish:=loop",
-    ]
+    flood = args.perception == "flood" or (
+        args.perception == "auto" and args.objects > FAKE_PERCEPTION_MAX_OBJECTS
+    )
+    perception_hz = args.perception_hz or (10.0 if flood else 20.0)
+    if flood:
+        perception = (
+            "object_flood",
+            "cormcts_ros.tools.object_flood",
+            ["--objects", str(args.objects), "--rate-hz", str(perception_hz)],
+        )
+    else:
+        perception = (
+            "fake_perception",
+            "cormcts_ros.ros.fake_perception",
+            [
+                "--ros-args",
+                "-p",
+                "scenario:=open_road",
+                "-p",
+                f"publish_rate_hz:={perception_hz}",
+                "-p",
+                f"extra_vehicles:={max(0, args.objects - 1)}",
+                "-p",
+                "on_finish:=loop",
+            ],
+        )
     planner_args = [
         "--ros-args",
         "-p",
@@ -155,7 +194,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     ]
     processes = []
     for name, module, extra in (
-        ("fake_perception", "cormcts_ros.ros.fake_perception", perception_args),
+        perception,
         ("planner_node", "cormcts_ros.ros.planner_node", planner_args),
     ):
         processes.append(
@@ -164,16 +203,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     samples: list[dict[str, Any]] = []
-    seen = {"planned": 0}
+    seen = {"planned": 0, "stale_ego": 0}
 
     def on_values(msg: String) -> None:
         received_ns = time.time_ns()
         v = json.loads(msg.data)
-        if v["fallback"] or v.get("objects") != args.objects:
-            return
+        if v.get("objects_in_message") != args.objects and seen["planned"] == 0:
+            return  # perception not up yet
         seen["planned"] += 1
         if seen["planned"] <= args.warmup or len(samples) >= args.cycles:
             return
+        if any(p.startswith("ego odometry") for p in v["problems"]):
+            seen["stale_ego"] += 1
         samples.append(
             {
                 "latency_ms": v["latency_ms"],
@@ -181,7 +222,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 "planning_time_ms": v["planning_time_ms"],
                 "stamp_ns": v["stamp_ns"],
                 "nodes": v["nodes"],
-                "objects": v["objects"],
+                "objects": v["objects_in_message"] or 0,
+                "kept": v["objects"] or 0,
+                "inputs_ms": v["inputs_ms"],
             }
         )
 
@@ -213,7 +256,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "backup": args.backup,
             "cut_in_offset_m": args.cut_in_offset_m,
             "objects": args.objects,
-            "perception_hz": args.perception_hz,
+            "perception": perception[0],
+            "perception_hz": perception_hz,
+            "stale_ego_cycles": seen["stale_ego"],
             "logs": str(logs),
             "complete": len(samples) >= args.cycles,
         }
@@ -228,9 +273,10 @@ def _table(s: dict[str, Any]) -> str:
             f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}, cut-in offset "
             f"{s['cut_in_offset_m']:g} m), {s['rate_hz']:g} Hz, "
             f"{1000 * s['budget_s']:g} ms "
-            f"budget; {s['objects']} objects at {s['perception_hz']:g} Hz (min seen "
-            f"{s['objects_min']})",
+            f"budget; {s['objects']} objects at {s['perception_hz']:g} Hz from "
+            f"{s['perception']} (min seen {s['objects_min']})",
         ),
+        ("planning rate", f"{s['cycles_per_s']:.2f} cycles/s"),
         (
             "cycles measured",
             f"{s['cycles']}" + ("" if s["complete"] else " (INCOMPLETE: see logs)"),
@@ -249,6 +295,13 @@ def _table(s: dict[str, Any]) -> str:
             f"median {s['planning_median_ms']:.2f} ms, p99 {s['planning_p99_ms']:.2f} ms, "
             f"median {s['nodes_median']:g} nodes",
         ),
+        (
+            "input decoding",
+            f"median {s['inputs_median_ms']:.2f} ms, p99 {s['inputs_p99_ms']:.2f} ms "
+            f"(parse, checks, relevance filter); kept median {s['objects_kept_median']:g} "
+            f"objects",
+        ),
+        ("stale ego cycles", f"{s['stale_ego_cycles']}"),
         (
             "tick period",
             f"median {s['tick_period_median_ms']:.1f} ms, max {s['tick_period_max_ms']:.1f} ms",

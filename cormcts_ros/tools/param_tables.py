@@ -1,9 +1,10 @@
 """The parameter tables of docs/ros_interface.md, generated from the declared parameters.
 
-``python -m cormcts_ros.tools.param_tables`` prints one Markdown table per group (node, road,
-core, supervisor, debug); ``--write docs/ros_interface.md`` replaces the tables under the
-document's group headings in place. test/tools/test_param_tables.py checks that the document
-holds every row exactly as printed here, so the documentation cannot drift from the code.
+``python -m cormcts_ros.tools.param_tables`` prints one Markdown table per group (node,
+interface, input, road, core, supervisor, debug); ``--write docs/ros_interface.md``
+replaces the tables under the document's group headings in place.
+test/tools/test_param_tables.py checks that the document holds every row exactly as printed
+here, so the documentation cannot drift from the code.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from cormcts_ros.ros.params import (
     ParamSpec,
     core_specs,
     debug_specs,
+    input_specs,
+    interface_specs,
     node_specs,
     road_specs,
     supervisor_specs,
@@ -25,6 +28,8 @@ from cormcts_ros.ros.params import (
 
 GROUP_HEADINGS = {  # the heading in docs/ros_interface.md under which each group's table sits
     "node": "### Node parameters",
+    "interface": "### Stack interface parameters",
+    "input": "### Input check parameters",
     "road": "### Road, mission and road frame",
     "core": "### Core parameters",
     "supervisor": "### Supervisor parameters",
@@ -75,6 +80,8 @@ def groups() -> Sequence[tuple[str, list[ParamSpec]]]:
     """The documented parameter groups, in document order."""
     return (
         ("node", node_specs()),
+        ("interface", interface_specs()),
+        ("input", input_specs()),
         ("road", road_specs()),
         ("core", core_specs()),
         ("supervisor", supervisor_specs()),

@@ -13,7 +13,12 @@ the TacticalSupervisor, and prints:
   deadline by more than one expansion (its own mean time per node), and the count of
   such plans; plus plan-time percentiles.
 
-Targets: no crash, memory growth under 5 %, no overrun beyond one expansion.
+Garbage collection follows the node's policy (:mod:`cormcts_ros.ros.gc_policy`: startup
+objects frozen, automatic collection off, a collection after every cycle); ``--gc auto``
+keeps Python's automatic collection for comparison.
+
+Targets: no crash, memory growth under 5 % and under 10 MiB, no overrun beyond one
+expansion.
 The exit code is 1 when a target is missed. Not part of the default test run.
 """
 
@@ -21,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import json
 import os
 import resource
@@ -34,6 +40,7 @@ import numpy as np
 from cormcts_ros.planner import PlannerConfig, make_planner
 from cormcts_ros.planner.backends import warm_up
 from cormcts_ros.planner.supervisor import TacticalSupervisor
+from cormcts_ros.ros.gc_policy import adopt_cycle_gc_policy, collect_between_cycles
 from cormcts_ros.tools.bench import random_scenes
 
 DEFAULT_CYCLES = 100_000
@@ -48,6 +55,7 @@ WARMUP_FRACTION = 0.05
 MIN_WARMUP_CYCLES = 50
 MEMORY_SAMPLES = 10  # RSS samples over the run
 MEMORY_GROWTH_LIMIT = 0.05  # [-] target: growth under 5 %
+MEMORY_GROWTH_LIMIT_MIB = 10.0  # [MiB] target: growth under 10 MiB after the warm-up
 MAX_CRASH_MESSAGES = 5
 SUPERVISOR_PERIOD_S = 0.2  # [s] time between cycles as the supervisor sees it
 
@@ -68,6 +76,7 @@ class SoakResult:
     cycles: int
     seed: int
     supervisor: bool
+    gc_policy: str = "cycle"  # "cycle": the node's policy; "auto": Python's automatic collection
     crashes: int = 0
     crash_messages: list[str] = field(default_factory=list)
     warmup_cycles: int = 0
@@ -95,6 +104,7 @@ class SoakResult:
             self.crashes == 0
             and self.overruns == 0
             and self.rss_growth_pct < 100.0 * MEMORY_GROWTH_LIMIT
+            and self.rss_end_mib - self.rss_start_mib < MEMORY_GROWTH_LIMIT_MIB
         )
 
     def as_dict(self) -> dict:
@@ -111,7 +121,9 @@ def _scene_chunks(seed: int):
         yield random_scenes(CHUNK_SCENES, vehicles, int(rng.integers(0, 2**31 - 1)))
 
 
-def run_soak(cycles: int, seed: int = 0, supervisor: bool = False) -> SoakResult:
+def run_soak(
+    cycles: int, seed: int = 0, supervisor: bool = False, gc_policy: str = "cycle"
+) -> SoakResult:
     """Plan ``cycles`` times; count crashes, track RSS and deadline overruns."""
     config = PlannerConfig()
     config = dataclasses.replace(
@@ -123,7 +135,9 @@ def run_soak(cycles: int, seed: int = 0, supervisor: bool = False) -> SoakResult
     warm_up(config.search.backend)  # compile before the clock starts
     planner = make_planner("cor_mcts", config)
     gate = TacticalSupervisor(ego_length_m=config.vehicle.length_m) if supervisor else None
-    result = SoakResult(cycles, seed, supervisor)
+    result = SoakResult(cycles, seed, supervisor, gc_policy)
+    if gc_policy == "cycle":
+        adopt_cycle_gc_policy()
     result.warmup_cycles = min(cycles, max(MIN_WARMUP_CYCLES, int(WARMUP_FRACTION * cycles)))
     sample_every = max(1, cycles // MEMORY_SAMPLES)
     plan_ms = np.empty(cycles)
@@ -146,11 +160,13 @@ def run_soak(cycles: int, seed: int = 0, supervisor: bool = False) -> SoakResult
             plan_ms[k] = np.nan
             continue
         _account(result, decision, plan_ms, k)
+        collect_between_cycles()
         if k + 1 == result.warmup_cycles:
             rss_start = rss_bytes()
         if (k + 1) % sample_every == 0:
             result.rss_samples_mib.append(round(rss_bytes() / 2**20, 2))
     result.wall_s = time.perf_counter() - started
+    gc.enable()
     rss_end = rss_bytes()
     result.rss_start_mib = rss_start / 2**20
     result.rss_end_mib = rss_end / 2**20
@@ -194,8 +210,10 @@ def format_report(r: SoakResult) -> str:
         f"cycle)",
         f"crashes:          {r.crashes}" + "".join(f"\n  {m}" for m in r.crash_messages),
         f"RSS:              {r.rss_start_mib:.1f} MiB after {r.warmup_cycles} warm-up cycles -> "
-        f"{r.rss_end_mib:.1f} MiB at the end ({r.rss_growth_pct:+.2f} %, target < "
-        f"{100 * MEMORY_GROWTH_LIMIT:.0f} %); second half {r.rss_growth_second_half_pct:+.2f} %; "
+        f"{r.rss_end_mib:.1f} MiB at the end ({r.rss_end_mib - r.rss_start_mib:+.1f} MiB, "
+        f"{r.rss_growth_pct:+.2f} %, targets < {MEMORY_GROWTH_LIMIT_MIB:g} MiB and < "
+        f"{100 * MEMORY_GROWTH_LIMIT:.0f} %; gc {r.gc_policy}); second half "
+        f"{r.rss_growth_second_half_pct:+.2f} %; "
         f"peak (getrusage) {r.rss_peak_mib:.1f} MiB",
         f"RSS samples:      {', '.join(f'{x:.1f}' for x in r.rss_samples_mib)} MiB",
         f"deadline:         max elapsed - deadline = {r.max_overrun_s * 1e3:.1f} ms "
@@ -218,13 +236,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--supervisor", action="store_true", help="also step the TacticalSupervisor every cycle"
     )
     parser.add_argument(
+        "--gc",
+        choices=("cycle", "auto"),
+        default="cycle",
+        help="garbage collection: the node's policy (default) or Python's automatic one",
+    )
+    parser.add_argument(
         "--json", action="store_true", help="print one JSON object instead of the report"
     )
     args = parser.parse_args(argv)
     if args.cycles < 1:
         print("error: --cycles must be >= 1", file=sys.stderr)
         return 2
-    result = run_soak(args.cycles, args.seed, args.supervisor)
+    result = run_soak(args.cycles, args.seed, args.supervisor, args.gc)
     print(
         json.dumps(result.as_dict(), indent=2, sort_keys=True)
         if args.json

@@ -2,9 +2,11 @@
 
 A scenario file (YAML, see ``config/scenarios/``) describes the nominal case of a paper
 scenario; its ``family`` section lists ranges that :func:`sample_instance` draws from,
-with a seeded generator, to build randomised episodes. The same file feeds the
-closed-loop evaluation, the fake perception node and the tests, so the road the planner
-is told about is the road the world drives on.
+with a seeded generator, to build randomised episodes. An optional ``geometry`` section
+lays the road's reference line (the centre of lane 0) in the world: straight (the
+default), an arc, a clothoid or an S-curve; it gives the instance its ``frame``. The same
+file feeds the closed-loop evaluation, the fake perception node and the tests, so the road
+the planner is told about is the road the world drives on.
 
 Pure Python (no rclpy); speeds in files are in km/h (``*_kph``) for readability and are
 converted to m/s here.
@@ -13,9 +15,10 @@ converted to m/s here.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -23,11 +26,32 @@ import numpy as np
 import yaml
 
 from cormcts_ros.planner.config import ConfigError
-from cormcts_ros.planner.road import INF_M, ExitRamp, Intersection, Lane, Road
+from cormcts_ros.planner.reference_line import ReferenceLineFrame
+from cormcts_ros.planner.road import (
+    INF_M,
+    ExitRamp,
+    Intersection,
+    Lane,
+    Road,
+    RoadFrame,
+    StraightRoadFrame,
+)
+from cormcts_ros.planner.road_geometry import (
+    Placement,
+    arc_line,
+    clothoid_line,
+    s_curve_line,
+)
 from cormcts_ros.planner.scene import Agent, EgoState, Mission, MissionKind
 
 KPH_PER_MPS = 3.6  # [km/h per m/s]
 SCENARIO_NAMES: tuple[str, ...] = ("lane_end", "exit", "intersection_left_turn", "open_road")
+CURVED_SUFFIX = "_curved"  # <name>_curved.yaml: the same scenario on a curved road
+CURVED_SCENARIO_NAMES: tuple[str, ...] = tuple(f"{n}{CURVED_SUFFIX}" for n in SCENARIO_NAMES)
+GEOMETRY_KINDS: tuple[str, ...] = ("straight", "arc", "clothoid", "s_curve")
+GEOMETRY_START_S_M = -100.0  # [m] a curved line starts this far behind s = 0 by default
+GEOMETRY_LENGTH_M = 1200.0  # [m] default length: past every shipped scenario's goal
+MIN_GEOMETRY_RADIUS_M = 30.0  # [m] tighter bends would fold lanes 10 m off the line
 DEFAULT_SCENARIO = "lane_end"
 EXTRA_TRAFFIC_MIN_SPACING_M = 25.0  # [m] minimum distance between inserted vehicles in a lane
 EXTRA_TRAFFIC_EGO_CLEARANCE_M = 15.0  # [m] inserted vehicles keep at least this from the ego
@@ -62,6 +86,7 @@ class ScenarioInstance:
     goal_s_m: float  # [m] the episode succeeds when the ego passes this (mission done)
     duration_s: float  # [s] episode time limit
     seed: int | None = None  # None for the nominal case
+    frame: RoadFrame = field(default_factory=StraightRoadFrame)  # world placement of the road
 
     def ego_state(self) -> EgoState:
         return EgoState(self.ego_s_m, self.road.lane_center_d_m(self.ego_lane), self.ego_speed_mps)
@@ -89,6 +114,7 @@ class Scenario:
     data: Mapping[str, Any]  # the nominal case, as in the file
     family: Mapping[str, Any] = field(default_factory=dict)
     source: str = ""
+    frame: RoadFrame = field(default_factory=StraightRoadFrame)  # the nominal case's frame
 
     def nominal(self) -> ScenarioInstance:
         return build_instance(self.name, self.data, seed=None)
@@ -127,7 +153,7 @@ def scenario_path(name_or_path: str) -> Path:
             return path
     raise ConfigError(
         f"scenario: {name_or_path!r} is neither a file nor a shipped scenario "
-        f"(shipped: {', '.join(SCENARIO_NAMES)})"
+        f"(shipped: {', '.join(SCENARIO_NAMES + CURVED_SCENARIO_NAMES)})"
     )
 
 
@@ -141,8 +167,7 @@ def load_scenario(name_or_path: str) -> Scenario:
     family = data.pop("family", {}) or {}
     name = str(data.get("name", path.stem))
     scenario = Scenario(name, str(data.get("description", "")), data, family, str(path))
-    scenario.nominal()  # validates the nominal case
-    return scenario
+    return replace(scenario, frame=scenario.nominal().frame)  # nominal() validates the file
 
 
 # --- building instances -----------------------------------------------------------------
@@ -205,6 +230,95 @@ def _exit(data: Mapping[str, Any], index: int) -> ExitRamp:
     )
 
 
+_GEOMETRY_PLACEMENT_KEYS = {
+    "kind",
+    "origin_x_m",
+    "origin_y_m",
+    "heading_rad",
+    "start_s_m",
+    "length_m",
+}
+_GEOMETRY_SHAPE_KEYS: dict[str, set[str]] = {
+    "straight": set(),
+    "arc": {"radius_m", "curve_start_s_m", "transition_m"},
+    "clothoid": {"start_curvature_per_m", "end_curvature_per_m"},
+    "s_curve": {"radius_m", "curve_start_s_m", "arc_length_m", "transition_m"},
+}
+
+
+def frame_from_geometry(data: Mapping[str, Any] | None) -> RoadFrame:
+    """The road frame of a scenario's ``geometry`` section (straight at the origin if none).
+
+    ``origin_x_m``, ``origin_y_m``, ``heading_rad``: pose of the reference line at s = 0;
+    ``start_s_m``, ``length_m``: the stations it spans (a curved line continues straight
+    past its ends). ``arc``: ``radius_m`` (left positive), ``curve_start_s_m``,
+    ``transition_m``; ``clothoid``: ``start_curvature_per_m``, ``end_curvature_per_m``;
+    ``s_curve``: ``radius_m`` of the first bend, ``curve_start_s_m``, ``arc_length_m``,
+    ``transition_m``.
+    """
+    if data is None:
+        return StraightRoadFrame()
+    if not isinstance(data, Mapping):
+        raise ConfigError("geometry: must be a mapping")
+    kind = str(data.get("kind", "straight"))
+    if kind not in _GEOMETRY_SHAPE_KEYS:
+        raise ConfigError(
+            f"geometry.kind: unknown kind {kind!r} (known: {', '.join(GEOMETRY_KINDS)})"
+        )
+    _known_keys(data, _GEOMETRY_PLACEMENT_KEYS | _GEOMETRY_SHAPE_KEYS[kind], "geometry")
+    numbers = {key: _geometry_number(data, key) for key in data if key != "kind"}
+    return _geometry_frame(kind, tuple(sorted(numbers.items())))
+
+
+def _geometry_number(data: Mapping[str, Any], key: str) -> float:
+    try:
+        value = float(data[key])
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"geometry.{key}: must be a number, got {data[key]!r}") from exc
+    if not math.isfinite(value):
+        raise ConfigError(f"geometry.{key}: must be finite, got {value!r}")
+    return value
+
+
+@functools.lru_cache(maxsize=64)
+def _geometry_frame(kind: str, items: tuple[tuple[str, float], ...]) -> RoadFrame:
+    """Build (once per distinct geometry: episodes of one family share it) the frame."""
+    g = dict(items)
+    x0, y0, yaw0 = g.get("origin_x_m", 0.0), g.get("origin_y_m", 0.0), g.get("heading_rad", 0.0)
+    if kind == "straight":
+        return StraightRoadFrame(x0, y0, yaw0)
+    placement = Placement(
+        x0, y0, yaw0, g.get("start_s_m", GEOMETRY_START_S_M), g.get("length_m", GEOMETRY_LENGTH_M)
+    )
+    if kind == "clothoid":
+        curvatures = (g.get("start_curvature_per_m", 0.0), g.get("end_curvature_per_m", 0.0))
+        for key, kappa in zip(("start_curvature_per_m", "end_curvature_per_m"), curvatures):
+            _require_geometry(abs(kappa) <= 1.0 / MIN_GEOMETRY_RADIUS_M, key, kappa)
+        return ReferenceLineFrame(clothoid_line(curvatures[0], curvatures[1], placement))
+    if "radius_m" not in g:
+        raise ConfigError(f"geometry.radius_m: required for kind {kind}")
+    radius = g["radius_m"]
+    _require_geometry(abs(radius) >= MIN_GEOMETRY_RADIUS_M, "radius_m", radius)
+    if kind == "arc":
+        line = arc_line(radius, placement, g.get("curve_start_s_m"), g.get("transition_m", 0.0))
+    else:
+        line = s_curve_line(
+            radius,
+            placement,
+            g.get("curve_start_s_m", 0.0),
+            g.get("arc_length_m", 150.0),
+            g.get("transition_m", 50.0),
+        )
+    return ReferenceLineFrame(line)
+
+
+def _require_geometry(condition: bool, key: str, value: float) -> None:
+    if not condition:
+        raise ConfigError(
+            f"geometry.{key}: {value!r} bends tighter than a {MIN_GEOMETRY_RADIUS_M:g} m radius"
+        )
+
+
 def mission_from_dict(data: Mapping[str, Any] | None, road: Road) -> Mission:
     """Build the mission: ``drive_on``, ``take_exit`` (``exit``: index) or ``turn_left``."""
     data = data or {"kind": "drive_on"}
@@ -248,6 +362,7 @@ def build_instance(
         vehicles.extend(_extra_traffic(road, ego_s, vehicles, extra_traffic, rng, data))
     goal = data.get("goal_s_m")
     goal_s_m = float(goal) if goal is not None else default_goal_s_m(road, mission, ego_s)
+    frame = frame_from_geometry(data.get("geometry"))
     return ScenarioInstance(
         name,
         road,
@@ -259,6 +374,7 @@ def build_instance(
         goal_s_m,
         float(data.get("duration_s", 60.0)),
         seed,
+        frame,
     )
 
 

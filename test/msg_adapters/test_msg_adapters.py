@@ -8,8 +8,9 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from rclpy.serialization import serialize_message
 from std_msgs.msg import String
-from visualization_msgs.msg import Marker
+from visualization_msgs.msg import Marker, MarkerArray
 
 from cormcts_ros.planner import (
     Agent,
@@ -43,6 +44,7 @@ from msg_adapters import (
     time_from_ns,
     values_from_msg,
 )
+from msg_adapters.objects import RelevanceWindow, StampWindow, objects_stamp_ns
 
 FRAME = StraightRoadFrame(origin_x_m=100.0, origin_y_m=-20.0, heading_rad=0.7, frame_id="map")
 STAMP = time_from_ns(1_234_567_890_123)
@@ -126,17 +128,25 @@ agent_st = st.builds(
 )
 
 
+def _both_forms(msg: MarkerArray) -> list[MarkerArray | bytes]:
+    """The message as rclpy hands it to a normal and to a raw subscription."""
+    return [msg, serialize_message(msg)]
+
+
 @settings(max_examples=60, deadline=None)
 @given(agents=st.lists(agent_st, max_size=25, unique_by=lambda a: a.agent_id))
 def test_objects_round_trip(agents: list[Agent]) -> None:
-    decoded = decode_objects(encode_objects(agents, FRAME, STAMP), FRAME)
-    assert [a.agent_id for a in decoded.agents] == [a.agent_id for a in agents]
-    for got, want in zip(decoded.agents, agents):
-        assert got.s_m == pytest.approx(want.s_m, abs=1e-6)
-        assert got.d_m == pytest.approx(want.d_m, abs=1e-6)
-        assert got.speed_mps == pytest.approx(want.speed_mps, abs=1e-6)
-        assert (got.length_m, got.width_m) == pytest.approx((want.length_m, want.width_m))
-    assert decoded.frame_id == "map" and ns_from_time(decoded.stamp) == ns_from_time(STAMP)
+    for form in _both_forms(encode_objects(agents, FRAME, STAMP)):
+        decoded = decode_objects(form, FRAME)
+        assert [a.agent_id for a in decoded.agents] == [a.agent_id for a in agents]
+        for got, want in zip(decoded.agents, agents):
+            assert got.s_m == pytest.approx(want.s_m, abs=1e-6)
+            assert got.d_m == pytest.approx(want.d_m, abs=1e-6)
+            assert got.speed_mps == pytest.approx(want.speed_mps, abs=1e-6)
+            assert (got.length_m, got.width_m) == pytest.approx((want.length_m, want.width_m))
+        assert decoded.frame_id == "map" and decoded.stamp_ns == ns_from_time(STAMP)
+        assert decoded.dropped_count == 0 and decoded.object_count == len(agents)
+        assert objects_stamp_ns(form) == ns_from_time(STAMP)
 
 
 def test_objects_encoding_is_cubes_with_velocity_in_points() -> None:
@@ -149,44 +159,108 @@ def test_objects_encoding_is_cubes_with_velocity_in_points() -> None:
 
 
 def test_objects_empty_list_and_empty_message() -> None:
-    decoded = decode_objects(encode_objects([], FRAME, STAMP), FRAME)
-    assert decoded.agents == () and decoded.frame_id == "map"
-    empty = decode_objects(encode_objects([], FRAME, STAMP).__class__(), FRAME)
-    assert empty.agents == () and empty.stamp is None
+    for form in _both_forms(encode_objects([], FRAME, STAMP)):
+        decoded = decode_objects(form, FRAME)
+        assert decoded.agents == () and decoded.frame_id == "map"
+    for form in _both_forms(MarkerArray()):
+        empty = decode_objects(form, FRAME)
+        assert empty.agents == () and empty.stamp_ns is None and objects_stamp_ns(form) is None
 
 
-def test_objects_wrong_frame_rejected() -> None:
-    msg = encode_objects([Agent(1, 30.0, 0.0, 5.0)], FRAME, STAMP)
-    msg.markers[1].header.frame_id = "odom"
-    with pytest.raises(AdapterError, match="frame 'odom'"):
-        decode_objects(msg, FRAME)
+GOOD = [Agent(1, 30.0, 0.0, 5.0), Agent(2, 60.0, 3.5, 5.0), Agent(3, 90.0, 0.0, 8.0)]
 
 
-@pytest.mark.parametrize("where", ["position", "scale", "velocity"])
-@pytest.mark.parametrize("bad", [math.nan, math.inf])
-def test_objects_non_finite_rejects_whole_message(where: str, bad: float) -> None:
-    msg = encode_objects([Agent(1, 30.0, 0.0, 5.0), Agent(2, 60.0, 3.5, 5.0)], FRAME, STAMP)
-    cube = msg.markers[2]
-    target = {"position": cube.pose.position, "scale": cube.scale, "velocity": cube.points[0]}[
-        where
-    ]
-    target.x = bad
-    with pytest.raises(AdapterError, match="object 2 has a non-finite"):
-        decode_objects(msg, FRAME)
+def _spoil(marker: Marker, fault: str) -> str:
+    """Make one object marker bad in the way ``fault`` names; returns the expected reason."""
+    position, scale, velocity = marker.pose.position, marker.scale, marker.points[0]
+    if fault == "frame":
+        marker.header.frame_id = "odom"
+        return "wrong_frame"
+    if fault == "no_velocity":
+        marker.points = []
+        return "no_velocity"
+    if fault.startswith("nan_") or fault.startswith("inf_"):
+        target = {"position": position, "scale": scale, "velocity": velocity}[fault[4:]]
+        target.x = math.nan if fault.startswith("nan") else math.inf
+        return "non_finite"
+    if fault in ("zero_width", "huge_size"):
+        scale.x, scale.y = (4.5, 0.0) if fault == "zero_width" else (1e6, 1e6)
+        return "implausible_size"
+    if fault == "huge_speed":
+        velocity.x = 1e6
+        return "implausible_speed"
+    if fault == "far_away":
+        position.x = 1e300
+        return "implausible_position"
+    raise ValueError(fault)
 
 
-def test_objects_bad_size_missing_velocity_duplicate_id_rejected() -> None:
-    msg = encode_objects([Agent(1, 30.0, 0.0, 5.0)], FRAME, STAMP)
-    msg.markers[1].scale.y = 0.0
-    with pytest.raises(AdapterError, match="non-positive size"):
-        decode_objects(msg, FRAME)
-    msg = encode_objects([Agent(1, 30.0, 0.0, 5.0)], FRAME, STAMP)
-    msg.markers[1].points = []
-    with pytest.raises(AdapterError, match="no velocity"):
-        decode_objects(msg, FRAME)
+FAULTS = [
+    "frame",
+    "no_velocity",
+    "nan_position",
+    "inf_scale",
+    "nan_velocity",
+    "zero_width",
+    "huge_size",
+    "huge_speed",
+    "far_away",
+]
+
+
+@pytest.mark.parametrize("fault", FAULTS)
+def test_one_bad_object_is_dropped_and_the_others_are_kept(fault: str) -> None:
+    msg = encode_objects(GOOD, FRAME, STAMP)
+    reason = _spoil(msg.markers[2], fault)  # object 2
+    for form in _both_forms(msg):
+        decoded = decode_objects(form, FRAME)
+        assert [a.agent_id for a in decoded.agents] == [1, 3]
+        assert decoded.dropped == {reason: 1} and decoded.object_count == 3
+        assert reason in decoded.dropped_summary()
+
+
+def test_duplicate_ids_keep_the_first_and_count_the_rest() -> None:
+    agents = [Agent(4, 30.0, 0.0, 5.0), Agent(4, 50.0, 0.0, 5.0), Agent(5, 70.0, 0.0, 5.0)]
+    for form in _both_forms(encode_objects(agents + [Agent(4, 90.0, 0.0, 5.0)], FRAME, STAMP)):
+        decoded = decode_objects(form, FRAME)
+        assert [(a.agent_id, a.s_m) for a in decoded.agents] == [
+            (4, pytest.approx(30.0)),
+            (5, pytest.approx(70.0)),
+        ]
+        assert decoded.dropped == {"duplicate_id": 2}
+
+
+def test_a_bad_duplicate_does_not_hide_its_good_twin() -> None:
     msg = encode_objects([Agent(4, 30.0, 0.0, 5.0), Agent(4, 50.0, 0.0, 5.0)], FRAME, STAMP)
-    with pytest.raises(AdapterError, match="duplicate object id 4"):
-        decode_objects(msg, FRAME)
+    _spoil(msg.markers[1], "nan_position")  # the first copy is bad: the second one is used
+    decoded = decode_objects(msg, FRAME)
+    assert [a.s_m for a in decoded.agents] == [pytest.approx(50.0)]
+    assert decoded.dropped == {"non_finite": 1}
+
+
+def test_objects_outside_the_stamp_window_are_dropped() -> None:
+    msg = encode_objects(GOOD, FRAME, STAMP)
+    now_ns = ns_from_time(STAMP)
+    msg.markers[1].header.stamp = time_from_ns(now_ns - 3_000_000_000)  # object 1: 3 s old
+    msg.markers[3].header.stamp = time_from_ns(now_ns + 3_000_000_000)  # object 3: 3 s ahead
+    window = StampWindow(now_ns - 500_000_000, now_ns + 200_000_000)
+    for form in _both_forms(msg):
+        decoded = decode_objects(form, FRAME, stamps=window)
+        assert [a.agent_id for a in decoded.agents] == [2]
+        assert decoded.dropped == {"stale_stamp": 1, "future_stamp": 1}
+
+
+def test_relevance_window_keeps_the_nearest_objects_around_the_ego() -> None:
+    agents = [Agent(i, 10.0 * i - 200.0, 0.0, 5.0) for i in range(60)]  # s = -200 .. 390 m
+    agents.append(Agent(100, 15.0, 40.0, 5.0))  # beside the road, far off it
+    window = RelevanceWindow(
+        ego_s_m=0.0, ahead_m=150.0, behind_m=50.0, d_min_m=-12.0, d_max_m=15.0, max_count=8
+    )
+    for form in _both_forms(encode_objects(agents, FRAME, STAMP)):
+        decoded = decode_objects(form, FRAME, relevance=window)
+        kept = sorted(round(a.s_m) for a in decoded.agents)
+        assert kept == [-40, -30, -20, -10, 0, 10, 20, 30]  # the 8 nearest by |s|
+        assert decoded.out_of_range == 61 - 8 and decoded.dropped_count == 0
 
 
 def test_objects_other_namespaces_and_types_ignored() -> None:
@@ -196,10 +270,20 @@ def test_objects_other_namespaces_and_types_ignored() -> None:
     arrow = Marker(ns="objects", id=99, type=Marker.ARROW)
     arrow.header.frame_id = "map"
     msg.markers += [label, arrow]
-    decoded = decode_objects(msg, FRAME)
-    assert [a.agent_id for a in decoded.agents] == [1]
-    assert decoded.ignored_markers == 3  # DELETEALL, the label, the arrow
-    assert len(decode_objects(msg, FRAME, namespace="other").agents) == 0
+    for form in _both_forms(msg):
+        decoded = decode_objects(form, FRAME)
+        assert [a.agent_id for a in decoded.agents] == [1]
+        assert decoded.ignored_markers == 3  # DELETEALL, the label, the arrow
+        assert decoded.dropped_count == 0
+        assert len(decode_objects(form, FRAME, namespace="other").agents) == 0
+
+
+def test_unreadable_bytes_raise_adapter_error() -> None:
+    data = serialize_message(encode_objects(GOOD, FRAME, STAMP))
+    with pytest.raises(AdapterError):
+        decode_objects(data[: len(data) // 2], FRAME)
+    with pytest.raises(AdapterError):
+        decode_objects("not a message", FRAME)  # type: ignore[arg-type]
 
 
 # --- decisions --------------------------------------------------------------------------

@@ -59,7 +59,9 @@ def test_record_demo_then_replay_reproduces_decisions(session: Session, tmp_path
     run = read_bag(bag)
     wanted = replayable(run)
     assert len(wanted) >= MIN_RECORDED, (len(wanted), counts)
-    fresh = session.start("planner_node", "cormcts_ros.ros.planner_node", *PLANNER_ARGS)
+    fresh = session.start(
+        "planner_node", "cormcts_ros.ros.planner_node", *PLANNER_ARGS, "-p", "use_sim_time:=true"
+    )
     replayer = session.start_argv("replay", _tool("replay", "--bag", str(bag), "--json"))
     assert session.wait_for(
         lambda: not replayer.running(), 3 * RECORD_S + DISCOVERY_DEADLINE_S + 30

@@ -101,14 +101,17 @@ def test_vehicle_profile_rate_values_and_clean_sigterm(session: Session) -> None
 def test_startup_error_names_the_key(session: Session, tmp_path: Path) -> None:
     params = tmp_path / "bad.yaml"
     params.write_text(
-        "/**:\n  ros__parameters:\n    core.search.node_budgt: 20\n", encoding="utf-8"
+        "/**:\n  ros__parameters:\n    strict_parameters: true\n    core.search.node_budgt: 20\n",
+        encoding="utf-8",
     )
     planner = session.start(
         "planner_node", "cormcts_ros.ros.planner_node", "--params-file", str(params)
     )
     assert planner.process is not None
     assert planner.process.wait(timeout=60) == 2
-    assert "core.search.node_budgt: unknown parameter" in planner.output()
+    assert "core.search.node_budgt (did you mean core.search.node_budget?): unknown" in (
+        planner.output()
+    )
 
 
 def test_tree_reuse_over_dds_keeps_the_tree_while_the_world_follows_it(session: Session) -> None:

@@ -9,11 +9,11 @@ from typing import Any, Iterator
 import pytest
 import yaml
 
-from cormcts_ros.planner import Agent, EgoState, MissionKind, StraightRoadFrame
+from cormcts_ros.planner import Agent, EgoState, MissionKind
 from cormcts_ros.ros.params import ParamsError
-from msg_adapters import Level, ego_to_odometry, encode_objects, status_level, status_values
+from msg_adapters import Level, status_level, status_values
 from support.paths import REPO_ROOT as ROOT
-from support.ros import make_recorder, spin_until
+from support.planner_harness import Harness, make_planner_node
 
 pytestmark = pytest.mark.ros
 
@@ -27,87 +27,12 @@ FAST = [
     "-p",
     "log_decisions:=false",
 ]
-WAIT_S = 20.0  # [s] deadline for conditions inside one process (generous on a loaded machine)
-FRAME = StraightRoadFrame()
 
 
 def _write(tmp_path: Path, params: dict[str, Any]) -> str:
     path = tmp_path / "params.yaml"
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}), encoding="utf-8")
     return str(path)
-
-
-def _node(context: Any) -> Any:
-    from cormcts_ros.ros.planner_node import PlannerNode
-
-    return PlannerNode(context=context)
-
-
-class Harness:
-    """Planner node + a feeder of ego/objects + a recorder, spun by one executor."""
-
-    def __init__(self, context: Any) -> None:
-        from nav_msgs.msg import Odometry
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from visualization_msgs.msg import MarkerArray
-
-        from cormcts_ros.ros import topics
-
-        self.planner = _node(context)
-        self.feeder = Node("test_feeder", context=context)
-        self.recorder = make_recorder(context)
-        self.ego_pub = self.feeder.create_publisher(
-            Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS
-        )
-        self.objects_pub = self.feeder.create_publisher(
-            MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS
-        )
-        self.ego = EgoState(0.0, 0.0, 20.0 / 3.6)
-        self.agents = [Agent(1, 30.0, 0.0, 20.0 / 3.6)]
-        self.feeding = True
-        self.corrupt: Any = None  # a function that spoils the ego message
-        self.feeder.create_timer(0.05, self._feed)
-        self.executor = SingleThreadedExecutor(context=context)
-        for node in (self.planner, self.feeder, self.recorder):
-            self.executor.add_node(node)
-
-    def _feed(self) -> None:
-        if not self.feeding:
-            return
-        stamp = self.feeder.get_clock().now().to_msg()
-        ego = ego_to_odometry(self.ego, FRAME, stamp)
-        if self.corrupt is not None:
-            self.corrupt(ego)
-        self.ego_pub.publish(ego)
-        self.objects_pub.publish(encode_objects(self.agents, FRAME, stamp))
-
-    def wait_for(self, predicate: Any, timeout_s: float = WAIT_S) -> bool:
-        return spin_until(self.executor, predicate, timeout_s)
-
-    def last_values(self) -> dict[str, Any]:
-        return self.recorder.values[-1][1]
-
-    def wait_level(self, level: Level, count: int = 2) -> list[dict[str, Any]]:
-        """Wait for ``count`` consecutive decisions at ``level``; returns them."""
-        start = len(self.recorder.values)
-
-        def done() -> bool:
-            tail = [v for _, v in self.recorder.values[start:]]
-            return len(tail) >= count and all(v["level"] == level.name for v in tail[-count:])
-
-        assert self.wait_for(done), (
-            f"no {count} decisions at {level.name}; last: {self.recorder.values[-1:]}"
-        )
-        return [v for _, v in self.recorder.values[-count:]]
-
-    def last_status(self) -> Any:
-        return self.recorder.diagnostics[-1].status[0]
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        for node in (self.planner, self.feeder, self.recorder):
-            node.destroy_node()
 
 
 @pytest.fixture
@@ -140,7 +65,7 @@ def test_params_file_and_overrides(tmp_path: Path) -> None:
         context=context, args=["--ros-args", "--params-file", path, "-p", "planning_rate_hz:=8.0"]
     )
     try:
-        node = _node(context)
+        node = make_planner_node(context)
         assert (
             node.get_parameter("planning_rate_hz").value == 8.0
         )  # the override wins over the file
@@ -177,7 +102,7 @@ def test_road_and_mission_from_parameters(tmp_path: Path) -> None:
     context = rclpy.Context()
     rclpy.init(context=context, args=["--ros-args", "--params-file", path])
     try:
-        node = _node(context)
+        node = make_planner_node(context)
         road = node.road_settings.road
         assert (
             road.lane_count == 3
@@ -204,7 +129,7 @@ def test_shipped_params_files_load(name: str) -> None:
     context = rclpy.Context()
     rclpy.init(context=context, args=["--ros-args", "--params-file", str(path)])
     try:
-        node = _node(context)
+        node = make_planner_node(context)
         for key, value in given.items():
             assert node.get_parameter(key).value == value, key
         node.destroy_node()
@@ -225,7 +150,10 @@ def test_shipped_params_files_load(name: str) -> None:
 @pytest.mark.parametrize(
     "params, key",
     [
-        ({"core.search.node_budgt": 40}, "core.search.node_budgt"),  # unknown key
+        (
+            {"core.search.node_budgt": 40, "strict_parameters": True},
+            "core.search.node_budgt (did you mean core.search.node_budget?)",
+        ),  # unknown key, strict
         ({"planning_rate_hz": "fast"}, "planning_rate_hz"),  # wrong type
         ({"planning_rate_hz": 5}, "planning_rate_hz"),  # integer for a double
         ({"core.search.node_budget": 1}, "core.search.node_budget"),  # out of range
@@ -251,7 +179,10 @@ def test_shipped_params_files_load(name: str) -> None:
             "road.lane_speed_limits_mps",
         ),
         ({"planner_name": "alpha_zero"}, "planner_name"),
-        ({"supervisor.hysterisis": 0.1}, "supervisor.hysterisis"),  # unknown supervisor key
+        (
+            {"supervisor.hysterisis": 0.1, "strict_parameters": True},
+            "supervisor.hysterisis",
+        ),  # unknown supervisor key, strict
         ({"supervisor.enabled": 1}, "supervisor.enabled"),  # integer for a bool
         (
             {"supervisor.gate.reaction_time_s": "slow"},
@@ -274,7 +205,7 @@ def test_bad_params_file_is_a_clear_startup_error(
     rclpy.init(context=context, args=["--ros-args", "--params-file", path])
     try:
         with pytest.raises(ParamsError) as info:
-            _node(context)
+            make_planner_node(context)
         assert str(info.value).startswith(key), str(info.value)
     finally:
         rclpy.try_shutdown(context=context)
@@ -284,7 +215,7 @@ def test_bad_params_file_is_a_clear_startup_error(
 def test_invalid_updates_rejected_with_reason_and_old_values_kept(ros_context: Any) -> None:
     from rclpy.parameter import Parameter
 
-    node = _node(ros_context)
+    node = make_planner_node(ros_context)
     try:
         before = node.settings
         cases = [
@@ -408,12 +339,19 @@ def test_invalid_ego_falls_back_with_error_then_resumes(
 
 
 @pytest.mark.ros_args(FAST + ["-p", "fallback_maneuver:=STOP"])
-def test_invalid_objects_fall_back_to_the_configured_maneuver(harness: Harness) -> None:
+def test_unusable_objects_fall_back_to_the_configured_maneuver(harness: Harness) -> None:
     harness.wait_level(Level.OK)
-    harness.agents = [Agent(3, 30.0, 0.0, 5.0), Agent(3, 60.0, 0.0, 5.0)]  # duplicate id
+    harness.agents = [Agent(3, 30.0, 0.0, 5.0), Agent(4, 60.0, 0.0, 5.0)]
+
+    def all_in_odom(msg: Any) -> None:
+        for marker in msg.markers:
+            marker.header.frame_id = "odom"
+
+    harness.corrupt_objects = all_in_odom  # every object in the wrong frame: list unusable
     values = harness.wait_level(Level.ERROR)
     assert values[-1]["chosen"] == "STOP" and any(
-        "duplicate object id 3" in p for p in values[-1]["problems"]
+        "unusable, 2 of 2 objects dropped (wrong_frame: 2)" in p and "frame 'odom'" in p
+        for p in values[-1]["problems"]
     )
     harness.ego = EgoState(0.0, 0.0, 0.0)  # standing: the fallback holds instead of braking
     assert harness.wait_for(
@@ -506,16 +444,59 @@ def test_gate_blocks_a_lane_change_into_an_occupied_gap(harness: Harness) -> Non
     assert status_values(harness.last_status())["supervisor_rule"] == "gate"
 
 
-def test_startup_objects_are_frozen_out_of_the_garbage_collector() -> None:
-    """run_node freezes the import-time objects, so full collections do not walk them mid-cycle."""
+def test_gc_policy_freezes_startup_objects_and_collects_only_between_cycles() -> None:
+    """run_node freezes the import-time objects and turns automatic collection off; the node
+    collects after each cycle instead, so cycles of garbage do not pile up."""
     import gc
 
-    from cormcts_ros.ros.node_main import freeze_startup_objects
+    from cormcts_ros.ros.gc_policy import adopt_cycle_gc_policy, collect_between_cycles
+
+    class Cycle:
+        def __init__(self) -> None:
+            self.me = self
 
     try:
         gc.unfreeze()
         assert gc.get_freeze_count() == 0
-        freeze_startup_objects()
+        adopt_cycle_gc_policy()
         assert gc.get_freeze_count() > 10_000  # numpy, rclpy and the package itself
+        assert not gc.isenabled()
+        probe = Cycle()
+        alive = __import__("weakref").ref(probe)
+        del probe
+        assert alive() is not None  # a reference cycle: only a collection frees it
+        collect_between_cycles()
+        assert alive() is None
     finally:
+        gc.enable()
         gc.unfreeze()
+
+
+def test_a_failing_callback_does_not_end_the_node(ros_context: Any) -> None:
+    """run_node's spin logs an exception escaping a callback and goes on spinning."""
+    import threading
+    import time
+
+    from rclpy.node import Node
+
+    from cormcts_ros.ros.node_main import spin_resiliently
+
+    node = Node("flaky", context=ros_context)
+    calls = {"n": 0}
+
+    def flaky() -> None:
+        calls["n"] += 1
+        if calls["n"] <= 2:
+            raise RuntimeError("a malformed message")
+
+    node.create_timer(0.01, flaky)
+    spinner = threading.Thread(target=spin_resiliently, args=(node,), daemon=True)
+    spinner.start()
+    deadline = time.monotonic() + 10.0
+    while calls["n"] < 5 and time.monotonic() < deadline:
+        spinner.join(timeout=0.05)
+    assert calls["n"] >= 5 and spinner.is_alive()  # it failed twice and kept spinning
+    ros_context.shutdown()
+    spinner.join(timeout=5.0)
+    assert not spinner.is_alive()  # shutdown ends the spin
+    node.destroy_node()
