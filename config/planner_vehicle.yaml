@@ -29,8 +29,12 @@
     # Log every decision with its per-maneuver values (INFO).
     log_decisions: true
     # --- road and mission (read-only: fixed at startup) ---
-    # Scenario whose road and mission are used: a shipped name (lane_end, exit, intersection_left_turn, open_road) or a scenario file path; '' = use road.* and mission.*.
-    scenario: "lane_end"
+    # A profile carries no road: give one at startup, or the node plans nothing and reports
+    # ERROR on /diagnostics ("no road"). road.source: scenario | parameters | '' (inferred:
+    # scenario when scenario is set, parameters when road.* / mission.* are given). E.g.:
+    #   planner_node --ros-args --params-file <this file> -p scenario:=lane_end
+    # road.source: ""
+    # scenario: "lane_end"
     # World frame of the road and of every input (inputs in another frame are rejected).
     road_frame.frame_id: "map"
     # [m] World x of the road origin (s = 0 on the centre of lane 0).
@@ -39,7 +43,7 @@
     road_frame.origin_y_m: 0.0
     # [rad] World yaw of the road direction (s grows along it).
     road_frame.heading_rad: 0.0
-    # With scenario: "" the road and mission come from these instead (an example: the
+    # Or the road and mission come from these (road.source: parameters) (an example: the
     # paper's two-lane road whose left lane ends at 160 m; exits need all four road.exit_* arrays):
     # [m] Lane widths, lane 0 = rightmost (one entry per lane).
     # road.lane_widths_m: [3.5, 3.5]

@@ -5,12 +5,15 @@
     ros2 launch cormcts_ros cormcts_ros.launch.py params_file:=/path/to/planner.yaml
 
 ``profile`` picks config/planner.yaml (paper, default) or config/planner_vehicle.yaml;
-``params_file`` overrides it. Needs the ``launch`` and ``launch_ros`` packages (apt), which
+``params_file`` overrides it. With ``fake_perception:=true`` (default) both nodes run the
+``scenario`` (default lane_end); without it the planner's road comes from ``params_file``
+(a profile carries none: the planner reports "no road" until it is given one). Needs the
+``launch`` and ``launch_ros`` packages (apt), which
 are not on PyPI: the pip-only setup of this repository cannot run this file.
 """
 
 from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
@@ -43,19 +46,39 @@ def generate_launch_description() -> LaunchDescription:
                 default_value="true",
                 description="also start the fake perception (lane_end scenario)",
             ),
-            Node(
+            DeclareLaunchArgument(
+                "scenario",
+                default_value="lane_end",
+                description="scenario of both nodes when fake_perception is true",
+            ),
+            Node(  # with the fake perception: both on the same scenario
+                package="cormcts_ros",
+                executable="planner_node",
+                name="cormcts_planner",
+                output="screen",
+                parameters=[
+                    LaunchConfiguration("params_file"),
+                    {"scenario": LaunchConfiguration("scenario")},
+                ],
+                condition=IfCondition(LaunchConfiguration("fake_perception")),
+            ),
+            Node(  # in a vehicle stack: the road from the params file
                 package="cormcts_ros",
                 executable="planner_node",
                 name="cormcts_planner",
                 output="screen",
                 parameters=[LaunchConfiguration("params_file")],
+                condition=UnlessCondition(LaunchConfiguration("fake_perception")),
             ),
             Node(
                 package="cormcts_ros",
                 executable="fake_perception",
                 name="fake_perception",
                 output="screen",
-                parameters=[PathJoinSubstitution([config_dir, "fake_perception.yaml"])],
+                parameters=[
+                    PathJoinSubstitution([config_dir, "fake_perception.yaml"]),
+                    {"scenario": LaunchConfiguration("scenario")},
+                ],
                 condition=IfCondition(LaunchConfiguration("fake_perception")),
             ),
         ]

@@ -50,7 +50,7 @@ def _decision_line(v: dict[str, Any], t0: float) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--scenario", default="", help="scenario for both nodes (default: their default, lane_end)"
+        "--scenario", default="lane_end", help="scenario for both nodes (default lane_end)"
     )
     args = parser.parse_args(argv)
     import rclpy
@@ -60,11 +60,11 @@ def main(argv: list[str] | None = None) -> int:
 
     from cormcts_ros.ros import topics
 
-    duration_s = load_scenario(args.scenario or "lane_end").nominal().duration_s
+    duration_s = load_scenario(args.scenario).nominal().duration_s
     domain_id = ros_env.claim_domain_id()
     env = ros_env.ros_child_env(domain_id)
     logs = Path(tempfile.mkdtemp(prefix="cormcts_demo_"))
-    extra = ["--ros-args", "-p", f"scenario:={args.scenario}"] if args.scenario else []
+    extra = ["--ros-args", "-p", f"scenario:={args.scenario}"]
     processes = []
     for name, module in (
         ("fake_perception", "cormcts_ros.ros.fake_perception"),
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     print(
         f"demo: planner_node + fake_perception on ROS domain {domain_id} (LOCALHOST), scenario "
-        f"{args.scenario or 'lane_end (default)'}; node logs in {logs}"
+        f"{args.scenario}; node logs in {logs}"
     )
     print(
         "U = accumulated value of each maneuver (paper eq. 3: the largest wins; -- = infeasible)"

@@ -88,6 +88,13 @@ def ament_prefixes(extra: list[str] | None = None) -> str:
     return ":".join(seen)
 
 
+def use_private_domain(domain_id: int) -> None:
+    """Make this process's own rclpy use LOCALHOST discovery on ``domain_id`` (measurement
+    tools that start their own nodes; call before ``rclpy.init``)."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = DISCOVERY_RANGE
+    os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+
+
 def ros_child_env(
     domain_id: int, extra_prefixes: list[str] | None = None, base: dict[str, str] | None = None
 ) -> dict[str, str]:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from cormcts_ros.planner import ConfigError, EgoState
+from cormcts_ros.planner import ConfigError, EgoState, Road, RoadFrame
 from msg_adapters.objects import ObjectLimits
 
 NS_PER_S = 1e9  # [ns/s]
@@ -92,6 +92,19 @@ def ego_problem(ego: EgoState, checks: InputChecks) -> str | None:
     if ego.speed_mps > checks.max_object_speed_mps:
         return f"ego odometry: implausible speed {ego.speed_mps:.1f} m/s"
     return None
+
+
+def off_road_m(ego: EgoState, road: Road, frame: RoadFrame) -> float:
+    """How far [m] the ego's centre lies outside the known road (0: on it): beyond the outer
+    lane edges, or beyond the ends of a finite reference line."""
+    right_edge_m = -0.5 * road.lanes[0].width_m
+    left_edge_m = road.lane_center_d_m(road.lane_count - 1) + 0.5 * road.lanes[-1].width_m
+    lateral_m = max(0.0, right_edge_m - ego.d_m, ego.d_m - left_edge_m)
+    line = getattr(frame, "line", None)
+    along_m = 0.0
+    if line is not None:
+        along_m = max(0.0, line.start_s_m - ego.s_m, ego.s_m - line.end_s_m)
+    return math.hypot(lateral_m, along_m)
 
 
 def ego_jump_m(

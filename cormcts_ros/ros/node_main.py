@@ -45,7 +45,9 @@ def spin_resiliently(node: Node, fatal: tuple[type[BaseException], ...] = ()) ->
         while context.ok():
             try:
                 executor.spin_once()
-            except (ExternalShutdownException, *fatal):
+            except ExternalShutdownException:
+                break  # SIGINT / SIGTERM shut the context down
+            except fatal:
                 raise
             except Exception as exc:  # noqa: BLE001 - keep the node alive, say what failed
                 if not context.ok():

@@ -50,7 +50,6 @@ from cormcts_ros.planner import (
 from cormcts_ros.planner.supervisor import SupervisorConfig
 from cormcts_ros.ros.input_checks import InputChecks
 from cormcts_ros.worlds.scenario import (
-    DEFAULT_SCENARIO,
     KPH_PER_MPS,
     load_scenario,
     mission_from_dict,
@@ -63,6 +62,9 @@ class ParamsError(ConfigError):
 
 CORE_PREFIX = "core."
 INPUT_PREFIX = "input."
+ROAD_SOURCE = "road.source"
+ROAD_SOURCE_NONE = "none"  # no road given: the node plans nothing and reports ERROR
+ROAD_SOURCES: tuple[str, ...] = ("", "scenario", "parameters")
 QOS_OVERRIDES_PREFIX = "qos_overrides."  # declared by rclpy for topics with QoS overriding
 STRICT_PARAMETERS = "strict_parameters"
 MANEUVER_TRANSIENT_LOCAL = "maneuver_transient_local"
@@ -169,11 +171,20 @@ def road_specs() -> list[ParamSpec]:
     ro = {"read_only": True}
     return [
         ParamSpec(
+            ROAD_SOURCE,
+            "",
+            "Where the road comes from: scenario (the scenario parameter), parameters "
+            "(road.* and mission.*), or '' = scenario when scenario is set, parameters when "
+            "any road.* / mission.* is given, else none: no road, nothing to act on "
+            "(diagnostics ERROR).",
+            **ro,
+        ),
+        ParamSpec(
             "scenario",
-            DEFAULT_SCENARIO,
+            "",
             "Scenario whose road and mission are used: a shipped name (lane_end, exit, "
-            "intersection_left_turn, open_road) or a scenario file path; '' = use road.* and "
-            "mission.*.",
+            "intersection_left_turn, open_road, and their *_curved variants) or a scenario "
+            "file path.",
             **ro,
         ),
         ParamSpec(
@@ -646,19 +657,43 @@ def road_frame_from_values(
     return scenario_frame.placed(x_m, y_m, heading_rad, frame_id)
 
 
+def road_source_from_values(values: Mapping[str, Any], explicitly_set: Iterable[str]) -> str:
+    """The road source in force: ``road.source``, or the one its '' default infers."""
+    source = str(values.get(ROAD_SOURCE, "") or "").strip()
+    _require(
+        source in ROAD_SOURCES,
+        ROAD_SOURCE,
+        f"must be one of {', '.join(repr(c) for c in ROAD_SOURCES)}, got {source!r}",
+    )
+    if source:
+        return source
+    if str(values["scenario"]).strip():
+        return "scenario"
+    if any(k.startswith(("road.", "mission.")) and k != ROAD_SOURCE for k in explicitly_set):
+        return "parameters"
+    return ROAD_SOURCE_NONE
+
+
 def road_settings_from_values(
     values: Mapping[str, Any], explicitly_set: Iterable[str] = ()
-) -> RoadSettings:
-    """Road, mission and frame; from the scenario file when ``scenario`` is non-empty.
+) -> RoadSettings | None:
+    """Road, mission and frame from the road source; None when there is no road.
 
     A scenario gives the frame too (its ``geometry``: straight, arc, S-curve...), placed by
     ``road_frame.*``. ``explicitly_set`` are the names given in params files / overrides:
     giving road.* or mission.* together with a scenario is an error, since one of them
     would be ignored.
     """
+    explicitly_set = set(explicitly_set)
+    source = road_source_from_values(values, explicitly_set)
+    if source == ROAD_SOURCE_NONE:
+        return None
     scenario = str(values["scenario"]).strip()
-    if scenario:
-        conflicting = sorted(k for k in explicitly_set if k.startswith(("road.", "mission.")))
+    if source == "scenario":
+        _require(bool(scenario), "scenario", "must name a scenario when road.source is scenario")
+        conflicting = sorted(
+            k for k in explicitly_set if k.startswith(("road.", "mission.")) and k != ROAD_SOURCE
+        )
         _require(
             not conflicting,
             conflicting[0] if conflicting else "scenario",
@@ -676,6 +711,7 @@ def road_settings_from_values(
             instance.mission,
             f"scenario {loaded.name} ({loaded.source})",
         )
+    _require(not scenario, "scenario", "is set together with road.source parameters")
     frame = road_frame_from_values(values)
     road = road_from_values(values)
     mission = mission_from_values(values, road)

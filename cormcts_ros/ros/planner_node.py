@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
@@ -87,6 +88,10 @@ NODE_NAME = "cormcts_planner"
 DIAGNOSTIC_NAME = "cormcts_ros: planner"
 WARN_THROTTLE_S = 2.0  # [s] per-tick warnings are logged at most this often
 NS_PER_S = 1e9  # [ns/s]
+NO_ROAD = (
+    "no road: set road.source (scenario, parameters) or the scenario parameter; "
+    "nothing is planned or published to act on"
+)
 WATCHDOG_PERIOD_S = 1.0  # [s] wall-clock period of the no-clock watchdog
 # [s] no planning tick for this long (and 3 periods) on the wall clock: the clock is missing
 MIN_SILENCE_S = 2.0
@@ -139,13 +144,18 @@ class PlannerBehaviour:
         self._supervisor = make_supervisor(self._settings)
         self._reset_inputs()
         self._create_topics()
+        road = self._road
+        where = (
+            NO_ROAD
+            if road is None
+            else f"road from {road.source}: {road.road.lane_count} lanes, mission "
+            f"{road.mission.kind.value}, frame {road.frame.frame_id!r}"
+        )
         self.get_logger().info(
             f"planning with {self._settings.planner_name} at "
             f"{self._settings.planning_rate_hz:g} Hz, budget "
             f"{self._settings.core.search.node_budget} nodes / "
-            f"{self._settings.core.search.time_budget_s:g} s; "
-            f"road from {self._road.source}: {self._road.road.lane_count} lanes, mission "
-            f"{self._road.mission.kind.value}, frame {self._road.frame.frame_id!r}; "
+            f"{self._settings.core.search.time_budget_s:g} s; {where}; "
             f"{kernels.name} backend ready in {warm_up_s:.1f} s; package at {PACKAGE_DIR}"
         )
 
@@ -225,9 +235,8 @@ class PlannerBehaviour:
         return self._settings
 
     @property
-    def road_settings(self) -> RoadSettings:
-        """Road, mission and frame (fixed at configuration)."""
-        assert self._road is not None, "not configured"
+    def road_settings(self) -> RoadSettings | None:
+        """Road, mission and frame (fixed at configuration; None: no road given)."""
         return self._road
 
     # --- callbacks: cache only ----------------------------------------------------------
@@ -311,6 +320,9 @@ class PlannerBehaviour:
         tick_perf_s = time.perf_counter()
         now = self.get_clock().now()
         self._last_tick_monotonic_ns = time.monotonic_ns()
+        if self._road is None:
+            self._publish_no_road(now)
+            return
         jump = self._clock_monitor.tick(now.nanoseconds, self._last_tick_monotonic_ns)
         if jump is not None:
             self._after_clock_jump(jump)
@@ -336,6 +348,17 @@ class PlannerBehaviour:
         self._publish_details(result, supervision, now, latency_ms, input_stamps_ns(result))
         self._log_cycle(result, supervision)
         collect_between_cycles()
+
+    def _publish_no_road(self: Any, now: Any) -> None:
+        """Without a road there is nothing to act on: no maneuver, an ERROR that says why."""
+        self._cycle += 1
+        self.get_logger().error(NO_ROAD, throttle_duration_sec=WARN_THROTTLE_S)
+        fields = {"cycle": self._cycle, "stamp_ns": now.nanoseconds, "level": "ERROR"}
+        self._debug_pub.publish(String(data=json.dumps({**fields, "problems": [NO_ROAD]})))
+        status = status_msg(
+            DIAGNOSTIC_NAME, self.get_fully_qualified_name(), Level.ERROR, NO_ROAD, fields
+        )
+        self._diag_pub.publish(diagnostics_msg(now.to_msg(), [status]))
 
     def _after_clock_jump(self: Any, jump: ClockJump) -> None:
         """Time-based state is void after a jump: the kept tree, the supervisor's timers."""

@@ -32,7 +32,13 @@ from cormcts_ros.planner import (
     Scene,
 )
 from cormcts_ros.planner.step_kernel import STANDSTILL_MPS
-from cormcts_ros.ros.input_checks import InputChecks, ego_jump_m, ego_problem, stamp_age_s
+from cormcts_ros.ros.input_checks import (
+    InputChecks,
+    ego_jump_m,
+    ego_problem,
+    off_road_m,
+    stamp_age_s,
+)
 from cormcts_ros.ros.params import PlanningSettings, RoadSettings
 from msg_adapters import (
     AdapterError,
@@ -136,6 +142,12 @@ def _assess_ego(
         name, stamp_ns, snapshot.now_ns, settings.stale_timeout_s, checks.stamp_tolerance_s
     )
     problem = stamp_problem or ego_problem(ego, checks)
+    outside_m = off_road_m(ego, road.road, road.frame)
+    if problem is None and outside_m > 0.0:
+        problem = (
+            f"{name}: the ego is {outside_m:.1f} m off the known road (s = {ego.s_m:.1f} m, "
+            f"d = {ego.d_m:.1f} m)"
+        )
     if problem is not None:
         return _Checked(None, max(arrival_s, age_s), Level.ERROR, (problem,)), stamp_ns, None
     jump = None

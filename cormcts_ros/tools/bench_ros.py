@@ -6,7 +6,9 @@ discovery, listens to ``planner/maneuver_values`` from this third process, and r
 planning cycle. The stand-in is fake_perception (a closed-loop world, 20 objects at 20 Hz by
 default) for up to ``FAKE_PERCEPTION_MAX_OBJECTS`` objects, and the object flood
 (:mod:`cormcts_ros.tools.object_flood`: a static city-scale object list, e.g. ``--objects
-10000``) beyond that (``--perception`` chooses). Reported:
+10000``) beyond that (``--perception`` chooses). The flood publishes its lists reliable and
+the planner's objects subscription is overridden to reliable (``qos_overrides``): a 2.5 MB
+list sent best effort is mostly lost to dropped fragments. Reported:
 
 - latency: timer tick -> decision published (the node measures it around publish());
 - delivery: timer tick -> decision received here (includes DDS transport);
@@ -16,6 +18,11 @@ default) for up to ``FAKE_PERCEPTION_MAX_OBJECTS`` objects, and the object flood
   filter, tick -> scene); the objects per message and those kept by the relevance filter;
 - stale ego: cycles in which the ego odometry was stale or missing (the node did not keep up
   with its input).
+
+``--decode`` measures in this process, without nodes, what one object list costs the node:
+rclpy's deserialization of the MarkerArray (what a normal subscription pays) against the
+node's path (the raw bytes parsed by :mod:`msg_adapters.marker_cdr`, then the per-object
+checks, with and without the relevance filter), for ``DECODE_COUNTS`` objects.
 
 ``--json`` prints one JSON object with ``latency_median_ms``, ``latency_p99_ms``,
 ``overruns`` and ``cycles`` (and more). A benchmark, not a test: it asserts nothing.
@@ -38,6 +45,8 @@ from cormcts_ros.ros import env as ros_env
 from cormcts_ros.ros.env import node_command, start_logged
 
 FAKE_PERCEPTION_MAX_OBJECTS = 200  # beyond this the flood publisher stands in for perception
+DECODE_COUNTS = (200, 2000, 10_000)  # objects per list in the --decode figures
+DECODE_REPEATS = 15  # [-] timed repetitions per figure (the median is reported)
 LATE_TICK_FRACTION = 0.5  # [-] a tick later than this fraction of the period counts as an overrun
 DISCOVERY_DEADLINE_S = 30.0  # [s]
 
@@ -89,9 +98,78 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         f"{FAKE_PERCEPTION_MAX_OBJECTS} objects)",
     )
     parser.add_argument(
+        "--decode",
+        action="store_true",
+        help="only the in-process object-list decoding figures (no nodes)",
+    )
+    parser.add_argument(
         "--json", action="store_true", help="print one JSON object instead of a table"
     )
     return parser.parse_args(argv)
+
+
+def _median_ms(func: Any, repeats: int = DECODE_REPEATS) -> float:
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        func()
+        times.append(1000.0 * (time.perf_counter() - started))
+    return statistics.median(times)
+
+
+def decode_figures(counts: tuple[int, ...] = DECODE_COUNTS) -> list[dict[str, Any]]:
+    """Per object count: median ms of rclpy's deserialization, the CDR parse, and the node's
+    whole decode (parse + checks) without and with the relevance filter."""
+    from rclpy.serialization import deserialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    from cormcts_ros.planner import EgoState
+    from cormcts_ros.ros.input_checks import InputChecks
+    from cormcts_ros.ros.params import RoadSettings
+    from cormcts_ros.ros.planning_cycle import relevance_window
+    from cormcts_ros.tools.object_flood import flood_agents, stamp_offsets
+    from cormcts_ros.worlds.scenario import load_scenario
+    from msg_adapters import decode_objects
+    from msg_adapters.marker_cdr import parse_marker_array, warm_up_marker_parser
+
+    warm_up_marker_parser()
+    scenario = load_scenario("open_road")
+    instance = scenario.nominal()
+    road = RoadSettings(instance.frame, instance.road, instance.mission, "open_road")
+    checks = InputChecks()
+    window = relevance_window(EgoState(0.0, 0.0, 20.0), road, checks)
+    rows = []
+    for count in counts:
+        data, _ = stamp_offsets(flood_agents(count), road.frame)
+        kept = decode_objects(data, road.frame, relevance=window).agents
+        rows.append(
+            {
+                "objects": count,
+                "rclpy_deserialize_ms": _median_ms(
+                    lambda: deserialize_message(data, MarkerArray), repeats=3
+                ),
+                "parse_ms": _median_ms(lambda: parse_marker_array(data)),
+                "decode_ms": _median_ms(lambda: decode_objects(data, road.frame)),
+                "decode_relevance_ms": _median_ms(
+                    lambda: decode_objects(data, road.frame, relevance=window)
+                ),
+                "kept": len(kept),
+            }
+        )
+    return rows
+
+
+def _decode_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| objects | rclpy deserialize | CDR parse | parse + checks | + relevance filter | kept |",
+        "|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['objects']} | {r['rclpy_deserialize_ms']:.1f} ms | {r['parse_ms']:.2f} ms | "
+            f"{r['decode_ms']:.2f} ms | {r['decode_relevance_ms']:.2f} ms | {r['kept']} |"
+        )
+    return "\n".join(lines)
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -155,7 +233,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         perception = (
             "object_flood",
             "cormcts_ros.tools.object_flood",
-            ["--objects", str(args.objects), "--rate-hz", str(perception_hz)],
+            ["--objects", str(args.objects), "--rate-hz", str(perception_hz), "--reliable"],
         )
     else:
         perception = (
@@ -192,6 +270,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "-p",
         "log_decisions:=false",
     ]
+    if flood:  # large lists need reliable delivery end to end (lost fragments are resent)
+        planner_args += [
+            "-p",
+            "qos_overrides./perception/objects.subscription.reliability:=reliable",
+        ]
     processes = []
     for name, module, extra in (
         perception,
@@ -201,6 +284,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             start_logged(node_command(name, module) + extra, env, logs / f"{name}.log")
         )
     context = rclpy.Context()
+    ros_env.use_private_domain(domain_id)
     rclpy.init(context=context, domain_id=domain_id)
     samples: list[dict[str, Any]] = []
     seen = {"planned": 0, "stale_ego": 0}
@@ -319,6 +403,10 @@ def _table(s: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parse(argv)
+    if args.decode:
+        rows = decode_figures()
+        print(json.dumps(rows, indent=2) if args.json else _decode_table(rows))
+        return 0
     summary = run(args)
     print(json.dumps(summary, indent=2) if args.json else _table(summary))
     return 0 if summary["complete"] else 1

@@ -32,6 +32,11 @@ VERBS: dict[str, tuple[str, str, str]] = {  # verb: (module, function, what it d
     ),
     "soak": ("cormcts_ros.tools.soak", "main", "in-process soak of the planner (memory, latency)"),
     "soak-ros": ("cormcts_ros.tools.soak_ros", "main", "DDS soak of the node and fake perception"),
+    "faults": (
+        "cormcts_ros.tools.faults",
+        "main",
+        "fault campaign against a live planner node (bad inputs, stamps, clocks, load)",
+    ),
     "bag": ("cormcts_ros.tools.bags", "main", "record / replay the planner's topics (rosbag2)"),
     "param-tables": (
         "cormcts_ros.tools.param_tables",

@@ -11,11 +11,13 @@ scene is static (positions do not change): this measures throughput, not driving
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from rclpy.qos import ReliabilityPolicy
 
 from cormcts_ros.planner import Agent, EgoState, StraightRoadFrame
 from msg_adapters import ego_to_odometry, encode_objects
@@ -62,25 +64,34 @@ def flood_agents(count: int, seed: int = SEED) -> list[Agent]:
 def stamp_offsets(agents: list[Agent], frame: Any) -> tuple[bytes, np.ndarray]:
     """The serialized list and the byte offsets of every marker's header stamp in it.
 
-    Two serializations that differ only in their stamps differ exactly in the stamp bytes.
+    The list is serialized with stamps whose every byte is 1, 2 and 3: the stamp bytes are
+    where the three serializations hold exactly those (padding bytes are not zeroed by the
+    serializer, so a plain difference of two serializations would also find padding).
     """
     from rclpy.serialization import serialize_message
 
-    a = serialize_message(encode_objects(agents, frame, Time(sec=0x01010101, nanosec=0x01010101)))
-    b = serialize_message(encode_objects(agents, frame, Time(sec=0x02020202, nanosec=0x02020202)))
-    diff = np.flatnonzero(np.frombuffer(a, np.uint8) != np.frombuffer(b, np.uint8))
-    starts = diff[::8]  # 4 bytes sec + 4 bytes nanosec per header
-    if diff.size != 8 * (len(agents) + 1) or not np.all(
-        diff.reshape(-1, 8) - starts[:, None] == np.arange(8)
+    copies = [
+        np.frombuffer(
+            serialize_message(
+                encode_objects(agents, frame, Time(sec=0x01010101 * k, nanosec=0x01010101 * k))
+            ),
+            np.uint8,
+        )
+        for k in (1, 2, 3)
+    ]
+    marks = np.flatnonzero((copies[0] == 1) & (copies[1] == 2) & (copies[2] == 3))
+    starts = marks[::8]  # 4 bytes sec + 4 bytes nanosec per header
+    if marks.size != 8 * (len(agents) + 1) or not np.all(
+        marks.reshape(-1, 8) - starts[:, None] == np.arange(8)
     ):
         raise RuntimeError("could not locate the stamps in the serialized object list")
-    return a, starts
+    return copies[0].tobytes(), starts
 
 
 class FloodPublisher:
     """Publishes the ego and the restamped, pre-serialized object list."""
 
-    def __init__(self, node: Any, count: int, rate_hz: float) -> None:
+    def __init__(self, node: Any, count: int, rate_hz: float, reliable: bool = False) -> None:
         from nav_msgs.msg import Odometry
         from visualization_msgs.msg import MarkerArray
 
@@ -95,9 +106,10 @@ class FloodPublisher:
         self._ego_pub = node.create_publisher(
             Odometry, topics.EGO_ODOMETRY_TOPIC, topics.SENSOR_QOS
         )
-        self._objects_pub = node.create_publisher(
-            MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS
-        )
+        objects_qos = copy.copy(topics.SENSOR_QOS)
+        if reliable:  # large lists: lost fragments are resent (with a reliable subscriber)
+            objects_qos.reliability = ReliabilityPolicy.RELIABLE
+        self._objects_pub = node.create_publisher(MarkerArray, topics.OBJECTS_TOPIC, objects_qos)
         node.create_timer(1.0 / EGO_RATE_HZ, self._publish_ego)
         node.create_timer(1.0 / rate_hz, self._publish_objects)
         self.sent = 0
@@ -121,10 +133,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="object_flood", description=__doc__.splitlines()[0])
     parser.add_argument("--objects", type=int, default=10_000, help="objects per list")
     parser.add_argument("--rate-hz", type=float, default=10.0, help="lists per second")
+    parser.add_argument(
+        "--reliable", action="store_true", help="publish the object list reliable (QoS)"
+    )
     args, ros_args = parser.parse_known_args(argv)
     rclpy.init(args=ros_args)
     node = rclpy.create_node("cormcts_object_flood")
-    FloodPublisher(node, args.objects, args.rate_hz)
+    FloodPublisher(node, args.objects, args.rate_hz, args.reliable)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -213,6 +213,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     rss: dict[str, Any] = {"start_kib": None, "end_kib": None, "peak_kib": 0, "samples": []}
     crashes: list[str] = []
     context = rclpy.Context()
+    ros_env.use_private_domain(domain_id)
     rclpy.init(context=context, domain_id=domain_id)
     node = Node("cormcts_soak_monitor", context=context)
     node.create_subscription(

@@ -86,7 +86,15 @@ def test_colcon_build_and_run_installed_planner(tmp_path: Path, ros_domain: int)
     params = share / "config" / "planner_vehicle.yaml"
     node_env = child_env(ros_domain)
     planner = NodeProcess(
-        _installed(ws, "planner_node", "--ros-args", "--params-file", str(params)),
+        _installed(
+            ws,
+            "planner_node",
+            "--ros-args",
+            "--params-file",
+            str(params),
+            "-p",
+            "scenario:=lane_end",
+        ),
         node_env,
         tmp_path / "planner.log",
     ).start()

@@ -22,6 +22,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.integration]
 
 PLANNER_ARGS = (
     "-p",
+    "scenario:=lane_end",
+    "-p",
     "planning_rate_hz:=5.0",
     "-p",
     "core.search.time_budget_s:=0.15",

@@ -17,6 +17,8 @@ pytestmark = pytest.mark.ros
 
 FAST = [
     "-p",
+    "scenario:=lane_end",
+    "-p",
     "planning_rate_hz:=10.0",
     "-p",
     "core.search.time_budget_s:=0.05",

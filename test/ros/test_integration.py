@@ -28,9 +28,9 @@ def _decision_rate_hz(values: list[tuple[float, dict[str, Any]]]) -> float:
 
 @pytest.mark.slow
 def test_lane_end_default_configuration_closed_loop(session: Session) -> None:
-    """Both nodes with no arguments at all: the paper's lane_end scenario, not stuck."""
+    """Both nodes with their defaults on the paper's lane_end scenario: not stuck."""
     session.start("fake_perception", "cormcts_ros.ros.fake_perception")
-    session.start("planner_node", "cormcts_ros.ros.planner_node")
+    session.start("planner_node", "cormcts_ros.ros.planner_node", "-p", "scenario:=lane_end")
     rec = session.recorder
 
     def lane_end_decided() -> bool:
@@ -96,6 +96,24 @@ def test_vehicle_profile_rate_values_and_clean_sigterm(session: Session) -> None
     assert rec.maneuvers and rec.maneuvers[-1] in MANEUVER_NAMES
     assert rec.diagnostics, "no /diagnostics received"
     assert planner.stop(signal.SIGTERM) == 0, planner.output()
+
+
+def test_without_a_road_nothing_is_planned_and_diagnostics_say_why(session: Session) -> None:
+    """planner_node with no arguments has no road: no maneuver, ERROR "no road" (never a
+    silent test road)."""
+    from msg_adapters import Level, status_level
+
+    session.start("fake_perception", "cormcts_ros.ros.fake_perception")
+    planner = session.start("planner_node", "cormcts_ros.ros.planner_node")
+    rec = session.recorder
+    assert session.wait_for(lambda: len(rec.diagnostics) >= 3, DISCOVERY_DEADLINE_S + 20.0), (
+        session.logs()
+    )
+    status = rec.diagnostics[-1].status[0]
+    assert status_level(status) is Level.ERROR and status.message.startswith("no road")
+    assert any(d["problems"][0].startswith("no road") for d in rec.debug)
+    assert not rec.maneuvers and not rec.values  # nothing to act on
+    assert planner.running(), planner.output()
 
 
 def test_startup_error_names_the_key(session: Session, tmp_path: Path) -> None:

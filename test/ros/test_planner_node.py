@@ -19,6 +19,8 @@ pytestmark = pytest.mark.ros
 
 FAST = [
     "-p",
+    "scenario:=lane_end",
+    "-p",
     "planning_rate_hz:=10.0",
     "-p",
     "core.search.time_budget_s:=0.05",
@@ -167,9 +169,10 @@ def test_shipped_params_files_load(name: str) -> None:
         ),  # core validation: weights sum to 1
         ({"scenario": "no_such_scenario"}, "scenario"),
         (
-            {"road.lane_end_s_m": [0.0, 10.0]},
+            {"scenario": "lane_end", "road.lane_end_s_m": [0.0, 10.0]},
             "road.lane_end_s_m",
         ),  # road given together with a scenario
+        ({"road.source": "lanelet"}, "road.source"),  # not a road source
         (
             {
                 "scenario": "",

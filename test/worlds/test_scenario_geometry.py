@@ -111,7 +111,8 @@ def test_straight_scenarios_and_parameters_keep_the_straight_frame() -> None:
     )
     expected = StraightRoadFrame(3.0, 4.0, 0.2, "map")
     assert road_settings_from_values(values).frame == expected
-    assert road_settings_from_values(dict(values, scenario="")).frame == expected
+    parameters = dict(values, scenario="", **{"road.source": "parameters"})
+    assert road_settings_from_values(parameters).frame == expected
 
 
 def test_geometry_kinds_and_their_placement() -> None:
