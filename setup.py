@@ -38,6 +38,7 @@ setup(
             "numba==0.68.1"
         ],  # the compiled backend (search.backend); the Python backend without it
         "sweep": ["ray==2.60.0"],  # eval --executor ray
+        "map": ["lanelet2==1.2.3"],  # road.source map: Lanelet2 maps (cormcts_ros.maps)
     },
     zip_safe=True,
     maintainer="cormcts_ros maintainers",

@@ -37,6 +37,6 @@ pip_install() {  # quiet unless it fails: then show the end of the log
 : > "$LOG"
 pip_install --upgrade "pip==26.3"
 pip_install -c "$ROOT/constraints.txt" -r "$ROOT/requirements-ros.txt" -r "$ROOT/requirements-tools.txt"
-pip_install -c "$ROOT/constraints.txt" -e "$ROOT[test,eval,sumo,bag,fast,sweep]"
+pip_install -c "$ROOT/constraints.txt" -e "$ROOT[test,eval,sumo,bag,fast,sweep,map]"
 echo "$wanted" > "$STAMP"
 echo "== environment ready in $(( $(date +%s) - start )) s =="

@@ -64,7 +64,22 @@ CORE_PREFIX = "core."
 INPUT_PREFIX = "input."
 ROAD_SOURCE = "road.source"
 ROAD_SOURCE_NONE = "none"  # no road given: the node plans nothing and reports ERROR
-ROAD_SOURCES: tuple[str, ...] = ("", "scenario", "parameters")
+ROAD_SOURCES: tuple[str, ...] = ("", "scenario", "parameters", "map")
+MAP_PATH = "road.map_path"
+ROUTE_LANELET_IDS = "road.route_lanelet_ids"
+MAP_PROJECTORS: tuple[str, ...] = ("utm", "local_cartesian")
+DEFAULT_WINDOW_BEHIND_M = 100.0  # [m]
+DEFAULT_WINDOW_AHEAD_M = 400.0  # [m]
+MAX_WINDOW_M = 600.0  # [m] the map corridor's margin (cormcts_ros.maps WindowConfig)
+MAP_KEYS = (  # road.* keys that belong to the map source, not to road.source parameters
+    MAP_PATH,
+    ROUTE_LANELET_IDS,
+    "road.map_projector",
+    "road.map_origin_lat_deg",
+    "road.map_origin_lon_deg",
+    "road.window_behind_m",
+    "road.window_ahead_m",
+)
 QOS_OVERRIDES_PREFIX = "qos_overrides."  # declared by rclpy for topics with QoS overriding
 STRICT_PARAMETERS = "strict_parameters"
 MANEUVER_TRANSIENT_LOCAL = "maneuver_transient_local"
@@ -174,9 +189,10 @@ def road_specs() -> list[ParamSpec]:
             ROAD_SOURCE,
             "",
             "Where the road comes from: scenario (the scenario parameter), parameters "
-            "(road.* and mission.*), or '' = scenario when scenario is set, parameters when "
-            "any road.* / mission.* is given, else none: no road, nothing to act on "
-            "(diagnostics ERROR).",
+            "(road.* and mission.*), map (a Lanelet2 map and route: road.map_path, "
+            "road.route_lanelet_ids or a goal pose), or '' = scenario when scenario is set, "
+            "map when road.map_path is set, parameters when any road.* / mission.* is given, "
+            "else none: no road, nothing to act on (diagnostics ERROR).",
             **ro,
         ),
         ParamSpec(
@@ -185,6 +201,58 @@ def road_specs() -> list[ParamSpec]:
             "Scenario whose road and mission are used: a shipped name (lane_end, exit, "
             "intersection_left_turn, open_road, and their *_curved variants) or a scenario "
             "file path.",
+            **ro,
+        ),
+        ParamSpec(
+            MAP_PATH,
+            "",
+            "road.source map: the Lanelet2 map file (.osm, as Autoware uses; docs/lanelet2.md).",
+            **ro,
+        ),
+        ParamSpec(
+            ROUTE_LANELET_IDS,
+            None,
+            "road.source map: the route as lanelet ids in driving order ([] = route to the "
+            "goal pose on goal_pose from the ego's position).",
+            kind="integer_array",
+            **ro,
+        ),
+        ParamSpec(
+            "road.map_projector",
+            "utm",
+            "road.source map, maps without local_x/local_y point tags: utm or "
+            "local_cartesian about the origin.",
+            choices=MAP_PROJECTORS,
+            **ro,
+        ),
+        ParamSpec(
+            "road.map_origin_lat_deg",
+            math.nan,
+            "[deg] road.source map: projector origin latitude (nan: the map file's "
+            "geoReference, else its first point).",
+            **ro,
+        ),
+        ParamSpec(
+            "road.map_origin_lon_deg",
+            math.nan,
+            "[deg] road.source map: projector origin longitude (nan: as the latitude).",
+            **ro,
+        ),
+        ParamSpec(
+            "road.window_behind_m",
+            DEFAULT_WINDOW_BEHIND_M,
+            "[m] road.source map: the rolling road window reaches this far behind the ego.",
+            min_value=0.0,
+            max_value=MAX_WINDOW_M,
+            **ro,
+        ),
+        ParamSpec(
+            "road.window_ahead_m",
+            DEFAULT_WINDOW_AHEAD_M,
+            "[m] road.source map: the rolling road window reaches this far ahead of the ego "
+            "(the planning horizon and more).",
+            min_value=1.0,
+            max_value=MAX_WINDOW_M,
             **ro,
         ),
         ParamSpec(
@@ -493,12 +561,13 @@ def planner_specs() -> list[ParamSpec]:
 
 @dataclass(frozen=True)
 class RoadSettings:
-    """Where the road is and what the ego must do on it (fixed at startup)."""
+    """Where the road is and what the ego must do on it (fixed, or the map's window now)."""
 
-    frame: RoadFrame  # straight, or the curved line of a scenario's geometry
+    frame: RoadFrame  # straight, or the curved line of a scenario's geometry / map window
     road: Road
     mission: Mission
-    source: str  # "scenario lane_end (/path/lane_end.yaml)" or "parameters"
+    source: str  # "scenario lane_end (/path/lane_end.yaml)", "parameters", "map ..."
+    lane_ids: tuple[tuple[int, ...], ...] | None = None  # map: each lane's lanelet ids
 
 
 @dataclass(frozen=True)
@@ -669,9 +738,16 @@ def road_source_from_values(values: Mapping[str, Any], explicitly_set: Iterable[
         return source
     if str(values["scenario"]).strip():
         return "scenario"
-    if any(k.startswith(("road.", "mission.")) and k != ROAD_SOURCE for k in explicitly_set):
+    if str(values.get(MAP_PATH, "") or "").strip():
+        return "map"
+    if any(_is_road_parameter(k) for k in explicitly_set):
         return "parameters"
     return ROAD_SOURCE_NONE
+
+
+def _is_road_parameter(name: str) -> bool:
+    """A road.* / mission.* key of the parameters source."""
+    return name.startswith(("road.", "mission.")) and name != ROAD_SOURCE and name not in MAP_KEYS
 
 
 def road_settings_from_values(
@@ -691,9 +767,7 @@ def road_settings_from_values(
     scenario = str(values["scenario"]).strip()
     if source == "scenario":
         _require(bool(scenario), "scenario", "must name a scenario when road.source is scenario")
-        conflicting = sorted(
-            k for k in explicitly_set if k.startswith(("road.", "mission.")) and k != ROAD_SOURCE
-        )
+        conflicting = sorted(k for k in explicitly_set if _is_road_parameter(k))
         _require(
             not conflicting,
             conflicting[0] if conflicting else "scenario",
@@ -711,7 +785,9 @@ def road_settings_from_values(
             instance.mission,
             f"scenario {loaded.name} ({loaded.source})",
         )
-    _require(not scenario, "scenario", "is set together with road.source parameters")
+    _require(not scenario, "scenario", f"is set together with road.source {source}")
+    if source == "map":
+        raise ParamsError(f"{ROAD_SOURCE}: map roads are built by the node's map source")
     frame = road_frame_from_values(values)
     road = road_from_values(values)
     mission = mission_from_values(values, road)

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -59,7 +60,6 @@ from cormcts_ros.ros.params import (
     explicit_parameter_names,
     planner_specs,
     planning_settings_from_values,
-    road_settings_from_values,
 )
 from cormcts_ros.ros.planning_cycle import (
     CachedInput,
@@ -69,6 +69,7 @@ from cormcts_ros.ros.planning_cycle import (
     ego_summary,
     run_cycle,
 )
+from cormcts_ros.ros.road_source import MapRoad, RoadUpdate, make_road_source
 from msg_adapters import (
     Level,
     debug_to_msg,
@@ -89,7 +90,7 @@ DIAGNOSTIC_NAME = "cormcts_ros: planner"
 WARN_THROTTLE_S = 2.0  # [s] per-tick warnings are logged at most this often
 NS_PER_S = 1e9  # [ns/s]
 NO_ROAD = (
-    "no road: set road.source (scenario, parameters) or the scenario parameter; "
+    "no road: set road.source (scenario, parameters, map) or the scenario parameter; "
     "nothing is planned or published to act on"
 )
 WATCHDOG_PERIOD_S = 1.0  # [s] wall-clock period of the no-clock watchdog
@@ -127,6 +128,7 @@ class PlannerBehaviour:
         self._road: RoadSettings | None = None
         self._pending: tuple[dict[str, Any], PlanningSettings] | None = None
         self._timer = self._watchdog = None
+        self._road_problem: str | None = None
         self._own_publishers: list[Any] = []
         self._own_subscriptions: list[Any] = []
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -134,7 +136,8 @@ class PlannerBehaviour:
 
     def _configure(self: Any) -> None:
         """Validate the parameters, warm the planner up, create the topics (ParamsError)."""
-        self._road = road_settings_from_values(self._values, explicit_parameter_names(self))
+        self._road_source = make_road_source(self._values, explicit_parameter_names(self))
+        self._road = self._road_source.update(None).road
         self._settings = planning_settings_from_values(self._values)
         warm_started = time.perf_counter()
         kernels = warm_up(self._settings.core.search.backend)  # compile now, not in cycle 1
@@ -146,7 +149,7 @@ class PlannerBehaviour:
         self._create_topics()
         road = self._road
         where = (
-            NO_ROAD
+            f"road from {self._road_source.description}"
             if road is None
             else f"road from {road.source}: {road.road.lane_count} lanes, mission "
             f"{road.mission.kind.value}, frame {road.frame.frame_id!r}"
@@ -179,7 +182,17 @@ class PlannerBehaviour:
         self._markers_pub = pub(MarkerArray, topics.MARKERS_TOPIC, topics.MARKERS_QOS)
         self._debug_pub = pub(String, topics.DEBUG_TOPIC, topics.DECISION_QOS)
         self._diag_pub = pub(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, topics.DIAGNOSTICS_QOS)
-        self._own_subscriptions = [
+        if isinstance(self._road_source, MapRoad):
+            self._own_subscriptions.append(
+                self.create_subscription(
+                    PoseStamped,
+                    topics.GOAL_TOPIC,
+                    self._on_goal,
+                    copy.copy(topics.GOAL_QOS),
+                    qos_overriding_options=qos_overrides(),
+                )
+            )
+        self._own_subscriptions += [
             self.create_subscription(
                 Odometry,
                 topics.EGO_ODOMETRY_TOPIC,
@@ -217,6 +230,7 @@ class PlannerBehaviour:
             if timer is not None:
                 self.destroy_timer(timer)
         self._timer = self._watchdog = None
+        self._road_problem: str | None = None
 
     def _cleanup(self: Any) -> None:
         self._deactivate()
@@ -259,6 +273,20 @@ class PlannerBehaviour:
         if self._is_out_of_order(self._objects, objects_stamp_ns(data)):
             return
         self._objects = CachedInput(data, self._now_ns(), self._clock_monitor.epoch)
+
+    def _on_goal(self: Any, msg: PoseStamped) -> None:
+        """A goal pose: route to it on the map from the ego's next position."""
+        frame_id = self._values["road_frame.frame_id"]
+        if msg.header.frame_id != frame_id:
+            problem = f"goal ignored: frame {msg.header.frame_id!r} is not {frame_id!r}"
+        else:
+            problem = self._road_source.set_goal(msg.pose.position.x, msg.pose.position.y)
+        if problem is None:
+            self.get_logger().info(
+                f"goal ({msg.pose.position.x:.1f}, {msg.pose.position.y:.1f}): routing on the map"
+            )
+        else:
+            self.get_logger().warning(problem, throttle_duration_sec=WARN_THROTTLE_S)
 
     def _is_out_of_order(self: Any, cached: CachedInput | None, stamp_ns: int | None) -> bool:
         """True (and counted) for a message stamped before the one already cached."""
@@ -320,8 +348,10 @@ class PlannerBehaviour:
         tick_perf_s = time.perf_counter()
         now = self.get_clock().now()
         self._last_tick_monotonic_ns = time.monotonic_ns()
+        update = self._road_source.update(None if self._ego is None else self._ego.msg)
+        self._follow_road(update)
         if self._road is None:
-            self._publish_no_road(now)
+            self._publish_no_road(now, update.problem)
             return
         jump = self._clock_monitor.tick(now.nanoseconds, self._last_tick_monotonic_ns)
         if jump is not None:
@@ -331,11 +361,10 @@ class PlannerBehaviour:
         )
         settings, road = self._settings, self._road
         result = run_cycle(snapshot, road, settings, self._planner, tick_perf_s)
-        if jump is not None:
+        notes = tuple(n for n in (jump and jump.describe(), self._road_problem) if n)
+        if notes:
             result = dataclasses.replace(
-                result,
-                level=max(result.level, Level.WARN),
-                problems=result.problems + (jump.describe(),),
+                result, level=max(result.level, Level.WARN), problems=result.problems + notes
             )
         self._note_inputs(result)
         supervision = supervise(self._supervisor, result, settings, snapshot.now_ns / NS_PER_S)
@@ -349,14 +378,27 @@ class PlannerBehaviour:
         self._log_cycle(result, supervision)
         collect_between_cycles()
 
-    def _publish_no_road(self: Any, now: Any) -> None:
+    def _follow_road(self: Any, update: RoadUpdate) -> None:
+        """Take this cycle's road; drop what holds the old stations or lane indices."""
+        if update.restationed:
+            drop = getattr(self._planner, "drop_tree", None)
+            if drop is not None:
+                drop("road window re-anchored")
+        if update.relabelled:
+            self._supervisor.reset()
+            self._last_ego = None
+        self._road = update.road
+        self._road_problem = update.problem
+
+    def _publish_no_road(self: Any, now: Any, reason: str | None) -> None:
         """Without a road there is nothing to act on: no maneuver, an ERROR that says why."""
         self._cycle += 1
-        self.get_logger().error(NO_ROAD, throttle_duration_sec=WARN_THROTTLE_S)
+        message = NO_ROAD if reason is None else f"{NO_ROAD}; {reason}"
+        self.get_logger().error(message, throttle_duration_sec=WARN_THROTTLE_S)
         fields = {"cycle": self._cycle, "stamp_ns": now.nanoseconds, "level": "ERROR"}
-        self._debug_pub.publish(String(data=json.dumps({**fields, "problems": [NO_ROAD]})))
+        self._debug_pub.publish(String(data=json.dumps({**fields, "problems": [message]})))
         status = status_msg(
-            DIAGNOSTIC_NAME, self.get_fully_qualified_name(), Level.ERROR, NO_ROAD, fields
+            DIAGNOSTIC_NAME, self.get_fully_qualified_name(), Level.ERROR, message, fields
         )
         self._diag_pub.publish(diagnostics_msg(now.to_msg(), [status]))
 
@@ -430,6 +472,7 @@ class PlannerBehaviour:
             "level": supervision.level.name,
             "problems": list(supervision.problems),
             "ego": ego_summary(a.ego, road),
+            "mission": road.mission.kind.value,
             "objects": None if a.agents is None else len(a.agents),
             "objects_in_message": None if a.objects is None else a.objects.object_count,
             "inputs_ms": round(result.inputs_ms, 4),

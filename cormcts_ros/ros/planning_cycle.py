@@ -388,9 +388,13 @@ def ego_summary(ego: EgoState | None, road: RoadSettings) -> dict[str, Any] | No
     """The ego as seen by the planner (for the values message and logs)."""
     if ego is None:
         return None
-    return {
+    lane = road.road.lane_at_d(ego.d_m)
+    summary: dict[str, Any] = {
         "s_m": round(ego.s_m, 3),
         "d_m": round(ego.d_m, 3),
-        "lane": road.road.lane_at_d(ego.d_m),
+        "lane": lane,
         "speed_mps": round(ego.speed_mps, 3),
     }
+    if road.lane_ids is not None:  # a map road: the lanelets of the ego's lane
+        summary["lane_ids"] = list(road.lane_ids[lane])
+    return summary

@@ -37,6 +37,7 @@ MARKERS_TOPIC = "planner/markers"
 DEBUG_TOPIC = "planner/debug"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 OUTCOME_TOPIC = "fake_perception/outcome"
+GOAL_TOPIC = "goal_pose"  # road.source map without a route: RViz's "2D Goal Pose" topic
 
 SENSOR_QOS: QoSProfile = qos_profile_sensor_data
 DECISION_QOS = QoSProfile(
@@ -59,6 +60,13 @@ DIAGNOSTICS_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 MARKERS_QOS = QoSProfile(
+    depth=1,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# goal pose: reliable, volatile (matches RViz and latched publishers alike)
+GOAL_QOS = QoSProfile(
     depth=1,
     history=HistoryPolicy.KEEP_LAST,
     reliability=ReliabilityPolicy.RELIABLE,

@@ -83,6 +83,11 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         "the paper's: 0)",
     )
     parser.add_argument("--planner", default="cor_mcts", help="planner name (default cor_mcts)")
+    parser.add_argument(
+        "--scenario",
+        default="open_road",
+        help="scenario of both nodes (default open_road; open_road_curved: the same on a curve)",
+    )
     parser.add_argument("--objects", type=int, default=20, help="tracked objects (default 20)")
     parser.add_argument(
         "--perception-hz",
@@ -242,7 +247,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             [
                 "--ros-args",
                 "-p",
-                "scenario:=open_road",
+                f"scenario:={args.scenario}",
                 "-p",
                 f"publish_rate_hz:={perception_hz}",
                 "-p",
@@ -254,7 +259,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     planner_args = [
         "--ros-args",
         "-p",
-        "scenario:=open_road",
+        f"scenario:={args.scenario}",
         "-p",
         f"planning_rate_hz:={args.rate_hz}",
         "-p",
@@ -334,6 +339,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     summary.update(
         {
             "planner": args.planner,
+            "scenario": args.scenario,
             "rate_hz": args.rate_hz,
             "budget_s": args.budget_s,
             "node_budget": args.nodes,
@@ -358,7 +364,7 @@ def _table(s: dict[str, Any]) -> str:
             f"{s['cut_in_offset_m']:g} m), {s['rate_hz']:g} Hz, "
             f"{1000 * s['budget_s']:g} ms "
             f"budget; {s['objects']} objects at {s['perception_hz']:g} Hz from "
-            f"{s['perception']} (min seen {s['objects_min']})",
+            f"{s['perception']} (min seen {s['objects_min']}); scenario {s['scenario']}",
         ),
         ("planning rate", f"{s['cycles_per_s']:.2f} cycles/s"),
         (

@@ -23,12 +23,14 @@ from cormcts_ros.planner import Agent, EgoState, StraightRoadFrame
 from msg_adapters import ego_to_odometry, encode_objects
 
 EGO_RATE_HZ = 50.0  # [Hz]
-NEAR_OBJECTS = 30  # objects on the road within NEAR_RANGE_M of the ego
-NEAR_RANGE_M = 150.0  # [m]
-NEAR_GAP_M = 10.0  # [m] spacing of the near objects along the road
+NEAR_OBJECTS = 30  # objects on the road around the ego, NEAR_GAP_M apart per side
+NEAR_GAP_M = 25.0  # [m] spacing of the near objects along the road (per side)
+EGO_SPEED_MPS = 13.0  # [m/s] the ego's speed (open_road's limit is 50 km/h)
+NEAR_SPEED_MPS = (11.0, 15.0)  # [m/s] speeds of the near objects, around the ego's
+FAR_FROM_M = 600.0  # [m] the other objects lie at least this far along the road
 FAR_RANGE_M = 5000.0  # [m] the other objects lie up to this far along and beside the road
 LANE_WIDTH_M = 3.5  # [m]
-ROAD_LANES = 3
+ROAD_LANES = 2  # open_road's lanes (the scene bench_ros plans on)
 SEED = 7  # the scene is the same in every run
 
 
@@ -37,15 +39,15 @@ def flood_agents(count: int, seed: int = SEED) -> list[Agent]:
     rng = np.random.default_rng(seed)
     near = min(count, NEAR_OBJECTS)
     agents = []
-    for i in range(near):  # a plausible traffic scene: spaced along three lanes, none on the ego
+    for i in range(near):  # a plausible traffic scene on both lanes, none on the ego
         ahead = i % 2 == 0
         gap_m = NEAR_GAP_M * (1 + i // 2)
         agents.append(
             Agent(
                 i + 1,
                 gap_m if ahead else -gap_m,
-                LANE_WIDTH_M * (i % ROAD_LANES),
-                float(rng.uniform(15.0, 25.0)),
+                LANE_WIDTH_M * ((i // 2) % ROAD_LANES),
+                float(rng.uniform(*NEAR_SPEED_MPS)),
             )
         )
     for i in range(near, count):
@@ -55,8 +57,8 @@ def flood_agents(count: int, seed: int = SEED) -> list[Agent]:
             if i % 2
             else float(rng.uniform(-5.0, 12.0))
         )
-        if abs(s_m) < 2 * NEAR_RANGE_M + 300.0:
-            s_m += np.sign(s_m or 1.0) * (2 * NEAR_RANGE_M + 300.0)
+        if abs(s_m) < FAR_FROM_M:  # the far ones stay clear of the near scene
+            s_m += np.sign(s_m or 1.0) * FAR_FROM_M
         agents.append(Agent(i + 1, s_m, d_m, float(rng.uniform(0.0, 30.0))))
     return agents
 
@@ -99,7 +101,7 @@ class FloodPublisher:
 
         self._node = node
         self._frame = StraightRoadFrame()
-        self._ego = EgoState(0.0, 0.0, 20.0)
+        self._ego = EgoState(0.0, 0.0, EGO_SPEED_MPS)
         data, self._starts = stamp_offsets(flood_agents(count), self._frame)
         self._buffer = np.frombuffer(bytearray(data), np.uint8).copy()
         self._index = (self._starts[:, None] + np.arange(8)).ravel()

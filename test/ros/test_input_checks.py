@@ -145,6 +145,16 @@ def test_ego_driving_backwards_is_not_planned_from(harness: Harness) -> None:
 
 
 @pytest.mark.ros_args(FAST)
+def test_ego_off_the_known_road_is_an_error_with_the_distance(harness: Harness) -> None:
+    harness.wait_level(Level.OK)
+    harness.ego = EgoState(0.0, 14.0, 20.0 / 3.6)  # lane_end: two 3.5 m lanes, left edge 5.25 m
+    values = harness.wait_level(Level.ERROR)
+    assert values[-1]["fallback"]
+    assert "the ego is 8.8 m off the known road" in _problems(values[-1])
+    assert "off the known road" in harness.last_status().message
+
+
+@pytest.mark.ros_args(FAST)
 def test_ego_position_jump_warns_and_planning_goes_on(harness: Harness) -> None:
     harness.wait_level(Level.OK)
     harness.ego = EgoState(80.0, 0.0, 20.0 / 3.6)  # 80 m in 50 ms: a localization jump

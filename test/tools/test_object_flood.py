@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from cormcts_ros.planner import StraightRoadFrame
-from cormcts_ros.tools.object_flood import NEAR_OBJECTS, flood_agents, stamp_offsets
+from cormcts_ros.tools.object_flood import (
+    FAR_FROM_M,
+    NEAR_GAP_M,
+    NEAR_OBJECTS,
+    flood_agents,
+    stamp_offsets,
+)
 from msg_adapters import decode_objects
 from msg_adapters.marker_cdr import parse_marker_array
 
@@ -28,8 +34,8 @@ def test_restamped_bytes_carry_the_new_stamp_on_every_marker() -> None:
 def test_flood_scene_is_plausible_near_the_ego_and_unique() -> None:
     agents = flood_agents(2000)
     assert len({a.agent_id for a in agents}) == 2000
-    near = [a for a in agents if abs(a.s_m) <= 150.0 and -2.0 <= a.d_m <= 9.0]
+    near = [a for a in agents if abs(a.s_m) < FAR_FROM_M and -2.0 <= a.d_m <= 5.5]
     assert len(near) == NEAR_OBJECTS
-    assert all(abs(a.s_m) >= 10.0 for a in near)  # nobody on top of the ego
+    assert min(abs(a.s_m) for a in near) == NEAR_GAP_M  # nobody on top of the ego
     decoded = decode_objects(stamp_offsets(agents, StraightRoadFrame())[0], StraightRoadFrame())
     assert decoded.dropped_count == 0 and len(decoded.agents) == 2000
