@@ -6,7 +6,9 @@ This package is the only place that knows the wire encodings (see docs/ros_inter
   (:func:`odometry_to_ego`, :func:`ego_to_odometry`);
 - tracked objects: ``visualization_msgs/MarkerArray`` of CUBE markers, velocity in
   ``points[0]`` <-> :class:`~cormcts_ros.planner.Agent` (:func:`encode_objects`,
-  :func:`decode_objects`);
+  :func:`decode_objects`; the serialized form parsed by :mod:`msg_adapters.marker_cdr`);
+- the road: ``visualization_msgs/MarkerArray`` of a reference line with a JSON road and
+  mission <-> reference-line frame, Road, Mission (:func:`encode_road`, :func:`decode_road`);
 - decisions: ``std_msgs/String`` maneuver name and a JSON values message
   (:func:`maneuver_to_msg`, :func:`maneuver_from_msg`, :func:`decision_to_values_msg`,
   :func:`values_from_msg`); RViz markers (:func:`decision_to_markers`);
@@ -38,6 +40,7 @@ from msg_adapters.ego import DEFAULT_CHILD_FRAME_ID, ego_to_odometry, odometry_t
 from msg_adapters.errors import AdapterError
 from msg_adapters.markers import decision_to_markers
 from msg_adapters.objects import OBJECTS_NAMESPACE, DecodedObjects, decode_objects, encode_objects
+from msg_adapters.road import ROAD_SCHEMA, DecodedRoad, decode_road, encode_road
 from msg_adapters.stamps import ns_from_time, time_from_ns
 
 __all__ = [
@@ -45,9 +48,11 @@ __all__ = [
     "DEBUG_SCHEMA",
     "DEFAULT_CHILD_FRAME_ID",
     "DecodedObjects",
+    "DecodedRoad",
     "Level",
     "MANEUVER_NAMES",
     "OBJECTS_NAMESPACE",
+    "ROAD_SCHEMA",
     "VALUES_SCHEMA",
     "debug_dict",
     "debug_from_msg",
@@ -56,9 +61,11 @@ __all__ = [
     "decision_to_values_dict",
     "decision_to_values_msg",
     "decode_objects",
+    "decode_road",
     "diagnostics_msg",
     "ego_to_odometry",
     "encode_objects",
+    "encode_road",
     "gate_dict",
     "maneuver_from_msg",
     "maneuver_to_msg",

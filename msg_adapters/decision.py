@@ -70,6 +70,10 @@ def maneuver_value_dict(value: ManeuverValue) -> dict[str, Any]:
         "accumulated_value": _finite(value.accumulated_value),
         "visits": int(value.visits),
         "terminal": bool(value.terminal),
+        "target_lane": value.target_lane,
+        "target_speed_mps": _finite(value.target_speed_mps)
+        if value.target_speed_mps is not None
+        else None,
     }
 
 
@@ -91,6 +95,11 @@ def decision_to_values_dict(
         "planning_time_ms": _finite(1000.0 * decision.elapsed_s),
         "horizon_s": _finite(decision.horizon_s),
         "best_sequence": [m.name for m in decision.best_sequence],
+        "ego_lane": decision.ego_lane,
+        "target_lane": decision.target_lane,
+        "target_speed_mps": None
+        if decision.target_speed_mps is None
+        else _finite(decision.target_speed_mps),
         "maneuvers": [maneuver_value_dict(v) for v in decision.values],
     }
     for key in REUSE_FIELDS:  # present when tree reuse is enabled (core.reuse.enabled)

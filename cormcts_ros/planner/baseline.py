@@ -11,7 +11,7 @@ import time
 
 from cormcts_ros.planner.backends import kernels_for
 from cormcts_ros.planner.config import PlannerConfig
-from cormcts_ros.planner.decision import Decision, ManeuverValue
+from cormcts_ros.planner.decision import Decision, ManeuverValue, with_lanes
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
 from cormcts_ros.planner.profit import weighted_utilities
 from cormcts_ros.planner.scene import Scene
@@ -62,21 +62,29 @@ class CorMpPlanner:
                 )
             )
         elapsed = self.clock() - start
+        ego = scene.ego
+        end_speeds = {k: r.state.speed_mps for k, r in results.items()}
+
+        def named(decision: Decision) -> Decision:
+            return with_lanes(decision, scene.road, ego.s_m, ego.d_m, ego.speed_mps, end_speeds)
+
         if not results:
             chosen = fallback_maneuver(root.speed_mps)
-            return Decision(
-                chosen,
-                tuple(values),
-                self.name,
-                1,
-                0,
-                0,
-                elapsed,
-                (chosen,),
-                "single_step",
-                m.baseline_horizon_s,
-                fallback=True,
-                reason="no feasible maneuver: fallback",
+            return named(
+                Decision(
+                    chosen,
+                    tuple(values),
+                    self.name,
+                    1,
+                    0,
+                    0,
+                    elapsed,
+                    (chosen,),
+                    "single_step",
+                    m.baseline_horizon_s,
+                    fallback=True,
+                    reason="no feasible maneuver: fallback",
+                )
             )
         best = max(results, key=lambda k: (results[k].value, -int(k)))
         reason = f"{best.name}: only candidate"
@@ -90,16 +98,18 @@ class CorMpPlanner:
                 f"{best.name} over {runner.name}: {name} (+{chosen_u[name] - other_u[name]:.3f} "
                 f"weighted utility)"
             )
-        return Decision(
-            best,
-            tuple(values),
-            self.name,
-            1 + len(results),
-            1,
-            len(results),
-            elapsed,
-            (best,),
-            "single_step",
-            m.baseline_horizon_s,
-            reason=reason,
+        return named(
+            Decision(
+                best,
+                tuple(values),
+                self.name,
+                1 + len(results),
+                1,
+                len(results),
+                elapsed,
+                (best,),
+                "single_step",
+                m.baseline_horizon_s,
+                reason=reason,
+            )
         )

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping
 
 from cormcts_ros.planner.maneuvers import Maneuver
+from cormcts_ros.planner.road import Road
 
 
 @dataclass(frozen=True)
@@ -25,6 +26,8 @@ class ManeuverValue:
     visits: int  # m
     # the maneuver ends the episode (collision, off road, mission failed/done)
     terminal: bool = False
+    target_lane: int | None = None  # the lane it ends in (None: no such lane there)
+    target_speed_mps: float | None = None  # [m/s] speed at the end of its step (None: unknown)
 
 
 @dataclass(frozen=True)
@@ -45,9 +48,49 @@ class Decision:
     fallback: bool = False  # True when no maneuver was feasible and a safe default was returned
     reason: str = ""  # short human-readable explanation (which resource decided)
     extra: dict[str, Any] = field(default_factory=dict)
+    ego_lane: int | None = None  # the lane the planner assumed the ego in (None: unknown)
 
     def value_of(self, maneuver: Maneuver) -> ManeuverValue:
         return self.values[int(maneuver)]
 
+    @property
+    def target_lane(self) -> int | None:
+        """The lane the chosen maneuver ends in."""
+        return self.value_of(self.maneuver).target_lane
+
+    @property
+    def target_speed_mps(self) -> float | None:
+        """[m/s] The speed the chosen maneuver ends its step at."""
+        return self.value_of(self.maneuver).target_speed_mps
+
     def feasible_maneuvers(self) -> tuple[Maneuver, ...]:
         return tuple(v.maneuver for v in self.values if v.feasible)
+
+
+def with_lanes(
+    decision: Decision,
+    road: Road,
+    ego_s_m: float,
+    ego_d_m: float,
+    ego_speed_mps: float,
+    end_speeds_mps: Mapping[Maneuver, float],
+) -> Decision:
+    """``decision`` naming its lanes: the ego's, each maneuver's target lane and end speed.
+
+    ``end_speeds_mps`` are the planner's own step results; a maneuver it did not step gets
+    the speed its definition implies where there is one (STOP: 0, same speed: the ego's).
+    """
+    ego_lane = road.lane_at_d(ego_d_m)
+    implied = {Maneuver.STOP: 0.0, Maneuver.KEEP_LANE_SAME_SPEED: ego_speed_mps}
+    values = []
+    for value in decision.values:
+        lane = ego_lane + value.maneuver.lane_offset
+        speed = end_speeds_mps.get(value.maneuver, implied.get(value.maneuver))
+        values.append(
+            replace(
+                value,
+                target_lane=lane if road.lane_exists(lane, ego_s_m) else None,
+                target_speed_mps=None if speed is None else float(speed),
+            )
+        )
+    return replace(decision, values=tuple(values), ego_lane=ego_lane)

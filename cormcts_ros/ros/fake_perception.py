@@ -35,6 +35,8 @@ from cormcts_ros.worlds.fake_world import FakeWorld, FakeWorldConfig
 from cormcts_ros.worlds.scenario import DEFAULT_SCENARIO, load_scenario, sample_instance
 
 NODE_NAME = "fake_perception"
+ROAD_BEHIND_START_M = 100.0  # [m] the published road starts this far behind the ego's start
+ROAD_PAST_GOAL_M = 200.0  # [m] and ends this far past the episode's goal
 ON_FINISH_CHOICES = ("hold", "loop")
 TRAFFIC_MODELS = ("idm", "constant_speed")
 
@@ -179,6 +181,13 @@ class FakePerceptionNode(WorldBridgeNode):
         self._world = FakeWorld(instance, config)
         self._loop = values["on_finish"] == "loop"
         self._episode = 1
+        self.publish_road(
+            self._frame,
+            instance.road,
+            instance.mission,
+            instance.ego_s_m - ROAD_BEHIND_START_M,
+            instance.goal_s_m + ROAD_PAST_GOAL_M,
+        )
         self.create_timer(config.dt_s, self._on_tick)
         self.get_logger().info(
             f"running {instance.name} ({scenario.source}) at {rate_hz:g} Hz with "

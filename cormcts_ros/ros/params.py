@@ -64,7 +64,7 @@ CORE_PREFIX = "core."
 INPUT_PREFIX = "input."
 ROAD_SOURCE = "road.source"
 ROAD_SOURCE_NONE = "none"  # no road given: the node plans nothing and reports ERROR
-ROAD_SOURCES: tuple[str, ...] = ("", "scenario", "parameters", "map")
+ROAD_SOURCES: tuple[str, ...] = ("", "scenario", "parameters", "map", "topic")
 MAP_PATH = "road.map_path"
 ROUTE_LANELET_IDS = "road.route_lanelet_ids"
 MAP_PROJECTORS: tuple[str, ...] = ("utm", "local_cartesian")
@@ -190,7 +190,8 @@ def road_specs() -> list[ParamSpec]:
             "",
             "Where the road comes from: scenario (the scenario parameter), parameters "
             "(road.* and mission.*), map (a Lanelet2 map and route: road.map_path, "
-            "road.route_lanelet_ids or a goal pose), or '' = scenario when scenario is set, "
+            "road.route_lanelet_ids or a goal pose), topic (the road a stack publishes on "
+            "road/lanes), or '' = scenario when scenario is set, "
             "map when road.map_path is set, parameters when any road.* / mission.* is given, "
             "else none: no road, nothing to act on (diagnostics ERROR).",
             **ro,
@@ -786,8 +787,8 @@ def road_settings_from_values(
             f"scenario {loaded.name} ({loaded.source})",
         )
     _require(not scenario, "scenario", f"is set together with road.source {source}")
-    if source == "map":
-        raise ParamsError(f"{ROAD_SOURCE}: map roads are built by the node's map source")
+    if source in ("map", "topic"):
+        raise ParamsError(f"{ROAD_SOURCE}: {source} roads are built by the node's road source")
     frame = road_frame_from_values(values)
     road = road_from_values(values)
     mission = mission_from_values(values, road)

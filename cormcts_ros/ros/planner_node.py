@@ -69,7 +69,7 @@ from cormcts_ros.ros.planning_cycle import (
     ego_summary,
     run_cycle,
 )
-from cormcts_ros.ros.road_source import MapRoad, RoadUpdate, make_road_source
+from cormcts_ros.ros.road_source import MapRoad, RoadUpdate, TopicRoad, make_road_source
 from msg_adapters import (
     Level,
     debug_to_msg,
@@ -90,7 +90,7 @@ DIAGNOSTIC_NAME = "cormcts_ros: planner"
 WARN_THROTTLE_S = 2.0  # [s] per-tick warnings are logged at most this often
 NS_PER_S = 1e9  # [ns/s]
 NO_ROAD = (
-    "no road: set road.source (scenario, parameters, map) or the scenario parameter; "
+    "no road: set road.source (scenario, parameters, map, topic) or the scenario parameter; "
     "nothing is planned or published to act on"
 )
 WATCHDOG_PERIOD_S = 1.0  # [s] wall-clock period of the no-clock watchdog
@@ -182,6 +182,16 @@ class PlannerBehaviour:
         self._markers_pub = pub(MarkerArray, topics.MARKERS_TOPIC, topics.MARKERS_QOS)
         self._debug_pub = pub(String, topics.DEBUG_TOPIC, topics.DECISION_QOS)
         self._diag_pub = pub(DiagnosticArray, topics.DIAGNOSTICS_TOPIC, topics.DIAGNOSTICS_QOS)
+        if isinstance(self._road_source, TopicRoad):
+            self._own_subscriptions.append(
+                self.create_subscription(
+                    MarkerArray,
+                    topics.ROAD_TOPIC,
+                    self._on_road,
+                    copy.copy(topics.ROAD_QOS),
+                    qos_overriding_options=qos_overrides(),
+                )
+            )
         if isinstance(self._road_source, MapRoad):
             self._own_subscriptions.append(
                 self.create_subscription(
@@ -273,6 +283,14 @@ class PlannerBehaviour:
         if self._is_out_of_order(self._objects, objects_stamp_ns(data)):
             return
         self._objects = CachedInput(data, self._now_ns(), self._clock_monitor.epoch)
+
+    def _on_road(self: Any, msg: MarkerArray) -> None:
+        """A road message: the next cycles plan on it (a bad one is dropped, with a warning)."""
+        problem = self._road_source.offer(msg)
+        if problem is not None:
+            self.get_logger().warning(
+                f"road message dropped: {problem}", throttle_duration_sec=WARN_THROTTLE_S
+            )
 
     def _on_goal(self: Any, msg: PoseStamped) -> None:
         """A goal pose: route to it on the map from the ego's next position."""
@@ -460,8 +478,12 @@ class PlannerBehaviour:
         stamp = now.to_msg()
         settings, road = self._settings, self._road
         a, sup = result.assessment, supervision.supervised
+        chosen_value = result.decision.value_of(sup.maneuver)
         cycle_fields = {
             "chosen": sup.maneuver.name,
+            # the lanes and speed of what is published (the supervisor may have overridden)
+            "target_lane": chosen_value.target_lane,
+            "target_speed_mps": chosen_value.target_speed_mps,
             "planner_maneuver": result.decision.maneuver.name,
             "supervisor_rule": sup.rule,
             "cycle": self._cycle,

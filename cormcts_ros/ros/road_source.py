@@ -1,5 +1,6 @@
-"""Where the node's road comes from, cycle by cycle: fixed (a scenario, parameters) or a
-rolling window of a Lanelet2 map along a route (pure; no rclpy).
+"""Where the node's road comes from, cycle by cycle: fixed (a scenario, parameters), a
+rolling window of a Lanelet2 map along a route, or the road a stack publishes on
+``road/lanes`` (pure; no rclpy).
 
 :class:`FixedRoad` hands out the same road every cycle. :class:`MapRoad` rebuilds the
 window around the ego from its odometry (cormcts_ros.maps, docs/lanelet2.md): 100 m
@@ -24,7 +25,9 @@ from cormcts_ros.ros.params import (
     road_settings_from_values,
     road_source_from_values,
 )
+from msg_adapters.errors import AdapterError
 from msg_adapters.geometry import yaw_from_quaternion
+from msg_adapters.road import decode_road
 
 
 @dataclass(frozen=True)
@@ -132,6 +135,48 @@ class MapRoad:
         return RoadUpdate(road, None, restationed, relabelled)
 
 
+class TopicRoad:
+    """The road a stack publishes on ``road/lanes`` (:mod:`msg_adapters.road`): the newest
+    good message; a bad one is dropped with its reason, the last good road stays."""
+
+    LATERAL_RELABEL_M = 1.0  # [m] a new reference this far from the old one: new lane indices
+
+    def __init__(self, values: Mapping[str, Any]) -> None:
+        self._frame_id = road_frame_from_values(values).frame_id
+        self._road: RoadSettings | None = None
+        self._pending: tuple[bool, bool] = (False, False)  # restationed, relabelled
+        self.description = "topic road/lanes"
+
+    def offer(self, msg: Any) -> str | None:
+        """Take a road message; the problem if it is unusable (the last good road stays)."""
+        try:
+            decoded = decode_road(msg, self._frame_id)
+        except AdapterError as exc:
+            return str(exc)
+        road = RoadSettings(decoded.frame, decoded.road, decoded.mission, self.description)
+        old = self._road
+        if old is not None and old.frame != road.frame:
+            x_m, y_m, _ = road.frame.to_world(road.frame.line.start_s_m, 0.0)
+            _, d_m = old.frame.to_road(x_m, y_m)
+            relabelled = (
+                abs(d_m) > self.LATERAL_RELABEL_M or road.road.lane_count != old.road.lane_count
+            )
+            _, was_relabelled = self._pending
+            self._pending = (True, was_relabelled or relabelled)
+        self._road = road
+        return None
+
+    def update(self, ego_msg: Any | None) -> RoadUpdate:
+        if self._road is None:
+            return RoadUpdate(None, "topic: no road received on road/lanes yet")
+        restationed, relabelled = self._pending
+        self._pending = (False, False)
+        return RoadUpdate(self._road, None, restationed, relabelled)
+
+    def set_goal(self, x_m: float, y_m: float) -> str | None:
+        return "goal ignored: the road comes from road/lanes, not a map"
+
+
 def _ego_position(ego_msg: Any | None, frame_id: str) -> tuple[float, float, float] | None:
     """(x, y, yaw) of an odometry message in the road frame, or None when unusable."""
     if ego_msg is None or getattr(ego_msg.header, "frame_id", None) != frame_id:
@@ -145,6 +190,9 @@ def _ego_position(ego_msg: Any | None, frame_id: str) -> tuple[float, float, flo
 
 def make_road_source(values: Mapping[str, Any], explicitly_set: set[str]) -> RoadSource:
     """The road source the parameters ask for (raises ParamsError)."""
-    if road_source_from_values(values, explicitly_set) == "map":
+    source = road_source_from_values(values, explicitly_set)
+    if source == "map":
         return MapRoad(values)
+    if source == "topic":
+        return TopicRoad(values)
     return FixedRoad(road_settings_from_values(values, explicitly_set))

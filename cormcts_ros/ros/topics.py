@@ -37,6 +37,7 @@ MARKERS_TOPIC = "planner/markers"
 DEBUG_TOPIC = "planner/debug"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 OUTCOME_TOPIC = "fake_perception/outcome"
+ROAD_TOPIC = "road/lanes"  # road.source topic: the road ahead (msg_adapters.road)
 GOAL_TOPIC = "goal_pose"  # road.source map without a route: RViz's "2D Goal Pose" topic
 
 SENSOR_QOS: QoSProfile = qos_profile_sensor_data
@@ -64,6 +65,13 @@ MARKERS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
+)
+# the road: reliable, keep last 1, transient local (a late planner gets the current road)
+ROAD_QOS = QoSProfile(
+    depth=1,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 # goal pose: reliable, volatile (matches RViz and latched publishers alike)
 GOAL_QOS = QoSProfile(

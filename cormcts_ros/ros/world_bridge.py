@@ -3,7 +3,8 @@
 :class:`WorldBridgeNode` is what ``fake_perception`` (the fake world) and ``sumo_bridge``
 (SUMO) have in common: it publishes the ego's odometry (``ego/odometry``) and the objects
 (``perception/objects``, the MarkerArray encoding of :mod:`msg_adapters.objects`) with
-sensor-data QoS, subscribes to ``planner/maneuver``, and publishes the episode's outcome
+sensor-data QoS, the road on ``road/lanes`` (:mod:`msg_adapters.road`; reliable, transient
+local), subscribes to ``planner/maneuver``, and publishes the episode's outcome
 as JSON (reliable, transient local: a late subscriber still gets it), every
 ``OUTCOME_PERIOD_S`` and on every change. Subclasses step their world on a timer.
 """
@@ -18,10 +19,11 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from cormcts_ros.planner import Agent, EgoState, Maneuver
+from cormcts_ros.planner import Agent, EgoState, Maneuver, Mission, Road
 from cormcts_ros.planner.road import RoadFrame
 from cormcts_ros.ros import topics
 from msg_adapters import AdapterError, ego_to_odometry, encode_objects, maneuver_from_msg
+from msg_adapters.road import encode_road
 
 OUTCOME_PERIOD_S = 0.5  # [s] the outcome is republished this often (and on every change)
 WARN_THROTTLE_S = 2.0  # [s]
@@ -39,6 +41,7 @@ class WorldBridgeNode(Node):
             MarkerArray, topics.OBJECTS_TOPIC, topics.SENSOR_QOS
         )
         self._outcome_pub = self.create_publisher(String, outcome_topic, topics.OUTCOME_QOS)
+        self._road_pub = self.create_publisher(MarkerArray, topics.ROAD_TOPIC, topics.ROAD_QOS)
         self.create_subscription(
             String, topics.MANEUVER_TOPIC, self._on_maneuver_msg, topics.DECISION_QOS
         )
@@ -69,6 +72,13 @@ class WorldBridgeNode(Node):
             ego_to_odometry(ego, frame, stamp, lateral_speed_mps=lateral_speed_mps)
         )
         self._objects_pub.publish(encode_objects(agents, frame, stamp))
+
+    def publish_road(
+        self, frame: RoadFrame, road: Road, mission: Mission, s_from_m: float, s_to_m: float
+    ) -> None:
+        """The road between two stations on ``road/lanes`` (latched)."""
+        stamp = self.get_clock().now().to_msg()
+        self._road_pub.publish(encode_road(frame, road, mission, stamp, s_from_m, s_to_m))
 
     def publish_outcome(self) -> None:
         self._outcome_pub.publish(

@@ -1,6 +1,7 @@
-"""planner_node with road.source map, across processes: a Lanelet2 map converted from a
-shipped scenario, fake perception driving the same scenario in world coordinates, and the
-route given as lanelet ids or routed from a goal pose."""
+"""planner_node's road sources across processes, with no scenario given to the planner: a
+Lanelet2 map converted from a shipped scenario (route as lanelet ids, or routed from a goal
+pose), and the road fake perception publishes on road/lanes (road.source topic); fake
+perception drives the same scenario in world coordinates."""
 
 from __future__ import annotations
 
@@ -115,3 +116,16 @@ def test_map_mode_routes_to_a_goal_pose(session: Session, tmp_path: Path) -> Non
     assert outcome["status"] == "success" and "took the exit" in outcome["message"], outcome
     planned = [v for _, v in rec.values if not v["fallback"]]
     assert planned and {v["mission"] for v in planned} == {"take_exit"}
+
+
+def test_topic_mode_plans_on_the_road_the_world_publishes(session: Session) -> None:
+    session.start("fake_perception", "cormcts_ros.ros.fake_perception", *PERCEPTION)
+    planner = session.start(
+        "planner_node", "cormcts_ros.ros.planner_node", "-p", "road.source:=topic", *FAST
+    )
+    outcome = _drive(session)
+    assert outcome["status"] == "success" and "took the exit" in outcome["message"], outcome
+    planned = [v for _, v in session.recorder.values if not v["fallback"]]
+    assert len(planned) >= 20 and {v["mission"] for v in planned} == {"take_exit"}
+    assert _rate_hz(planned) == pytest.approx(RATE_HZ, rel=0.2)
+    assert "road from topic road/lanes" in planner.output()

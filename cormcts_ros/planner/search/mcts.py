@@ -50,7 +50,7 @@ import numpy as np
 
 from cormcts_ros.planner.backends import kernels_for
 from cormcts_ros.planner.config import PlannerConfig
-from cormcts_ros.planner.decision import Decision, ManeuverValue
+from cormcts_ros.planner.decision import Decision, ManeuverValue, with_lanes
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
 from cormcts_ros.planner.profit import weighted_utilities
 from cormcts_ros.planner.scene import Scene
@@ -133,8 +133,22 @@ class CorMctsPlanner:
         """Search within the time budget (default: config) and the node budget.
 
         ``now_s`` is the time of the scene on the caller's clock [s]; with tree reuse on,
-        it anchors the maneuver steps (without it every plan starts a new tree).
+        it anchors the maneuver steps (without it every plan starts a new tree). The
+        decision names the ego's lane and each maneuver's target lane and end speed.
         """
+        self.last_root = None
+        decision = self._plan_tree(scene, time_budget_s, now_s)
+        root = self.last_root
+        if root is None or not scene.ego.is_finite():
+            return decision
+        ego = scene.ego
+        end_speeds = {child.maneuver: child.state.speed_mps for child in root.children}
+        return with_lanes(decision, scene.road, ego.s_m, ego.d_m, ego.speed_mps, end_speeds)
+
+    def _plan_tree(
+        self, scene: Scene, time_budget_s: float | None, now_s: float | None
+    ) -> Decision:
+        """One plan: continue a kept tree or search a fresh one (the decision unlabelled)."""
         start = self.clock()
         if not scene.ego.is_finite():
             self.drop_tree("non-finite ego state")
