@@ -11,22 +11,10 @@ import pytest
 
 from cormcts_ros.planner import Agent, EgoState
 from msg_adapters import Level, status_level, status_values
-from support.planner_harness import FEED_PERIOD_S, Harness
+from support.planner_harness import FAST, FEED_PERIOD_S, Harness
 
 pytestmark = pytest.mark.ros
 
-FAST = [
-    "-p",
-    "scenario:=lane_end",
-    "-p",
-    "planning_rate_hz:=10.0",
-    "-p",
-    "core.search.time_budget_s:=0.05",
-    "-p",
-    "stale_timeout_s:=0.3",
-    "-p",
-    "log_decisions:=false",
-]
 SIM_START_NS = 1_000_000_000_000  # [ns] the simulated clock starts at 1000 s
 CLOCK_STEP_NS = 20_000_000  # [ns] /clock advances this much per 20 ms of wall time (RTF 1)
 

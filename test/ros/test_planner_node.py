@@ -13,22 +13,9 @@ from cormcts_ros.planner import Agent, EgoState, MissionKind
 from cormcts_ros.ros.params import ParamsError
 from msg_adapters import Level, status_level, status_values
 from support.paths import REPO_ROOT as ROOT
-from support.planner_harness import Harness, make_planner_node
+from support.planner_harness import FAST, Harness, make_planner_node
 
 pytestmark = pytest.mark.ros
-
-FAST = [
-    "-p",
-    "scenario:=lane_end",
-    "-p",
-    "planning_rate_hz:=10.0",
-    "-p",
-    "core.search.time_budget_s:=0.05",
-    "-p",
-    "stale_timeout_s:=0.3",
-    "-p",
-    "log_decisions:=false",
-]
 
 
 def _write(tmp_path: Path, params: dict[str, Any]) -> str:

@@ -13,6 +13,19 @@ from cormcts_ros.planner import Agent, EgoState, StraightRoadFrame
 from msg_adapters import Level, ego_to_odometry, encode_objects, time_from_ns
 from support.ros import make_recorder, spin_until
 
+# ROS args of the in-process tests: lane_end at 10 Hz, 50 ms deadline, stale after 0.3 s
+FAST = [
+    "-p",
+    "scenario:=lane_end",
+    "-p",
+    "planning_rate_hz:=10.0",
+    "-p",
+    "core.search.time_budget_s:=0.05",
+    "-p",
+    "stale_timeout_s:=0.3",
+    "-p",
+    "log_decisions:=false",
+]
 WAIT_S = 20.0  # [s] deadline for conditions inside one process (generous on a loaded machine)
 FEED_PERIOD_S = 0.05  # [s]
 FRAME = StraightRoadFrame()
