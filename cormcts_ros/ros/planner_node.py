@@ -240,7 +240,6 @@ class PlannerBehaviour:
             if timer is not None:
                 self.destroy_timer(timer)
         self._timer = self._watchdog = None
-        self._road_problem: str | None = None
 
     def _cleanup(self: Any) -> None:
         self._deactivate()
@@ -402,9 +401,10 @@ class PlannerBehaviour:
             drop = getattr(self._planner, "drop_tree", None)
             if drop is not None:
                 drop("road window re-anchored")
+        if update.restationed or update.relabelled:
+            self._last_ego = None  # its stations are not this road's: no jump check across
         if update.relabelled:
             self._supervisor.reset()
-            self._last_ego = None
         self._road = update.road
         self._road_problem = update.problem
 

@@ -1,13 +1,15 @@
 """One planning cycle of the planner node, without rclpy: check inputs, plan or fall back.
 
 The node's timer takes a snapshot of the newest cached messages and hands it here:
-:func:`assess_inputs` decodes and checks them (missing, stale, non-finite, wrong frame),
-:func:`run_cycle` then calls the core planner once with the remaining deadline, or builds
-the documented fallback decision, and :func:`cycle_level` rates the cycle OK / WARN /
-ERROR for /diagnostics.
+:func:`assess_inputs` decodes and checks them (missing, stale by arrival or header
+stamp, from before a clock jump, non-finite, wrong frame, implausible, off the road; bad
+objects are dropped one by one and only the relevant ones are kept,
+:mod:`cormcts_ros.ros.input_checks`), :func:`run_cycle` then calls the core planner once
+with the remaining deadline, or builds the documented fallback decision, and
+:func:`cycle_level` rates the cycle OK / WARN / ERROR for /diagnostics.
 
 Fallback (docs/ros_interface.md, "Fallback"): when the ego odometry or the object list
-is missing, stale or invalid, or the planner raised, the node publishes
+as a whole is missing, stale or invalid, or the planner raised, the node publishes
 ``fallback_maneuver`` (default KEEP_LANE_DECELERATE: brake gently, stay in the lane);
 when the ego is known to stand still it publishes KEEP_LANE_SAME_SPEED (hold). When the
 core itself finds no feasible maneuver it returns its own fallback (STOP / hold).

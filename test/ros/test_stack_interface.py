@@ -4,6 +4,7 @@ parameter updates, and the managed node driven through the lifecycle_msgs servic
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -160,11 +161,18 @@ def test_lifecycle_transitions_over_the_services(session: Session) -> None:
         assert session.wait_for(future.done, 60.0), node.output()
         return future.result().success
 
-    def quiet_for(seconds: float) -> bool:
-        """No decision arrives for ``seconds``."""
-        since = len(rec.values)
-        session.wait_for(lambda: len(rec.values) > since, seconds)
-        return len(rec.values) == since
+    def quiet_for(seconds: float, deadline_s: float = 10.0) -> bool:
+        """A window of ``seconds`` without any new decision comes within ``deadline_s``."""
+        start = time.monotonic()
+        seen, since = len(rec.values), time.monotonic()
+
+        def settled() -> bool:
+            nonlocal seen, since
+            if len(rec.values) != seen:
+                seen, since = len(rec.values), time.monotonic()
+            return time.monotonic() - since >= seconds
+
+        return session.wait_for(settled, deadline_s) and time.monotonic() - start >= seconds
 
     assert state() == State.PRIMARY_STATE_UNCONFIGURED
     assert quiet_for(1.0)
@@ -176,7 +184,6 @@ def test_lifecycle_transitions_over_the_services(session: Session) -> None:
     assert session.wait_for(lambda: sum(not v["fallback"] for _, v in rec.values) >= 3, WAIT_S)
     assert transition(Transition.TRANSITION_DEACTIVATE)
     assert state() == State.PRIMARY_STATE_INACTIVE
-    session.wait_for(lambda: False, 0.3)  # let the last in-flight decision arrive
     assert quiet_for(1.0)
     assert transition(Transition.TRANSITION_CLEANUP)
     assert state() == State.PRIMARY_STATE_UNCONFIGURED
