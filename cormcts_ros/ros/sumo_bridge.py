@@ -6,6 +6,9 @@ process) and, every SUMO step, publishes what a vehicle's perception would:
 - ``ego/odometry`` (``nav_msgs/Odometry``) and ``perception/objects`` (the MarkerArray
   encoding), both built by the :mod:`msg_adapters` encode functions, sensor-data QoS,
   in the road frame of the generated network (``map``, straight along x);
+- ``road/lanes`` (the road topic, :mod:`msg_adapters.road`): the network's road along the
+  route, again when the ego enters a new road window, so ``planner_node`` with
+  ``road.source: topic`` runs on any network without a params file;
 - ``sumo_bridge/outcome`` (``std_msgs/String``, JSON, reliable + transient local): the
   episode's state while it runs and its judged result (outcome, detail, edge reached,
   time, speed...) once it ends.
@@ -41,6 +44,8 @@ from cormcts_ros.ros.params import (
 from cormcts_ros.ros.world_bridge import WorldBridgeNode
 
 NODE_NAME = "sumo_bridge"
+ROAD_BEHIND_EGO_M = 100.0  # [m] the published road starts this far behind the ego
+ROAD_AHEAD_OF_GOAL_M = 200.0  # [m] and ends this far past the route's goal
 OUTCOME_TOPIC = "sumo_bridge/outcome"
 ON_FINISH_CHOICES = ("hold", "exit")
 
@@ -138,6 +143,7 @@ class SumoBridgeNode(WorldBridgeNode):
         self._applied = 0
         self._last_d_m = self._episode.reading.d_m
         self._result: dict[str, Any] | None = None
+        self._published_road: Any = None
         step_s = self._episode.config.step_length_s
         self._timer = self.create_timer(step_s / float(values["real_time_factor"]), self._on_tick)
         self.get_logger().info(
@@ -172,9 +178,23 @@ class SumoBridgeNode(WorldBridgeNode):
     def _publish_perception(self) -> None:
         episode = self._episode
         ego = episode.ego_state()
+        self._publish_road_at(ego.s_m)
         lateral_mps = (ego.d_m - self._last_d_m) / episode.config.step_length_s
         self._last_d_m = ego.d_m
         self.publish_perception(ego, episode.scene().agents.to_agents(), self._frame, lateral_mps)
+
+    def _publish_road_at(self, ego_s_m: float) -> None:
+        """Publish the network's road on road/lanes when the ego enters a new road window (a
+        planner with ``road.source: topic`` needs no scenario parameters)."""
+        network = self._episode.network
+        road = network.road_at(ego_s_m)
+        if road is self._published_road:
+            return
+        self._published_road = road
+        s_to_m = max(network.goal_s_m, ego_s_m) + ROAD_AHEAD_OF_GOAL_M
+        self.publish_road(
+            network.frame, road, network.mission, ego_s_m - ROAD_BEHIND_EGO_M, s_to_m
+        )
 
     def _finish(self) -> None:
         result = self._episode.result("planner_node")

@@ -70,16 +70,13 @@ def session(ros_domain: int, tmp_path: Path, sumo_cache: Path) -> Iterator[SumoS
         s.close()
 
 
-def test_planner_node_takes_the_exit_in_sumo_over_dds(
-    session: SumoSession, tmp_path: Path
-) -> None:
-    network = build_network(NetworkParams("exit", FEATURE_S_M))
-    params = write_params_file(tmp_path / "planner_exit.yaml", network, PLANNER_OVERRIDES)
-    bridge = session.start(
+def _start_bridge(session: SumoSession, scenario: str) -> Any:
+    """sumo_bridge on ``scenario`` with the ego in the LEFT lane (it must change right)."""
+    return session.start(
         "sumo_bridge",
         "cormcts_ros.ros.sumo_bridge",
         "-p",
-        "scenario:=exit",
+        f"scenario:={scenario}",
         "-p",
         "ego_lane:=1",
         "-p",
@@ -87,9 +84,10 @@ def test_planner_node_takes_the_exit_in_sumo_over_dds(
         "-p",
         f"real_time_factor:={REAL_TIME_FACTOR}",
     )
-    planner = session.start(
-        "planner_node", "cormcts_ros.ros.planner_node", "--params-file", str(params)
-    )
+
+
+def _finished(session: SumoSession) -> dict[str, Any]:
+    """Wait for the bridge's judged result; returns it."""
 
     def finished() -> bool:
         return (
@@ -98,7 +96,19 @@ def test_planner_node_takes_the_exit_in_sumo_over_dds(
         )
 
     assert spin_until(session.executor, finished, EPISODE_DEADLINE_S), session.logs()
-    result = session.bridge_outcomes[-1]
+    return session.bridge_outcomes[-1]
+
+
+def test_planner_node_takes_the_exit_in_sumo_over_dds(
+    session: SumoSession, tmp_path: Path
+) -> None:
+    network = build_network(NetworkParams("exit", FEATURE_S_M))
+    params = write_params_file(tmp_path / "planner_exit.yaml", network, PLANNER_OVERRIDES)
+    bridge = _start_bridge(session, "exit")
+    planner = session.start(
+        "planner_node", "cormcts_ros.ros.planner_node", "--params-file", str(params)
+    )
+    result = _finished(session)
     assert result["outcome"] == "exit_taken" and result["final_edge"] == "ramp", (
         result,
         session.logs(),
@@ -108,3 +118,29 @@ def test_planner_node_takes_the_exit_in_sumo_over_dds(
     assert result["ego_collisions"] == 0
     assert bridge.running() and planner.running(), session.logs()
     assert planner.stop() == 0 and bridge.stop() == 0, session.logs()
+
+
+def test_planner_on_the_road_topic_takes_a_curved_exit_with_no_scenario_parameters(
+    session: SumoSession,
+) -> None:
+    """sumo_bridge publishes the curved network's road on road/lanes; planner_node gets no
+    road parameters at all (road.source topic) and still takes the exit."""
+    _start_bridge(session, "exit_curved")
+    overrides = [a for k, v in PLANNER_OVERRIDES.items() for a in ("-p", f"{k}:={_ros(v)}")]
+    planner = session.start(
+        "planner_node", "cormcts_ros.ros.planner_node", "-p", "road.source:=topic", *overrides
+    )
+    result = _finished(session)
+    assert result["outcome"] == "exit_taken" and result["ego_collisions"] == 0, (
+        result,
+        session.logs(),
+    )
+    assert "CHANGE_LANE_RIGHT" in session.recorder.maneuvers
+    planned = [v for _, v in session.recorder.values if not v["fallback"]]
+    assert planned and {v["mission"] for v in planned} == {"take_exit"}
+    assert "road from topic road/lanes" in planner.output()
+
+
+def _ros(value: Any) -> str:
+    """A parameter value as ``-p name:=value`` text."""
+    return str(value).lower() if isinstance(value, bool) else str(value)

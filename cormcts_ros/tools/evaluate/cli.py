@@ -71,7 +71,7 @@ def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
         "--scenarios",
         default=None,
         help="comma-separated scenario names (own world: or scenario "
-        "file paths); default: all of the world's",
+        "file paths; SUMO: also <name>_curved); default: all of the world's",
     )
     parser.add_argument(
         "--planners",
@@ -134,6 +134,28 @@ def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
     parser.add_argument(
         "--stuck-time", type=float, default=None, help="SUMO: [s] window of the stuck test (10)"
     )
+    net = parser.add_argument_group("SUMO on a network of your own (--world sumo)")
+    net.add_argument("--net", default=None, help="a SUMO .net.xml (instead of --scenarios)")
+    net.add_argument("--route", default=None, help="the ego's route: comma-separated edge ids")
+    net.add_argument(
+        "--goal-edge", default=None, help="the route ends here (default: its last edge)"
+    )
+    net.add_argument(
+        "--demand-vph",
+        type=float,
+        default=None,
+        help="[veh/h] background traffic per lane of every entry (the route's start, on-ramps); "
+        "300",
+    )
+    net.add_argument(
+        "--ego-depart-lane", type=int, default=None, help="SUMO lane of the ego on the first edge"
+    )
+    net.add_argument(
+        "--ego-depart-pos",
+        type=float,
+        default=None,
+        help="[m] SUMO departPos (front bumper) of the ego on the first edge (20)",
+    )
     parser.add_argument(
         "--no-plots", action="store_true", help="own world: do not render the PNG plots"
     )
@@ -151,7 +173,36 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
         if args.world != "sumo":
             raise ConfigError("--stuck-time: SUMO's option (--world sumo)")
         options["stuck_time_s"] = args.stuck_time
+    net = _net_options(args)
+    if net:
+        options["net"] = net
     return options
+
+
+NET_FLAGS = {  # option -> RouteNetworkParams field
+    "goal_edge": "goal_edge",
+    "demand_vph": "demand_vph_per_lane",
+    "ego_depart_lane": "ego_lane",
+    "ego_depart_pos": "ego_depart_pos_m",
+}
+
+
+def _net_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``--net`` options as RouteNetworkParams fields ({} without --net)."""
+    given = [flag for flag in NET_FLAGS if getattr(args, flag) is not None]
+    if args.net is None:
+        if args.route or given:
+            raise ConfigError("--route, --goal-edge, --demand-vph, --ego-depart-*: need --net")
+        return {}
+    if args.world != "sumo":
+        raise ConfigError("--net: SUMO's option (--world sumo)")
+    if not args.route:
+        raise ConfigError("--net: needs --route EDGE,EDGE,...")
+    if args.scenarios:
+        raise ConfigError("--net and --scenarios: one or the other")
+    net = {"net_file": str(Path(args.net).resolve()), "route": _split(args.route)}
+    net.update({NET_FLAGS[flag]: getattr(args, flag) for flag in given})
+    return net
 
 
 def _validate(args: argparse.Namespace):

@@ -37,10 +37,21 @@ def available() -> str:
 
 
 def default_scenarios() -> tuple[str, ...]:
-    """All the generated SUMO scenarios."""
+    """The six generated SUMO scenarios (their curved variants are named ``<name>_curved``)."""
     from cormcts_ros.worlds.sumo.networks import SUMO_SCENARIO_NAMES
 
     return tuple(SUMO_SCENARIO_NAMES)
+
+
+def route_params(options: dict[str, Any]):
+    """The user's network of ``--net/--route`` (None without it); ConfigError if invalid."""
+    if "net" not in options:
+        return None
+    from cormcts_ros.worlds.sumo.networks import RouteNetworkParams
+
+    net = dict(options["net"])
+    net["route"] = tuple(net["route"])
+    return RouteNetworkParams(**net)
 
 
 def harness_config(rate_hz: float, options: dict[str, Any], planner: PlannerConfig):
@@ -54,10 +65,17 @@ def harness_config(rate_hz: float, options: dict[str, Any], planner: PlannerConf
 
 
 def resolve_scenarios(names: Sequence[str], options: dict[str, Any]) -> list[str]:
-    """SUMO scenarios are named (``get_scenario`` lists them)."""
+    """SUMO scenarios are named (``get_scenario`` lists them); with ``--net`` the one scenario
+    is the user's network, whose route is checked here (edges, connections)."""
     reason = available()
     if reason:
         raise ConfigError(reason)
+    params = route_params(options)
+    if params is not None:
+        from cormcts_ros.worlds.sumo.networks import build_route_network
+
+        build_route_network(params)
+        return [params.label]
     from cormcts_ros.worlds.sumo.scenarios import get_scenario
 
     for name in names:
@@ -76,10 +94,16 @@ def run(task: EpisodeTask) -> tuple[dict[str, Any], None]:
     """Run one episode (an exception becomes an ``error`` record, never hidden)."""
     from cormcts_ros.worlds.sumo.harness import run_episode
     from cormcts_ros.worlds.sumo.outcomes import ERROR_OUTCOME
+    from cormcts_ros.worlds.sumo.route_scenarios import route_episode_spec
     from cormcts_ros.worlds.sumo.scenarios import episode_spec
 
     start = time.perf_counter()
-    spec = episode_spec(task.scenario, task.seed, task.nominal)
+    params = route_params(task.world_options)
+    spec = (
+        episode_spec(task.scenario, task.seed, task.nominal)
+        if params is None
+        else route_episode_spec(params, task.seed, task.nominal)
+    )
     planner_config = config_from_dict(PlannerConfig, task.planner_config)
     config = harness_config(task.decision_rate_hz, task.world_options, planner_config)
     base = {

@@ -26,6 +26,11 @@ Control modes while a policy drives the ego (documented in docs/sumo.md):
   the lane's limit, hold, decelerate at ``decel_mps2``, stop at ``stop_decel_mps2``;
   during a lane change ``lane_change_accel_mps2`` up to the target lane's limit.
   ``setSpeed`` is sent every step.
+- Lanes: the planner's lanes are the road's bands (:mod:`.route_road`); a request for
+  band ``b`` asks SUMO for lane ``b - offset`` of the ego's edge, where ``offset`` is the
+  band of that edge's lane 0 (0 on the generated networks). A band to the right of the
+  edge's lanes is not requested; one to their left is, and SUMO ignores a lane that the
+  edge does not have (as on the generated lane drops).
 - When the tactical decision is over (the ego enters the junction of the exit or the
   intersection), :meth:`ManeuverActuator.release` hands the ego back to SUMO's own model
   (speed mode 31, ``setSpeed(-1)``) for the rest of the junction.
@@ -68,6 +73,11 @@ class ManeuverActuator:
         self.target_lane: int | None = None
         self.lane_change_requests = 0
         self.engaged = False
+        self.edge_band_offset = 0  # band of lane 0 of the ego's edge (bands != SUMO indices)
+
+    def set_edge_bands(self, band_offset: int) -> None:
+        """The ego's edge: its lane 0 is band ``band_offset``."""
+        self.edge_band_offset = band_offset
 
     def engage(self, speed_mps: float = 0.0) -> None:
         """Take the ego away from SUMO's own model (modes above); hold ``speed_mps`` until
@@ -105,9 +115,12 @@ class ManeuverActuator:
         if not 0 <= target < self.road.lane_count:
             return False  # no lane there: the ego keeps its lane (the speed command still applies)
         self.target_lane = target
+        sumo_lane = target - self.edge_band_offset
+        if sumo_lane < 0:
+            return False  # the band is not on this edge (it starts further on, to the right)
         if self.lane_change_running(ego):
             return False
-        self.sim.vehicle.changeLane(self.ego_id, target, self.request_hold_s)
+        self.sim.vehicle.changeLane(self.ego_id, sumo_lane, self.request_hold_s)
         self.lane_change_requests += 1
         return True
 

@@ -29,7 +29,6 @@ from cormcts_ros.worlds.sumo.scenarios import (
     VEHICLE_WIDTH_M,
     EpisodeSpec,
     VehiclePlacement,
-    upstream_start_s_m,
 )
 
 EGO_ID = EGO_PLACEMENT_ID
@@ -123,48 +122,80 @@ def define_types(sim: Any, spec: EpisodeSpec, ego_sigma: float) -> None:
         vt.setImperfection(type_id, sigma)
         vt.setSpeedFactor(type_id, 1.0)
         vt.setSpeedDeviation(type_id, dev)
-    vt.setMaxSpeed("lead", spec.lead.speed_mps)
+    if spec.lead is not None:
+        vt.setMaxSpeed("lead", spec.lead.speed_mps)
 
 
 def define_routes(sim: Any, network: SumoNetwork) -> dict[str, str]:
-    plain = network.plain
-    routes = {"mission": plain.mission_route}
-    for i, edges in enumerate(plain.other_routes):
+    """The named routes of the network's roles; returns the ids of "mission" and "other"."""
+    roles = network.roles
+    routes = {"mission": roles.mission_route}
+    for i, edges in enumerate(roles.other_routes):
         routes[f"other{i}"] = edges
-    for i, edges in enumerate(plain.lane_routes):
+    for i, edges in enumerate(roles.lane_routes):
         routes[f"lane{i}"] = edges
     for route_id, edges in routes.items():
         sim.route.add(route_id, list(edges))
-    return {"mission": "mission", "other": "other0" if plain.other_routes else "mission"}
+    return {"mission": "mission", "other": "other0" if roles.other_routes else "mission"}
 
 
-def depart_pos_m(s_m: float) -> float:
-    """SUMO departPos (front bumper, from the start of the approach edge) of a centre station."""
-    return s_m + 0.5 * VEHICLE_LENGTH_M - upstream_start_s_m()
+def _route_from(sim: Any, network: SumoNetwork, edge_id: str, route_id: str, name: str) -> str:
+    """``route_id`` when it starts at ``edge_id``; else its rest from there, or SUMO's route
+    from there to its last edge (added under ``name``)."""
+    edges = list(sim.route.getEdges(route_id))
+    if edges[0] == edge_id:
+        return route_id
+    if edge_id in edges:
+        rest = edges[edges.index(edge_id) :]
+    else:
+        rest = list(sim.simulation.findRoute(edge_id, edges[-1]).edges)
+        if not rest:
+            rest = list(sim.simulation.findRoute(edge_id, network.roles.main_edges[-1]).edges)
+    if not rest:
+        raise RuntimeError(f"no route from {edge_id!r} to {edges[-1]!r}")
+    sim.route.add(name, rest)
+    return name
+
+
+def _add_placed(
+    sim: Any, network: SumoNetwork, vehicle: VehiclePlacement, route_id: str, type_id: str
+) -> None:
+    """Insert a vehicle present at t = 0 at its station and band (front bumper = departPos)."""
+    piece = network.route_road.locate(vehicle.lane, vehicle.s_m)
+    if piece is None:
+        raise RuntimeError(
+            f"{vehicle.vehicle_id}: no lane {vehicle.lane} at s={vehicle.s_m:.1f} m"
+        )
+    route = _route_from(sim, network, piece.edge_id, route_id, f"r_{vehicle.vehicle_id}")
+    sim.vehicle.add(
+        vehicle.vehicle_id,
+        route,
+        typeID=type_id,
+        depart="0",
+        departLane=str(piece.lane_index),
+        departPos=f"{piece.lane_position_m(vehicle.s_m + 0.5 * VEHICLE_LENGTH_M):.2f}",
+        departSpeed=f"{vehicle.speed_mps:.3f}",
+    )
 
 
 def insert_vehicles(
     sim: Any, spec: EpisodeSpec, network: SumoNetwork, ego_route: str, routes: dict[str, str]
 ) -> None:
     """Initial vehicles downstream first (ego included), then the upstream arrivals."""
-    placed: list[tuple[VehiclePlacement, str, str]] = [(spec.lead, routes["mission"], "lead")]
+    placed: list[tuple[VehiclePlacement, str, str]] = []
+    if spec.lead is not None:
+        placed.append((spec.lead, routes["mission"], "lead"))
     placed += [
         (v, routes["mission"] if v.to_mission else routes["other"], "bg") for v in spec.background
     ]
     ego = VehiclePlacement(EGO_ID, spec.ego_s_m, spec.ego_lane, spec.ego_speed_mps)
     placed.append((ego, ego_route, "ego"))
     for vehicle, route, type_id in sorted(placed, key=lambda item: -item[0].s_m):
-        sim.vehicle.add(
-            vehicle.vehicle_id,
-            route,
-            typeID=type_id,
-            depart="0",
-            departLane=str(vehicle.lane),
-            departPos=f"{depart_pos_m(vehicle.s_m):.2f}",
-            departSpeed=f"{vehicle.speed_mps:.3f}",
-        )
+        _add_placed(sim, network, vehicle, route, type_id)
     for arrival in spec.arrivals:
         route = routes["mission"] if arrival.to_mission else routes["other"]
+        if arrival.edge_id:
+            route = _route_from(sim, network, arrival.edge_id, route, f"r_{arrival.vehicle_id}")
         sim.vehicle.add(
             arrival.vehicle_id,
             route,
@@ -179,7 +210,7 @@ def insert_vehicles(
 def remove_uninserted(sim: Any, spec: EpisodeSpec) -> int:
     """Remove initial vehicles SUMO could not insert at t = 0; the ego and lead must be in."""
     pending = set(sim.simulation.getPendingVehicles())
-    for required in (EGO_ID, LEAD_ID):
+    for required in (EGO_ID, LEAD_ID) if spec.lead is not None else (EGO_ID,):
         if required in pending:
             raise RuntimeError(
                 f"episode {spec.scenario}/{spec.seed}: SUMO could not insert {required!r}"

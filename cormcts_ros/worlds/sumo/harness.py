@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 from cormcts_ros.planner import Maneuver
 from cormcts_ros.planner.registry import Planner
+from cormcts_ros.planner.road import Road
 from cormcts_ros.planner.scene import Scene
 from cormcts_ros.planner.supervisor import TacticalSupervisor
 from cormcts_ros.worlds.episode import PlanRecord, decision_digest, drive
@@ -37,7 +38,7 @@ from cormcts_ros.worlds.sumo.episode_setup import (
     remove_uninserted,
     sumo_command,
 )
-from cormcts_ros.worlds.sumo.networks import SumoNetwork, build_network
+from cormcts_ros.worlds.sumo.networks import SumoNetwork, network_for
 from cormcts_ros.worlds.sumo.outcomes import EpisodeResult, OutcomeMonitor
 from cormcts_ros.worlds.sumo.perception import SumoPerception, VehicleReading
 from cormcts_ros.worlds.sumo.scenarios import EpisodeSpec
@@ -78,7 +79,8 @@ def decision_over(
     """
     if not network.has_decision_point:
         return False
-    return reading.edge_id.startswith(":") or perception.mission_done(reading)
+    in_junction = network.roles.in_decision_junction(reading.edge_id)
+    return in_junction or perception.mission_done(reading)
 
 
 class SumoEpisode:
@@ -103,7 +105,7 @@ class SumoEpisode:
         self.spec = spec
         self.config = config or HarnessConfig()
         self.wall_start_s = time.perf_counter()
-        self.network = build_network(spec.network)
+        self.network = network_for(spec.network)
         self.sim.start(sumo_command(self.network, spec.seed, self.config))
         self._open = True
         try:
@@ -116,39 +118,44 @@ class SumoEpisode:
         sim, spec, network, config = self.sim, self.spec, self.network, self.config
         routes = define_routes(sim, network)
         define_types(sim, spec, ego_sigma=0.0 if planner_drives_ego else spec.sigma)
-        lane_routes = network.plain.lane_routes
-        follow_lane = planner_drives_ego and bool(lane_routes)
-        ego_lane_route = min(spec.ego_lane, len(lane_routes) - 1) if lane_routes else 0
+        follow_lane = planner_drives_ego and bool(network.roles.lane_routes)
+        ego_route = _initial_ego_route(network, spec.ego_lane) if follow_lane else None
         insert_vehicles(
-            sim,
-            spec,
-            network,
-            f"lane{ego_lane_route}" if follow_lane else routes["mission"],
-            routes,
+            sim, spec, network, ego_route[0] if ego_route else routes["mission"], routes
         )
         sim.simulationStep()
         self.insertion_failures = remove_uninserted(sim, spec)
-        sim.vehicle.setLaneChangeMode(LEAD_ID, 0)  # the paper's slow vehicle keeps its lane
+        if spec.lead is not None:
+            sim.vehicle.setLaneChangeMode(LEAD_ID, 0)  # the paper's slow vehicle keeps its lane
         self.perception = SumoPerception(sim, network, EGO_ID, config.perception)
         self.perception.subscribe()
-        self.actuator = ManeuverActuator(
-            sim, EGO_ID, network.road, config.planner.maneuver, config.decision_period_s
-        )
         self.reading = self.perception.ego_reading()
+        self.road = network.road_at(self.reading.s_m)
+        self.actuator = ManeuverActuator(
+            sim, EGO_ID, self.road, config.planner.maneuver, config.decision_period_s
+        )
+        self._update_road(self.reading)
         if planner_drives_ego:
             self.actuator.engage(self.reading.speed_mps)
-        self._route = (
-            list(lane_routes[ego_lane_route]) if follow_lane else list(network.plain.mission_route)
-        )
+        self._route = list(ego_route[1] if ego_route else network.roles.mission_route)
         self.start_time_s = sim.simulation.getTime()
         duration = config.duration_s if config.duration_s is not None else spec.duration_s
         self.monitor = OutcomeMonitor(
             network, config.stuck_time_s, config.stuck_speed_mps, duration, self.start_time_s
         )
-        self.trace = _Trace(self.reading.s_m, network.road.lane_at_d(self.reading.d_m))
+        self.trace = _Trace(self.reading.s_m, self.road.lane_at_d(self.reading.d_m))
         self.steps = 0
         self.outcome = EpisodeOutcome.RUNNING
         self.outcome_detail = ""
+
+    def _update_road(self, reading: VehicleReading) -> None:
+        """The road window at the ego, and the bands of the ego's edge (lane-change requests)."""
+        self.road = self.network.road_at(reading.s_m)
+        self.perception.road = self.road
+        self.actuator.road = self.road
+        offset = self.network.route_road.band_offset(reading.edge_id)
+        if offset is not None:  # on a junction the last edge's bands stay
+            self.actuator.set_edge_bands(offset)
 
     # --- the loop -------------------------------------------------------------------
 
@@ -169,7 +176,7 @@ class SumoEpisode:
         return float(self.sim.simulation.getTime()) - self.start_time_s
 
     def scene(self) -> Scene:
-        """The planner's input now (road coordinates)."""
+        """The planner's input now (road coordinates, the road window at the ego)."""
         return self.perception.scene(self.reading)
 
     def ego_state(self):
@@ -198,7 +205,10 @@ class SumoEpisode:
         if present:
             previous_speed = reading.raw_speed_mps
             self.reading = reading = self.perception.ego_reading()
-            _update_trace(self.trace, network, reading, previous_speed, self.config.step_length_s)
+            self._update_road(reading)
+            _update_trace(
+                self.trace, self.road, reading, previous_speed, self.config.step_length_s
+            )
             if self.accepts_decisions and decision_over(network, self.perception, reading):
                 self.actuator.release()  # SUMO drives the last metres through the junction
         judged = self.monitor.check(
@@ -207,7 +217,7 @@ class SumoEpisode:
             present,
             reading.edge_id,
             reading.s_m,
-            network.road.lane_at_d(reading.d_m),
+            self.road.lane_at_d(reading.d_m),
             reading.speed_mps,
             previous_s_m,
         )
@@ -217,14 +227,14 @@ class SumoEpisode:
 
     def _follow_lane_route(self, reading: VehicleReading) -> None:
         """At a split, let the ego's route follow the lane it is in (see module doc)."""
-        plain = self.network.plain
-        if not plain.lane_routes or reading.edge_id != plain.approach_edge:
+        roles = self.network.roles
+        if not roles.lane_routes or reading.edge_id != roles.approach_edge:
             return
         route = list(
-            plain.lane_routes[min(max(reading.lane_index, 0), len(plain.lane_routes) - 1)]
+            roles.lane_routes[min(max(reading.lane_index, 0), len(roles.lane_routes) - 1)]
         )
         if route != self._route:
-            self.sim.vehicle.setRoute(EGO_ID, route)
+            self.sim.vehicle.setRoute(EGO_ID, route[route.index(roles.approach_edge) :])
             self._route = route
 
     # --- the result -----------------------------------------------------------------
@@ -261,8 +271,8 @@ class SumoEpisode:
             min_accel_mps2=round(trace.min_accel_mps2, 3),
             final_edge=reading.edge_id,
             final_s_m=round(reading.s_m, 3),
-            final_lane=self.network.road.lane_at_d(reading.d_m),
-            feature_s_m=spec.network.feature_s_m,
+            final_lane=self.road.lane_at_d(reading.d_m),
+            feature_s_m=round(self.network.feature_s_m, 3),
             wall_time_s=round(time.perf_counter() - self.wall_start_s, 3),
             maneuvers=dict(trace.maneuvers),
             lane_change_requests=self.actuator.lane_change_requests,
@@ -282,14 +292,25 @@ class SumoEpisode:
         self.close()
 
 
+def _initial_ego_route(network: SumoNetwork, ego_band: int) -> tuple[str, tuple[str, ...]]:
+    """(route id, edges) the ego departs on: its lane's route when it starts on the split's
+    edge, else the mission route (re-routed by lane once it reaches that edge)."""
+    roles = network.roles
+    if roles.route[0] != roles.approach_edge:
+        return "mission", roles.mission_route
+    offset = network.route_road.band_offset(roles.approach_edge) or 0
+    index = min(max(ego_band - offset, 0), len(roles.lane_routes) - 1)
+    return f"lane{index}", roles.lane_routes[index]
+
+
 def _update_trace(
     trace: _Trace,
-    network: SumoNetwork,
+    road: Road,
     reading: VehicleReading,
     previous_speed_mps: float,
     dt_s: float,
 ) -> None:
-    lane = network.road.lane_at_d(reading.d_m)
+    lane = road.lane_at_d(reading.d_m)
     if lane != trace.lane:
         trace.lane_changes += 1
         trace.lane = lane

@@ -1,42 +1,61 @@
-"""SUMO road networks of the evaluation scenarios, generated from plain XML by netconvert.
+"""SUMO road networks: the generated scenario networks, curved variants, and users' own.
 
-Every network is built straight along +x so that the planner's straight road frame
-applies exactly: station ``s = x - x0`` with ``x0 = 0`` (the ego starts at x = 0), and
-lateral offset ``d = y`` with the centre of lane 0 (the rightmost lane) on ``y = 0``.
-Each edge of the main road gets an explicit shape whose left border lies at
-``y = (lanes - 0.5) * width`` (netconvert spreads lanes to the right of an edge's shape),
-so lanes stay aligned from the right across lane drops and splits.
+Generated networks are built straight along +x so that the planner's straight road frame
+applies exactly: station ``s = x`` (the ego starts at x = 0) and lateral offset ``d = y``
+with the centre of lane 0 (the rightmost lane) on ``y = 0``. Each edge of the main road
+gets an explicit shape whose left border lies at ``y = (lanes - 0.5) * width``
+(netconvert spreads lanes to the right of an edge's shape), so lanes stay aligned from
+the right across lane drops and splits. A curved variant (``<name>_curved``) is the same
+plain XML bent along a reference line (:data:`CURVES`: 300 m arcs and S-curves): every
+node and every shape point (densified every ``CURVE_SHAPE_STEP_M``) at (x, y) moves to
+the world point at station x, offset y, of that line.
 
 Networks are written as plain XML (nodes, edges, connections), converted with the
 ``netconvert`` binary of the ``eclipse-sumo`` wheel, and cached in
 ``$CORMCTS_SUMO_CACHE`` (default ``~/.cache/cormcts_ros/worlds/sumo``) under a name that hashes
 the XML and the SUMO version, so a changed generator never reuses a stale network.
 
-The road model the planner is told about (:class:`~cormcts_ros.planner.Road`) is read
-back from the generated network file with sumolib: lane ends, the diverge point of the
-exit and the stop line are where netconvert put them (junction shapes pull lane ends a
-few metres before the node), not where we asked for them. The exit ramp splits off at
-one point (the end of lane 0 of the approach edge); the planner's exit window is the
-``EXIT_WINDOW_M`` before it, as in the scenario files. The harness gives the ego to
-SUMO's own driver once the planner's mission is done (in lane 0 inside the window), and
-SUMO follows lane 0 onto the ramp: the core's "the exit is taken when the ego is in the
-exit lane inside the diverge window" holds in SUMO too.
+The road the planner is told about is read back from the network file with sumolib by
+the same code for every network, generated or not (:func:`.route_road.route_road`): lane
+ends, the diverge point of the exit and the stop line are where netconvert put them
+(junction shapes pull lane ends a few metres before the node), not where we asked for
+them. The exit ramp splits off at one point (the end of lane 0 of the approach edge);
+the planner's exit window is the ``EXIT_WINDOW_M`` before it, as in the scenario files.
+The harness gives the ego to SUMO's own driver once the planner's mission is done (in
+lane 0 inside the window), and SUMO follows lane 0 onto the ramp: the core's "the exit is
+taken when the ego is in the exit lane inside the diverge window" holds in SUMO too.
+
+A user's network (:class:`RouteNetworkParams`: a ``.net.xml`` and a route) is read the
+same way, with the route's start at station 0 (:func:`build_route_network`).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import os
 import subprocess
 import tempfile
-from dataclasses import dataclass, field
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
+
+import numpy as np
 
 from cormcts_ros.planner.config import ConfigError
-from cormcts_ros.planner.road import ExitRamp, Intersection, Lane, Road, StraightRoadFrame
+from cormcts_ros.planner.reference_line import ReferenceLine, ReferenceLineFrame
+from cormcts_ros.planner.road import Road
+from cormcts_ros.planner.road_geometry import Placement, arc_line, s_curve_line
 from cormcts_ros.planner.scene import Mission
+from cormcts_ros.worlds.sumo.route_road import (
+    EXIT_WINDOW_M,  # re-exported: the scenarios' and tests' diverge window
+    EdgeRoles,
+    RouteRoad,
+    read_net,
+    route_road,
+)
 
 SUMO_SCENARIO_NAMES: tuple[str, ...] = (
     "lane_end",
@@ -46,19 +65,25 @@ SUMO_SCENARIO_NAMES: tuple[str, ...] = (
     "open_road",
     "open_road_3lane",
 )
+CURVED_SUFFIX = "_curved"
+SUMO_CURVED_SCENARIO_NAMES: tuple[str, ...] = tuple(
+    f"{n}{CURVED_SUFFIX}" for n in SUMO_SCENARIO_NAMES
+)
 
 LANE_WIDTH_M = 3.5  # [m] as in the shipped scenario files
 SPEED_LIMIT_MPS = 50.0 / 3.6  # [m/s] the paper's 50 km/h
 UPSTREAM_M = 250.0  # [m] road behind the ego's start, where background traffic enters
 DOWNSTREAM_M = 400.0  # [m] road after the scenario feature, so nobody arrives early
 OPEN_ROAD_LENGTH_M = 900.0  # [m] open road ahead of the ego's start
-EXIT_WINDOW_M = 60.0  # [m] diverge window, ending at the split (scenario files: exit length_m 60)
 RAMP_LENGTH_M = 200.0  # [m] exit ramp length
 RAMP_DROP_M = 40.0  # [m] how far the ramp has moved to the right at its end
 TURN_EDGE_LENGTH_M = 200.0  # [m] edges leaving the intersection
 # [m] node centre past the requested stop line (junction half size)
 INTERSECTION_NODE_OFFSET_M = 8.0
-TURN_WINDOW_M = 5.0  # [m] mission.turn_left window before the stop line (scenario default)
+CURVE_SHAPE_STEP_M = 4.0  # [m] shape points of bent edges (sagitta 7 mm on a 300 m arc)
+CURVE_LINE_START_S_M = -UPSTREAM_M - 50.0  # [m] the bending line covers every generated node
+CURVE_LINE_LENGTH_M = 1400.0  # [m]
+ALIGNMENT_TOLERANCE_M = 0.05  # [m] generated lanes must lie this close to their band centres
 NETCONVERT_TIMEOUT_S = 60.0  # [s]
 CACHE_ENV = "CORMCTS_SUMO_CACHE"
 
@@ -78,10 +103,10 @@ class NetworkParams:
     speed_limit_mps: float = SPEED_LIMIT_MPS  # [m/s]
 
     def __post_init__(self) -> None:
-        if self.scenario not in SUMO_SCENARIO_NAMES:
+        if self.scenario not in SUMO_SCENARIO_NAMES + SUMO_CURVED_SCENARIO_NAMES:
             raise ConfigError(
                 f"scenario: unknown SUMO scenario {self.scenario!r} "
-                f"(known: {', '.join(SUMO_SCENARIO_NAMES)})"
+                f"(known: {', '.join(SUMO_SCENARIO_NAMES)}, each also as <name>{CURVED_SUFFIX})"
             )
         if not (math.isfinite(self.feature_s_m) and 30.0 <= self.feature_s_m <= 2000.0):
             raise ConfigError(f"feature_s_m: must be in [30, 2000] m, got {self.feature_s_m!r}")
@@ -92,52 +117,78 @@ class NetworkParams:
                 f"speed_limit_mps: must be in [1, 40] m/s, got {self.speed_limit_mps!r}"
             )
 
+    @property
+    def kind(self) -> str:
+        """The straight scenario this network is (or is the curved variant of)."""
+        return base_scenario(self.scenario)
+
+    @property
+    def curved(self) -> bool:
+        return self.scenario.endswith(CURVED_SUFFIX)
+
+
+def base_scenario(name: str) -> str:
+    """``exit_curved`` -> ``exit``; a straight name is its own base."""
+    return name[: -len(CURVED_SUFFIX)] if name.endswith(CURVED_SUFFIX) else name
+
 
 @dataclass(frozen=True)
 class PlainNetwork:
-    """The plain-XML description of a network plus the roles of its edges."""
+    """The plain-XML description of a generated network and the ego's route through it."""
 
     nodes_xml: str
     edges_xml: str
     connections_xml: str
-    approach_edge: str  # main-road edge on which the tactical decision is made
-    main_edges: tuple[
-        str, ...
-    ]  # edges along the reference line (perception keeps vehicles on these)
-    mission_edges: tuple[str, ...] = ()  # reaching one completes the mission (ramp, left turn)
-    miss_edges: tuple[str, ...] = ()  # reaching one fails the mission (main road past the exit...)
-    lane_routes: tuple[
-        tuple[str, ...], ...
-    ] = ()  # route that follows approach lane i at the decision point
-    mission_route: tuple[
-        str, ...
-    ] = ()  # route of SUMO's own driver (and of background traffic "to the goal")
-    other_routes: tuple[tuple[str, ...], ...] = ()  # further routes for background traffic
+    route: tuple[str, ...]  # the mission route (the roles of the edges follow from it)
 
 
 @dataclass(frozen=True)
 class SumoNetwork:
-    """A generated network with everything the harness and the perception need to know."""
+    """A network with everything the harness and the perception need to know."""
 
-    params: NetworkParams
+    name: str
     net_file: Path
-    plain: PlainNetwork
-    road: Road
-    mission: Mission
-    frame: StraightRoadFrame
-    goal_s_m: float  # [m] drive-on scenarios succeed when the ego passes this station
-    lane_end_s_m: tuple[float, ...] = field(
-        default=()
-    )  # [m] per road lane (inf when it continues)
+    route_road: RouteRoad
+    goal_s_m: float  # [m] drive-on routes succeed when the ego passes this station
+    params: NetworkParams | None = None  # generated networks: what they were generated from
+    plain: PlainNetwork | None = None
 
     @property
-    def name(self) -> str:
-        return self.params.scenario
+    def road(self) -> Road:
+        """The road of the first window (the whole road when widths and limits are uniform)."""
+        return self.route_road.road
+
+    def road_at(self, s_m: float) -> Road:
+        """The road of the window that contains station ``s_m``."""
+        return self.route_road.road_at(s_m)
+
+    @property
+    def mission(self) -> Mission:
+        return self.route_road.mission
+
+    @property
+    def frame(self) -> Any:
+        """The road frame (StraightRoadFrame on straight roads, else ReferenceLineFrame)."""
+        return self.route_road.frame
+
+    @property
+    def roles(self) -> EdgeRoles:
+        return self.route_road.roles
+
+    @property
+    def lane_end_s_m(self) -> tuple[float, ...]:
+        """[m] per road lane (inf when it continues)."""
+        return tuple(lane.end_s_m for lane in self.road.lanes)
+
+    @property
+    def feature_s_m(self) -> float:
+        """[m] requested feature station (generated), else the split / stop line / goal."""
+        return self.params.feature_s_m if self.params is not None else self.route_road.goal_s_m
 
     @property
     def has_decision_point(self) -> bool:
         """True when the episode ends at a split (exit or intersection)."""
-        return bool(self.plain.mission_edges)
+        return self.route_road.has_decision_point
 
 
 # --- plain XML --------------------------------------------------------------------------
@@ -190,12 +241,7 @@ def plain_open_road(p: NetworkParams, lanes: int) -> PlainNetwork:
     nodes = [_node("start", x0, 0.0), _node("end", x1, 0.0)]
     edges = [_straight_edge("road", "start", "end", lanes, x0, x1, p)]
     return PlainNetwork(
-        _wrap("nodes", nodes),
-        _wrap("edges", edges),
-        _wrap("connections", []),
-        approach_edge="road",
-        main_edges=("road",),
-        mission_route=("road",),
+        _wrap("nodes", nodes), _wrap("edges", edges), _wrap("connections", []), ("road",)
     )
 
 
@@ -212,14 +258,11 @@ def plain_lane_drop(p: NetworkParams, lanes: int) -> PlainNetwork:
         _straight_edge("after", "drop", "end", lanes - 1, xd, x1, p),
     ]
     conns = [_conn("approach", "after", i, i) for i in range(lanes - 1)]
-    route = ("approach", "after")
     return PlainNetwork(
         _wrap("nodes", nodes),
         _wrap("edges", edges),
         _wrap("connections", conns),
-        approach_edge="approach",
-        main_edges=route,
-        mission_route=route,
+        ("approach", "after"),
     )
 
 
@@ -261,13 +304,7 @@ def plain_exit(p: NetworkParams) -> PlainNetwork:
         _wrap("nodes", nodes),
         _wrap("edges", edges),
         _wrap("connections", conns),
-        approach_edge="approach",
-        main_edges=("approach", "main"),
-        mission_edges=("ramp",),
-        miss_edges=("main",),
-        lane_routes=(("approach", "ramp"), ("approach", "main")),
-        mission_route=("approach", "ramp"),
-        other_routes=(("approach", "main"),),
+        ("approach", "ramp"),
     )
 
 
@@ -298,13 +335,7 @@ def plain_intersection(p: NetworkParams) -> PlainNetwork:
         _wrap("nodes", nodes),
         _wrap("edges", edges),
         _wrap("connections", conns),
-        approach_edge="approach",
-        main_edges=("approach", "straight"),
-        mission_edges=("left",),
-        miss_edges=("straight", "right"),
-        lane_routes=(("approach", "straight"), ("approach", "left")),
-        mission_route=("approach", "left"),
-        other_routes=(("approach", "straight"), ("approach", "right")),
+        ("approach", "left"),
     )
 
 
@@ -316,6 +347,80 @@ PLAIN_BUILDERS: dict[str, Callable[[NetworkParams], PlainNetwork]] = {
     "open_road": lambda p: plain_open_road(p, 2),
     "open_road_3lane": lambda p: plain_open_road(p, 3),
 }
+
+
+# --- curved variants ----------------------------------------------------------------------
+
+
+def _placement() -> Placement:
+    return Placement(start_s_m=CURVE_LINE_START_S_M, length_m=CURVE_LINE_LENGTH_M)
+
+
+# The line each curved variant is bent along (as config/scenarios/<name>_curved.yaml):
+# 300 m arcs (lane drops left, the exit right) and S-curves (intersection, open roads).
+CURVES: dict[str, Callable[[], ReferenceLine]] = {
+    "lane_end": lambda: arc_line(300.0, _placement()),
+    "lane_end_3to2": lambda: arc_line(300.0, _placement()),
+    "exit": lambda: arc_line(-300.0, _placement()),
+    "intersection_left_turn": lambda: s_curve_line(
+        300.0, _placement(), curve_start_s_m=0.0, arc_length_m=120.0, transition_m=40.0
+    ),
+    "open_road": lambda: s_curve_line(
+        -300.0, _placement(), curve_start_s_m=50.0, arc_length_m=150.0, transition_m=50.0
+    ),
+    "open_road_3lane": lambda: s_curve_line(
+        -300.0, _placement(), curve_start_s_m=50.0, arc_length_m=150.0, transition_m=50.0
+    ),
+}
+
+
+def _densified(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Straight-plan shape points at most CURVE_SHAPE_STEP_M apart."""
+    dense = [points[0]]
+    for (x0, y0), (x1, y1) in zip(points[:-1], points[1:]):
+        steps = max(1, math.ceil(math.hypot(x1 - x0, y1 - y0) / CURVE_SHAPE_STEP_M))
+        dense += [
+            (x0 + (x1 - x0) * k / steps, y0 + (y1 - y0) * k / steps) for k in range(1, steps + 1)
+        ]
+    return dense
+
+
+def _bent_points(frame: ReferenceLineFrame, points: list[tuple[float, float]]) -> str:
+    """Straight-plan points (x = station, y = offset) in the world, as a SUMO shape."""
+    xs = np.array([p[0] for p in points])
+    ys = np.array([p[1] for p in points])
+    wx, wy, _ = frame.to_world_array(xs, ys)
+    return " ".join(f"{x:.2f},{y:.2f}" for x, y in zip(wx, wy))
+
+
+def _parse_shape(text: str) -> list[tuple[float, float]]:
+    return [(float(a), float(b)) for a, b in (p.split(",") for p in text.split())]
+
+
+def bend_plain(plain: PlainNetwork, line: ReferenceLine) -> PlainNetwork:
+    """The same network laid along ``line``: (x, y) -> the point at station x, offset y."""
+    frame = ReferenceLineFrame(line)
+    nodes = ET.fromstring(plain.nodes_xml)
+    for node in nodes:
+        x, y = _bent_points(frame, [(float(node.get("x")), float(node.get("y")))]).split(",")
+        node.set("x", x)
+        node.set("y", y)
+    edges = ET.fromstring(plain.edges_xml)
+    for edge in edges:
+        if edge.get("shape"):
+            edge.set("shape", _bent_points(frame, _densified(_parse_shape(edge.get("shape")))))
+    return PlainNetwork(
+        ET.tostring(nodes, encoding="unicode") + "\n",
+        ET.tostring(edges, encoding="unicode") + "\n",
+        plain.connections_xml,
+        plain.route,
+    )
+
+
+def plain_network(params: NetworkParams) -> PlainNetwork:
+    """The plain XML of a scenario network (bent along its curve for ``*_curved``)."""
+    plain = PLAIN_BUILDERS[params.kind](params)
+    return bend_plain(plain, CURVES[params.kind]()) if params.curved else plain
 
 
 # --- netconvert and cache ---------------------------------------------------------------
@@ -392,7 +497,7 @@ def network_file(
     params: NetworkParams, directory: Path | None = None
 ) -> tuple[Path, PlainNetwork]:
     """Generate (or reuse from the cache) the network file of ``params``."""
-    plain = PLAIN_BUILDERS[params.scenario](params)
+    plain = plain_network(params)
     directory = directory or cache_dir()
     out = directory / f"{params.scenario}_{_cache_key(plain)}.net.xml"
     if not out.is_file():
@@ -403,73 +508,91 @@ def network_file(
 # --- reading the road back --------------------------------------------------------------
 
 
-def _lane_end_x(net, edge_id: str, lane: int) -> float:
-    return float(net.getEdge(edge_id).getLane(lane).getShape()[-1][0])
-
-
-def _check_alignment(net, plain: PlainNetwork, width_m: float) -> None:
-    """Every main-road lane must be straight at y = index * width (the planner's frame)."""
-    for edge_id in plain.main_edges:
-        for lane in net.getEdge(edge_id).getLanes():
-            expected = lane.getIndex() * width_m
-            for _, y in lane.getShape():
-                if abs(y - expected) > 0.05:
-                    raise RuntimeError(
-                        f"network: lane {lane.getID()} is at y={y:.2f}, expected {expected:.2f}"
-                    )
-
-
-def road_from_network(
-    net_file: Path, params: NetworkParams, plain: PlainNetwork
-) -> tuple[Road, Mission, float]:
-    """The planner's road, mission and goal station, read from the generated network."""
-    import sumolib  # deferred: the SUMO extra is optional
-
-    net = sumolib.net.readNet(str(net_file))
-    _check_alignment(net, plain, params.lane_width_m)
-    approach = net.getEdge(plain.approach_edge)
-    n_lanes = approach.getLaneNumber()
-    limit = params.speed_limit_mps
-    ends = [math.inf] * n_lanes
-    exits: tuple[ExitRamp, ...] = ()
-    intersection = None
-    mission = Mission.drive_on()
-    scenario = params.scenario
-    if scenario in ("lane_end", "lane_end_3to2"):
-        ends[n_lanes - 1] = _lane_end_x(net, plain.approach_edge, n_lanes - 1)
-        goal = ends[n_lanes - 1] + GOAL_PAST_LANE_END_M
-    elif scenario == "exit":
-        split_s = _lane_end_x(net, plain.approach_edge, 0)
-        ramp = ExitRamp(0, split_s - EXIT_WINDOW_M, split_s, "exit")
-        exits = (ramp,)
-        goal = split_s
-    elif scenario == "intersection_left_turn":
-        stop = _lane_end_x(net, plain.approach_edge, 1)
-        ends[1] = stop
-        intersection = Intersection(stop, 1, "intersection")
-        goal = stop
-    else:
-        goal = OPEN_ROAD_GOAL_M
-    lanes = tuple(Lane(params.lane_width_m, limit, end_s_m=end) for end in ends)
-    road = Road(lanes, exits, intersection)
-    if exits:
-        mission = Mission.take_exit(exits[0])
-    elif intersection is not None:
-        mission = Mission.turn_left(intersection, TURN_WINDOW_M)
-    return road, mission, goal
-
-
 # [m] a lane-drop episode is won this far past the lane end, in a lane that goes on
 GOAL_PAST_LANE_END_M = 50.0
 # [m] an open-road episode is won at this station (scenario file: goal_s_m 500)
 OPEN_ROAD_GOAL_M = 500.0
 
 
+def _generated_goal_s_m(kind: str, road_of_route: RouteRoad) -> float:
+    """The scenario's goal: 50 m past the lane end; 500 m on open roads; else the split."""
+    road = road_of_route.road
+    if kind in ("lane_end", "lane_end_3to2"):
+        return road.lane_end_s_m(road.lane_count - 1) + GOAL_PAST_LANE_END_M
+    if kind.startswith("open_road"):
+        return OPEN_ROAD_GOAL_M
+    return road_of_route.goal_s_m
+
+
 def build_network(params: NetworkParams, directory: Path | None = None) -> SumoNetwork:
-    """Generate (cached) and describe the network of ``params``."""
+    """Generate (cached) and describe the network of ``params`` (the ego starts at s = 0)."""
     net_file, plain = network_file(params, directory)
-    road, mission, goal = road_from_network(net_file, params, plain)
-    ends = tuple(lane.end_s_m for lane in road.lanes)
-    return SumoNetwork(
-        params, net_file, plain, road, mission, StraightRoadFrame(0.0, 0.0, 0.0, "map"), goal, ends
+    road_of_route = route_road(
+        read_net(net_file),
+        plain.route,
+        start_s_m=-UPSTREAM_M,
+        speed_hints_mps=(params.speed_limit_mps,),
     )
+    if road_of_route.lane_offset_error_m > ALIGNMENT_TOLERANCE_M:
+        raise RuntimeError(
+            f"network {params.scenario}: a lane lies {road_of_route.lane_offset_error_m:.3f} m "
+            "off its band centre"
+        )
+    goal = _generated_goal_s_m(params.kind, road_of_route)
+    return SumoNetwork(params.scenario, net_file, road_of_route, goal, params, plain)
+
+
+# --- users' networks -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RouteNetworkParams:
+    """A user's network and the ego's route through it (``--net`` / ``--route``)."""
+
+    net_file: str  # a SUMO .net.xml
+    route: tuple[str, ...]  # edge ids, in driving order
+    goal_edge: str | None = None  # default: the route's last edge
+    demand_vph_per_lane: float = 300.0  # [veh/h] per lane of each entry edge
+    ego_lane: int = 0  # SUMO lane index on the route's first edge
+    ego_depart_pos_m: float = 20.0  # [m] SUMO departPos (front bumper) on the first edge
+
+    def __post_init__(self) -> None:
+        if not Path(self.net_file).is_file():
+            raise ConfigError(f"net: no such network file {self.net_file!r}")
+        if not self.route:
+            raise ConfigError("route: at least one edge is required")
+        if not (
+            math.isfinite(self.demand_vph_per_lane) and 0.0 <= self.demand_vph_per_lane <= 3000.0
+        ):
+            raise ConfigError(
+                "demand_vph: must be in [0, 3000] veh/h per lane, "
+                f"got {self.demand_vph_per_lane!r}"
+            )
+        if self.ego_lane < 0:
+            raise ConfigError(f"ego_depart_lane: must be >= 0, got {self.ego_lane}")
+        if not (math.isfinite(self.ego_depart_pos_m) and self.ego_depart_pos_m >= 0.0):
+            raise ConfigError(f"ego_depart_pos: must be >= 0 m, got {self.ego_depart_pos_m!r}")
+
+    @property
+    def label(self) -> str:
+        """Scenario name in result tables: the network file's stem."""
+        return Path(self.net_file).name.removesuffix(".xml").removesuffix(".net")
+
+
+@functools.lru_cache(maxsize=16)
+def _cached_route_network(params: RouteNetworkParams, mtime_ns: int) -> SumoNetwork:
+    net_file = Path(params.net_file).resolve()
+    road_of_route = route_road(read_net(net_file), params.route, params.goal_edge)
+    return SumoNetwork(params.label, net_file, road_of_route, road_of_route.goal_s_m)
+
+
+def build_route_network(params: RouteNetworkParams) -> SumoNetwork:
+    """Read a user's network and derive the road along the route (cached per file version)."""
+    return _cached_route_network(params, Path(params.net_file).stat().st_mtime_ns)
+
+
+def network_for(params: NetworkParams | RouteNetworkParams) -> SumoNetwork:
+    """The network an episode runs on: generated, or the user's."""
+    if isinstance(params, RouteNetworkParams):
+        return build_route_network(params)
+    return build_network(params)

@@ -116,13 +116,13 @@ class OutcomeMonitor:
         if not ego_present:
             return self._vanished()
         self.last_edge = edge
-        plain = self.network.plain
-        if edge in plain.mission_edges:
+        roles = self.network.roles
+        if edge in roles.mission_edges:
             return self._done, f"reached {edge}"
-        if edge in plain.miss_edges:
+        if edge in roles.miss_edges:
             return (
                 self._missed,
-                f"reached {edge} instead of {'/'.join(plain.mission_edges)} (lane {lane})",
+                f"reached {edge} instead of {'/'.join(roles.mission_edges)} (lane {lane})",
             )
         if not self.network.has_decision_point and s_m >= self.network.goal_s_m:
             return (
@@ -158,10 +158,10 @@ class OutcomeMonitor:
         return EpisodeOutcome.mission_missed(self.network.mission.kind)
 
     def _vanished(self) -> tuple[EpisodeOutcome, str]:
-        plain = self.network.plain
-        if self.last_edge in plain.mission_edges:
+        roles = self.network.roles
+        if self.last_edge in roles.mission_edges:
             return self._done, f"arrived via {self.last_edge}"
-        if self.last_edge in plain.miss_edges:
+        if self.last_edge in roles.miss_edges:
             return self._missed, f"arrived via {self.last_edge}"
         return (
             EpisodeOutcome.TELEPORT,
@@ -185,7 +185,7 @@ class OutcomeMonitor:
         t_old, s_old = history[0]
         if now_s - t_old < window_s - 1e-9 or s_m - s_old >= self.stuck_speed_mps * window_s:
             return ""
-        road = self.network.road
+        road = self.network.road_at(s_m)
         end = road.lane_end_s_m(lane) if 0 <= lane < road.lane_count else math.inf
         where = (
             f", {end - s_m - 0.5 * VEHICLE_LENGTH_M:.1f} m before the end of lane {lane}"

@@ -1,30 +1,36 @@
 """The one adapter from SUMO state to the planner core's types (road coordinates).
 
-Frame: the networks of :mod:`.networks` are straight along +x with the centre of lane 0
-on y = 0, so the planner's :class:`~cormcts_ros.planner.StraightRoadFrame` with origin
-(0, 0) and heading 0 maps SUMO's world coordinates to road coordinates exactly:
-``s = x``, ``d = y``. SUMO reports a vehicle's *front bumper* position; the core's
-``s`` is the vehicle *centre*, so the position is moved back by half the length along
-the vehicle's heading. SUMO angles are degrees clockwise from north; the core's headings
-are radians counter-clockwise from the road direction (+x).
+Frame: the network's road frame (:attr:`.networks.SumoNetwork.frame`): the exact
+:class:`~cormcts_ros.planner.StraightRoadFrame` on straight networks (the generated ones:
+``s = x``, ``d = y``), a :class:`~cormcts_ros.planner.ReferenceLineFrame` along the
+centre of band 0 on curved ones. All vehicles of a step are projected in one call
+(vectorised). SUMO reports a vehicle's *front bumper* position; the core's ``s`` is the
+vehicle *centre*, so the position is moved back by half the length along the vehicle's
+heading. SUMO angles are degrees clockwise from north; the core's headings are radians
+counter-clockwise from the road direction at the vehicle's station, and speeds are the
+component along the road there.
 
 What the planner gets:
 - the ego (:class:`EgoState`: s, d, speed along the road, acceleration, heading);
 - the other vehicles within ``radius_m`` of the ego (one SUMO context subscription),
-  as :class:`Agent` with stable integer ids, except those that have left the main road
-  (on the ramp, on the turn edges, or laterally off the road by more than
-  ``off_road_margin_m``): they can no longer interact with the ego;
-- the road (lanes, lane ends, exit window, stop line) and the mission, read from the
-  generated network once (:func:`.networks.road_from_network`).
+  as :class:`Agent` with stable integer ids, except those that have left the modelled
+  road (on a normal edge that is not part of it: the ramp, the turn edges, an on-ramp
+  before it merges, or laterally off the road by more than ``off_road_margin_m``): they
+  cannot interact with the ego in the planner's road model;
+- the road window at the ego (:meth:`.networks.SumoNetwork.road_at`, set by the
+  harness) and the mission, read from the network once (:mod:`.route_road`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
+
+import numpy as np
 
 from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.road import Road
 from cormcts_ros.planner.scene import Agent, EgoState, Scene
 from cormcts_ros.worlds.sumo.networks import SumoNetwork
 
@@ -69,6 +75,45 @@ def sumo_angle_to_yaw_rad(angle_deg: float) -> float:
     return math.radians(90.0 - angle_deg)
 
 
+def readings_from_arrays(
+    sumo_ids: Sequence[str],
+    network: SumoNetwork,
+    x_m: np.ndarray,
+    y_m: np.ndarray,
+    angle_deg: np.ndarray,
+    speed_mps: np.ndarray,
+    length_m: np.ndarray,
+    width_m: np.ndarray,
+    edge_ids: Sequence[str],
+    lane_indices: Sequence[int],
+) -> list[VehicleReading]:
+    """Project vehicles' SUMO values into road coordinates in one call (bumper -> centre)."""
+    yaw = np.radians(90.0 - np.asarray(angle_deg, dtype=float))
+    half = 0.5 * np.asarray(length_m, dtype=float)
+    cx = np.asarray(x_m, dtype=float) - half * np.cos(yaw)
+    cy = np.asarray(y_m, dtype=float) - half * np.sin(yaw)
+    s_m, d_m = network.frame.to_road_array(cx, cy)
+    relative = yaw - network.frame.heading_array(s_m)
+    heading = np.arctan2(np.sin(relative), np.cos(relative))
+    speed = np.asarray(speed_mps, dtype=float)
+    along = speed * np.cos(heading)
+    return [
+        VehicleReading(
+            sumo_ids[i],
+            float(s_m[i]),
+            float(d_m[i]),
+            float(along[i]),
+            float(heading[i]),
+            float(length_m[i]),
+            float(width_m[i]),
+            edge_ids[i],
+            int(lane_indices[i]),
+            float(speed[i]),
+        )
+        for i in range(len(sumo_ids))
+    ]
+
+
 def reading_from_values(
     sumo_id: str,
     network: SumoNetwork,
@@ -81,26 +126,20 @@ def reading_from_values(
     edge_id: str,
     lane_index: int,
 ) -> VehicleReading:
-    """Project one vehicle's SUMO values into road coordinates (front bumper -> centre)."""
-    yaw = sumo_angle_to_yaw_rad(angle_deg)
-    cx = x_m - 0.5 * length_m * math.cos(yaw)
-    cy = y_m - 0.5 * length_m * math.sin(yaw)
-    s_m, d_m = network.frame.to_road(cx, cy)
-    heading = math.atan2(
-        math.sin(yaw - network.frame.heading_rad), math.cos(yaw - network.frame.heading_rad)
+    """:func:`readings_from_arrays` for one vehicle."""
+    (reading,) = readings_from_arrays(
+        [sumo_id],
+        network,
+        np.array([x_m]),
+        np.array([y_m]),
+        np.array([angle_deg]),
+        np.array([speed_mps]),
+        np.array([length_m]),
+        np.array([width_m]),
+        [edge_id],
+        [lane_index],
     )
-    return VehicleReading(
-        sumo_id,
-        s_m,
-        d_m,
-        speed_mps * math.cos(heading),
-        heading,
-        length_m,
-        width_m,
-        edge_id,
-        lane_index,
-        speed_mps,
-    )
+    return reading
 
 
 class SumoPerception:
@@ -114,10 +153,8 @@ class SumoPerception:
         self.ego_id = ego_id
         self.config = config or PerceptionConfig()
         self._ids: dict[str, int] = {}
-        plain = network.plain
-        self._off_main_edges = frozenset(set(plain.mission_edges) | set(plain.miss_edges)) - set(
-            plain.main_edges
-        )
+        self._main_edges = frozenset(network.roles.main_edges)
+        self.road: Road = network.road  # the window at the ego (the harness moves it)
         self._subscribed = False
         self._vars = self._variable_ids()
 
@@ -147,22 +184,6 @@ class SumoPerception:
             self._ids[sumo_id] = len(self._ids) + 1
         return self._ids[sumo_id]
 
-    def _reading(self, sumo_id: str, values: dict[int, Any]) -> VehicleReading:
-        c = self.sim.constants
-        x, y = values[c.VAR_POSITION]
-        return reading_from_values(
-            sumo_id,
-            self.network,
-            float(x),
-            float(y),
-            float(values[c.VAR_ANGLE]),
-            float(values[c.VAR_SPEED]),
-            float(values[c.VAR_LENGTH]),
-            float(values[c.VAR_WIDTH]),
-            str(values[c.VAR_ROAD_ID]),
-            int(values[c.VAR_LANE_INDEX]),
-        )
-
     def ego_reading(self) -> VehicleReading:
         """The ego in road coordinates (direct queries: valid even without the subscription)."""
         v = self.sim.vehicle
@@ -181,19 +202,34 @@ class SumoPerception:
         )
 
     def neighbour_readings(self) -> list[VehicleReading]:
-        """Vehicles within the radius that are still on the main road, ego excluded."""
+        """Vehicles within the radius that are still on the modelled road, ego excluded."""
         if not self._subscribed:
             self.subscribe()  # libsumo fills the results at once
         results = self.sim.vehicle.getContextSubscriptionResults(self.ego_id) or {}
-        readings = [
-            self._reading(vid, values) for vid, values in results.items() if vid != self.ego_id
-        ]
+        c = self.sim.constants
+        rows = [(vid, values) for vid, values in results.items() if vid != self.ego_id]
+        if not rows:
+            return []
+        positions = np.array([values[c.VAR_POSITION] for _, values in rows], dtype=float)
+        readings = readings_from_arrays(
+            [vid for vid, _ in rows],
+            self.network,
+            positions[:, 0],
+            positions[:, 1],
+            np.array([values[c.VAR_ANGLE] for _, values in rows], dtype=float),
+            np.array([values[c.VAR_SPEED] for _, values in rows], dtype=float),
+            np.array([values[c.VAR_LENGTH] for _, values in rows], dtype=float),
+            np.array([values[c.VAR_WIDTH] for _, values in rows], dtype=float),
+            [str(values[c.VAR_ROAD_ID]) for _, values in rows],
+            [int(values[c.VAR_LANE_INDEX]) for _, values in rows],
+        )
         return [r for r in readings if self._on_main_road(r)]
 
     def _on_main_road(self, reading: VehicleReading) -> bool:
-        if reading.edge_id in self._off_main_edges:
+        """On a modelled edge or a junction, and within the road's edges laterally."""
+        if not reading.edge_id.startswith(":") and reading.edge_id not in self._main_edges:
             return False
-        road = self.network.road
+        road = self.road
         margin = self.config.off_road_margin_m
         right_edge = -0.5 * road.lanes[0].width_m - margin
         left_edge = (
@@ -226,7 +262,7 @@ class SumoPerception:
         mission = self.network.mission
         if mission.target_lane is None:
             return False
-        lane = self.network.road.lane_at_d(reading.d_m)
+        lane = self.road.lane_at_d(reading.d_m)
         return (
             lane == mission.target_lane
             and mission.open_s_m <= reading.s_m <= mission.close_s_m + 1.0
@@ -235,5 +271,5 @@ class SumoPerception:
     def scene(self, ego_reading: VehicleReading | None = None) -> Scene:
         """The planner's input now: ego, neighbours, the network's road and mission."""
         return Scene.build(
-            self.ego_state(ego_reading), self.agents(), self.network.road, self.network.mission
+            self.ego_state(ego_reading), self.agents(), self.road, self.network.mission
         )

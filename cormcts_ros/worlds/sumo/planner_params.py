@@ -21,13 +21,24 @@ from typing import Any
 
 import yaml
 
+from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.road import StraightRoadFrame
 from cormcts_ros.planner.scene import MissionKind
 from cormcts_ros.worlds.sumo.networks import SumoNetwork
 
 
 def planner_parameters(network: SumoNetwork) -> dict[str, Any]:
-    """Parameters that give the planner node exactly the network's road, mission and frame."""
+    """Parameters that give the planner node exactly the network's road, mission and frame.
+
+    Straight networks only: the node's road parameters describe a straight road (a curved
+    network's reference line cannot be passed as parameters).
+    """
     road, mission, frame = network.road, network.mission, network.frame
+    if not isinstance(frame, StraightRoadFrame):
+        raise ConfigError(
+            f"network {network.name}: curved; the planner node's road parameters describe a "
+            "straight road only"
+        )
     params: dict[str, Any] = {
         "scenario": "",
         "road_frame.frame_id": frame.frame_id,

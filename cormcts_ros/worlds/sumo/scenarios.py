@@ -24,11 +24,14 @@ import numpy as np
 
 from cormcts_ros.planner.config import ConfigError
 from cormcts_ros.worlds.sumo.networks import (
+    CURVED_SUFFIX,
     EXIT_WINDOW_M,
     SPEED_LIMIT_MPS,
     SUMO_SCENARIO_NAMES,
     UPSTREAM_M,
     NetworkParams,
+    RouteNetworkParams,
+    base_scenario,
 )
 
 KPH_PER_MPS = 3.6  # [km/h per m/s]
@@ -87,6 +90,11 @@ class SumoScenario:
     mission_lanes: tuple[int, ...] | None = None
     # lanes that reach the other edges at the split (None: all)
     through_lanes: tuple[int, ...] | None = None
+
+    @property
+    def kind(self) -> str:
+        """The straight scenario this is (``exit`` for ``exit_curved``)."""
+        return base_scenario(self.name)
 
     def placed_route_is_mission(self, lane: int, rng: np.random.Generator) -> bool:
         """Route of a vehicle placed in ``lane`` near the split: one its lane can follow."""
@@ -163,6 +171,17 @@ SCENARIOS: dict[str, SumoScenario] = {
     ),
 }
 assert tuple(SCENARIOS) == SUMO_SCENARIO_NAMES
+# the curved variants: the same scenario on the network bent along networks.CURVES
+SCENARIOS.update(
+    {
+        f"{name}{CURVED_SUFFIX}": dataclasses.replace(
+            scenario,
+            name=f"{name}{CURVED_SUFFIX}",
+            description=f"{scenario.description}, on a curved road",
+        )
+        for name, scenario in list(SCENARIOS.items())
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -183,8 +202,9 @@ class Arrival:
 
     vehicle_id: str
     depart_s: float  # [s]
-    lane: int
+    lane: int  # SUMO lane index on the entry edge
     to_mission: bool = False
+    edge_id: str = ""  # entry edge ("": the start of the route)
 
 
 @dataclass(frozen=True)
@@ -194,10 +214,10 @@ class EpisodeSpec:
     scenario: str
     seed: int
     nominal: bool
-    network: NetworkParams
-    ego_lane: int
+    network: NetworkParams | RouteNetworkParams
+    ego_lane: int  # the ego's band (the planner's lane) at the start
     ego_speed_mps: float
-    lead: VehiclePlacement
+    lead: VehiclePlacement | None  # the paper's slow vehicle (none on a user's network)
     background: tuple[VehiclePlacement, ...]
     arrivals: tuple[Arrival, ...]
     sigma: float
@@ -217,9 +237,9 @@ def get_scenario(name: str) -> SumoScenario:
 
 def goal_distance_estimate_m(scenario: SumoScenario, feature_s_m: float) -> float:
     """Distance from the start to where the episode is decided (for the time limit)."""
-    if scenario.name == "exit":
+    if scenario.kind == "exit":
         return feature_s_m + EXIT_WINDOW_M
-    if scenario.name.startswith("open_road"):
+    if scenario.kind.startswith("open_road"):
         return 500.0
     return feature_s_m + 50.0
 
@@ -230,7 +250,7 @@ def episode_duration_s(scenario: SumoScenario, feature_s_m: float, lead_speed_mp
     Open roads keep 70 s: a planner that never passes the slow lead times out there
     (the scenario file's semantics: "a timid planner loses time").
     """
-    if scenario.name.startswith("open_road"):
+    if scenario.kind.startswith("open_road"):
         return MIN_DURATION_S
     follow_s = goal_distance_estimate_m(scenario, feature_s_m) / max(lead_speed_mps, 1.0)
     return max(MIN_DURATION_S, DURATION_FOLLOW_FACTOR * follow_s + DURATION_MARGIN_S)
@@ -245,9 +265,9 @@ def _feature_s(scenario: SumoScenario, rng: np.random.Generator | None) -> float
 
 def _lane_usable_until_m(scenario: SumoScenario, lane: int, feature_s_m: float) -> float:
     """Last station where a vehicle may be placed in ``lane`` at t = 0."""
-    if scenario.name.startswith("open_road"):
+    if scenario.kind.startswith("open_road"):
         return math.inf
-    if scenario.name == "exit":
+    if scenario.kind == "exit":
         return feature_s_m + EXIT_WINDOW_M - FEATURE_CLEARANCE_M
     return feature_s_m - FEATURE_CLEARANCE_M
 
@@ -313,7 +333,7 @@ def safe_follow_speed_mps(gap_m: float, leader_speed_mps: float) -> float:
     return max(-b * tau + math.sqrt((b * tau) ** 2 + leader_speed_mps**2 + 2.0 * b * g), 0.0)
 
 
-def _cap_speeds(vehicles: list[VehiclePlacement]) -> list[VehiclePlacement]:
+def cap_speeds(vehicles: list[VehiclePlacement]) -> list[VehiclePlacement]:
     """Cap each vehicle's speed below the safe speed behind its leader in its lane."""
     capped: dict[str, VehiclePlacement] = {}
     for vehicle in sorted(vehicles, key=lambda v: -v.s_m):  # leaders are capped first
@@ -350,7 +370,7 @@ def episode_spec(name: str, seed: int, nominal: bool = False) -> EpisodeSpec:
             0.0,
             duration,
         )
-    rng = np.random.default_rng([seed, SUMO_SCENARIO_NAMES.index(name)])
+    rng = np.random.default_rng([seed, SUMO_SCENARIO_NAMES.index(scenario.kind)])
     feature = _feature_s(scenario, rng)
     lead = VehiclePlacement(
         "lead",
@@ -365,7 +385,7 @@ def episode_spec(name: str, seed: int, nominal: bool = False) -> EpisodeSpec:
     background = _place_background(scenario, feature, lead, int(rng.integers(low, high + 1)), rng)
     arrivals = _arrivals(scenario, duration, rng)
     ego = VehiclePlacement(EGO_PLACEMENT_ID, 0.0, scenario.ego_lane, ego_speed)
-    capped = _cap_speeds([lead, ego] + background)
+    capped = cap_speeds([lead, ego] + background)
     lead, ego_speed, background = capped[0], capped[1].speed_mps, capped[2:]
     return EpisodeSpec(
         name,

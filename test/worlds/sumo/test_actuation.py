@@ -102,3 +102,17 @@ def test_speed_follows_the_core_kinematics(
 def test_same_speed_holds_the_speed_at_the_decision(actuator: ManeuverActuator) -> None:
     actuator.command(Maneuver.KEEP_LANE_SAME_SPEED, EgoState(10.0, 0.0, 7.0))
     assert actuator.speed_command_mps(6.5, DT_S) == pytest.approx(7.0)
+
+
+def test_lane_changes_ask_for_the_sumo_lane_of_the_band(actuator: ManeuverActuator) -> None:
+    """On an edge whose lane 0 is band 1 (an added lane starts further on, on the right)."""
+    actuator.set_edge_bands(1)
+    ego = EgoState(50.0, 3.5, 10.0)  # band 1 = SUMO lane 0 of this edge
+    assert not actuator.command(Maneuver.CHANGE_LANE_RIGHT, ego), "band 0 is not on this edge"
+    assert actuator.command(Maneuver.CHANGE_LANE_LEFT, ego) is False  # no band 2 on this road
+    three = ManeuverActuator(
+        FakeSim(), "ego", Road((Lane(), Lane(), Lane())), ManeuverConfig(), request_hold_s=0.5
+    )
+    three.set_edge_bands(1)
+    assert three.command(Maneuver.CHANGE_LANE_LEFT, ego)
+    assert ("changeLane", "ego", 1, 0.5) in three.sim.vehicle.calls

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from support.sumo import require_sumo
@@ -14,7 +15,11 @@ pytestmark = pytest.mark.sumo
 
 from cormcts_ros.worlds.sumo.harness import SumoEpisode  # noqa: E402
 from cormcts_ros.worlds.sumo.networks import NetworkParams, build_network  # noqa: E402
-from cormcts_ros.worlds.sumo.perception import reading_from_values, sumo_angle_to_yaw_rad  # noqa: E402
+from cormcts_ros.worlds.sumo.perception import (  # noqa: E402
+    reading_from_values,
+    readings_from_arrays,
+    sumo_angle_to_yaw_rad,
+)
 from cormcts_ros.worlds.sumo.scenarios import episode_spec  # noqa: E402
 
 
@@ -58,3 +63,48 @@ def test_neighbours_cover_background_traffic_within_the_radius() -> None:
         near = [v for v in (spec.lead, *spec.background) if abs(v.s_m) <= 190.0]
         assert len(agents) >= len(near) >= 2
         assert len(set(agents.ids.tolist())) == len(agents), "agent ids must be unique"
+
+
+def test_on_a_curved_network_vehicles_are_projected_with_the_reference_line() -> None:
+    """exit_curved bends right at R = 300 m: the ego and the lead sit on lane 0's centre."""
+    spec = episode_spec("exit_curved", seed=0, nominal=True)
+    with SumoEpisode(spec) as episode:
+        scene = episode.scene()
+        assert scene.ego.s_m == pytest.approx(0.0, abs=0.6)
+        assert scene.ego.d_m == pytest.approx(0.0, abs=0.05)
+        assert scene.ego.heading_rad == pytest.approx(0.0, abs=0.01)
+        (lead,) = scene.agents.to_agents()
+        assert lead.s_m == pytest.approx(30.0, abs=1.0) and lead.d_m == pytest.approx(
+            0.0, abs=0.05
+        )
+        assert lead.speed_mps == pytest.approx(20.0 / 3.6, abs=0.2)
+        for _ in range(100):  # 10 s along the bend
+            episode.step()
+        assert episode.reading.d_m == pytest.approx(0.0, abs=0.05)
+        x, y = episode.sim.vehicle.getPosition("lead")
+        assert math.hypot(x, y) > 30.0 and abs(y) > 1.0, "the lead is off the straight x axis"
+
+
+def test_one_projection_call_for_all_vehicles_matches_one_by_one() -> None:
+    network = build_network(NetworkParams("lane_end_curved"))
+    frame = network.frame
+    xs, ys, _ = frame.to_world_array(np.array([10.0, 80.0, 150.0]), np.array([0.0, 3.5, 1.0]))
+    many = readings_from_arrays(
+        ["a", "b", "c"],
+        network,
+        xs,
+        ys,
+        np.full(3, 45.0),
+        np.full(3, 10.0),
+        np.full(3, 4.5),
+        np.full(3, 1.8),
+        ["approach"] * 3,
+        [0, 1, 0],
+    )
+    for i, reading in enumerate(many):
+        one = reading_from_values(
+            reading.sumo_id, network, xs[i], ys[i], 45.0, 10.0, 4.5, 1.8, "approach", 0
+        )
+        assert (one.s_m, one.d_m, one.speed_mps) == pytest.approx(
+            (reading.s_m, reading.d_m, reading.speed_mps)
+        )

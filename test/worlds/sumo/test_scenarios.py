@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from cormcts_ros.planner import ConfigError
-from cormcts_ros.worlds.sumo.networks import SUMO_SCENARIO_NAMES
+from cormcts_ros.worlds.sumo.networks import SUMO_CURVED_SCENARIO_NAMES, SUMO_SCENARIO_NAMES
 from cormcts_ros.worlds.sumo.scenarios import (
     INITIAL_MIN_SPACING_M,
     SCENARIOS,
@@ -20,7 +20,7 @@ KPH = 1.0 / 3.6
 
 def test_every_evaluation_scenario_exists() -> None:
     assert (
-        set(SCENARIOS)
+        set(SCENARIOS) - set(SUMO_CURVED_SCENARIO_NAMES)
         == {
             "lane_end",
             "exit",
@@ -97,3 +97,15 @@ def test_safe_follow_speed_is_the_stopping_distance_rule() -> None:
 def test_unknown_scenario_is_a_clear_error() -> None:
     with pytest.raises(ConfigError, match="unknown SUMO scenario 'roundabout'"):
         episode_spec("roundabout", 0)
+
+
+@pytest.mark.parametrize("name", SUMO_SCENARIO_NAMES)
+def test_curved_variants_draw_the_same_family_as_the_straight_ones(name: str) -> None:
+    straight, curved = episode_spec(name, 9), episode_spec(f"{name}_curved", 9)
+    assert curved.scenario == f"{name}_curved" and curved.network.scenario == curved.scenario
+    assert (curved.lead, curved.background, curved.arrivals, curved.network.feature_s_m) == (
+        straight.lead,
+        straight.background,
+        straight.arrivals,
+        straight.network.feature_s_m,
+    )
