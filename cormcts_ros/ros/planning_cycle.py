@@ -33,6 +33,7 @@ from cormcts_ros.planner import (
     Planner,
     Scene,
 )
+from cormcts_ros.planner.search.mcts import MISSION_UNREACHABLE
 from cormcts_ros.planner.step_kernel import STANDSTILL_MPS
 from cormcts_ros.ros.input_checks import (
     InputChecks,
@@ -342,9 +343,14 @@ def run_cycle(
 def cycle_level(
     decision: Decision, assessment: InputAssessment, settings: PlanningSettings
 ) -> tuple[Level, tuple[str, ...]]:
-    """OK, or WARN when the core fell back (nothing feasible) or stopped at the deadline."""
+    """OK, or WARN when the core fell back (nothing feasible), gave up an unreachable mission
+    or stopped at the deadline."""
     problems = list(assessment.problems)
     level = assessment.level
+    unreachable = decision.extra.get(MISSION_UNREACHABLE)
+    if unreachable:
+        problems.append(f"planner: mission unreachable ({unreachable}): driving on")
+        level = max(level, Level.WARN)
     if decision.fallback:
         problems.append(f"planner: {decision.reason or 'no feasible maneuver'}")
         level = max(level, Level.WARN)

@@ -37,3 +37,15 @@ def lead(
 def nominal_scene(name: str) -> Scene:
     instance = load_scenario(name).nominal()
     return Scene.build(instance.ego_state(), instance.agents(), instance.road, instance.mission)
+
+
+def exit_blocked(blocked_ahead: bool = False) -> Scene:
+    """The exit scenario 15 m before its window closes, the ego in lane 1 at 12 m/s and the
+    exit lane beside it full: the exit cannot be reached any more."""
+    instance = load_scenario("exit").nominal()
+    road = instance.road
+    ego = EgoState(95.0, road.lane_center_d_m(1), 12.0)
+    agents = [Agent(1, 95.0, 0.0, 12.0), Agent(2, 85.0, 0.0, 12.0), Agent(3, 105.0, 0.0, 12.0)]
+    if blocked_ahead:  # and a stopped car right ahead in the ego's lane
+        agents.append(Agent(4, 104.0, road.lane_center_d_m(1), 0.0))
+    return Scene.build(ego, agents, road, instance.mission)

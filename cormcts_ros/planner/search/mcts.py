@@ -43,7 +43,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -53,7 +53,7 @@ from cormcts_ros.planner.config import PlannerConfig
 from cormcts_ros.planner.decision import Decision, ManeuverValue, with_lanes
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
 from cormcts_ros.planner.profit import weighted_utilities
-from cormcts_ros.planner.scene import Scene
+from cormcts_ros.planner.scene import Mission, MissionKind, Scene
 from cormcts_ros.planner.search import array_tree
 from cormcts_ros.planner.search.reuse import (
     ReuseAnchor,
@@ -82,6 +82,9 @@ from cormcts_ros.planner.step_model import (
     StepResult,
 )
 
+# the decision's extra key when the mission could not be reached and the planner drove on
+MISSION_UNREACHABLE = "mission_unreachable"
+MIN_RETRY_BUDGET_S = 1e-3  # [s] the drive-on plan after an unreachable mission gets at least this
 MAX_ITERATIONS_PER_NODE = 100  # [-] iterations may not exceed this times the node budget
 
 Clock = Callable[[], float]
@@ -136,14 +139,39 @@ class CorMctsPlanner:
         it anchors the maneuver steps (without it every plan starts a new tree). The
         decision names the ego's lane and each maneuver's target lane and end speed.
         """
+        start = self.clock()
         self.last_root = None
         decision = self._plan_tree(scene, time_budget_s, now_s)
+        if decision.fallback and scene.mission.kind is not MissionKind.DRIVE_ON:
+            decision, scene = self._give_up_mission(decision, scene, start, time_budget_s, now_s)
         root = self.last_root
         if root is None or not scene.ego.is_finite():
             return decision
         ego = scene.ego
         end_speeds = {child.maneuver: child.state.speed_mps for child in root.children}
         return with_lanes(decision, scene.road, ego.s_m, ego.d_m, ego.speed_mps, end_speeds)
+
+    def _give_up_mission(
+        self,
+        decision: Decision,
+        scene: Scene,
+        start: float,
+        time_budget_s: float | None,
+        now_s: float | None,
+    ) -> tuple[Decision, Scene]:
+        """Nothing reaches the mission safely: plan to drive on instead (STOP stays the answer
+        only when driving on has no safe maneuver either)."""
+        if not scene.ego.is_finite():
+            return decision, scene
+        budget_s = self.config.search.time_budget_s if time_budget_s is None else time_budget_s
+        remaining_s = max(MIN_RETRY_BUDGET_S, budget_s - (self.clock() - start))
+        driving_on = replace(scene, mission=Mission.drive_on())
+        retry = self._plan_tree(driving_on, remaining_s, now_s)
+        if retry.fallback:
+            return decision, scene
+        reason = f"mission unreachable ({scene.mission.kind.value}): driving on; {retry.reason}"
+        extra = {**retry.extra, MISSION_UNREACHABLE: scene.mission.kind.value}
+        return replace(retry, reason=reason, extra=extra), driving_on
 
     def _plan_tree(
         self, scene: Scene, time_budget_s: float | None, now_s: float | None
