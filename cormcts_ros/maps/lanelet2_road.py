@@ -481,7 +481,7 @@ def _assemble(
         end_s_m=float(ends[2 * count + 1]),
         ego_s_m=float(ends[2 * count + 2]),
         ego_d_m=ego_d - anchor.offset_m,
-        ego_off_road_m=_off_road_m(road, ego_d - anchor.offset_m),
+        ego_off_road_m=road.outside_m(ego_d - anchor.offset_m),
     )
 
 
@@ -517,13 +517,6 @@ def _ramp(
     return ExitRamp(
         index[branch.from_chain_id], float(start), float(end), f"{branch.kind}_{branch.to_id}"
     )
-
-
-def _off_road_m(road: Road, d_m: float) -> float:
-    """How far a lateral position lies outside the outer edges of all lanes [m]."""
-    right = -0.5 * road.lanes[0].width_m
-    left = road.lane_center_d_m(road.lane_count - 1) + 0.5 * road.lanes[-1].width_m
-    return max(right - d_m, d_m - left, 0.0)
 
 
 def _mission(taken: ExitRamp | None, intersection: Intersection | None) -> Mission:

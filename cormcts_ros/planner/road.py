@@ -127,11 +127,23 @@ class Road:
         centers = self.lane_centers_d_m()
         return np.abs(np.asarray(d_m, dtype=float)[..., None] - centers).argmin(axis=-1)
 
+    @property
+    def edges_d_m(self) -> tuple[float, float]:
+        """(right, left) lateral positions of the road's outer lane edges [m]."""
+        return -0.5 * self.lanes[0].width_m, self._centers_m[-1] + 0.5 * self.lanes[-1].width_m
+
+    def outside_m(self, d_m: float) -> float:
+        """How far [m] a lateral position lies outside the outer edges (0: on the road; inf:
+        not a position)."""
+        if math.isnan(d_m):
+            return math.inf
+        right_m, left_m = self.edges_d_m
+        return max(0.0, right_m - d_m, d_m - left_m)
+
     def on_road(self, d_m: float) -> bool:
         """True when the lateral position lies within the outer edges of the road."""
-        left_edge = self._centers_m[-1] + 0.5 * self.lanes[-1].width_m
-        right_edge = -0.5 * self.lanes[0].width_m
-        return right_edge <= d_m <= left_edge
+        right_m, left_m = self.edges_d_m
+        return right_m <= d_m <= left_m
 
     def speed_limit_mps(self, lane: int) -> float:
         """Speed limit of a lane [m/s] (the last lane's when out of range)."""

@@ -97,9 +97,7 @@ def ego_problem(ego: EgoState, checks: InputChecks) -> str | None:
 def off_road_m(ego: EgoState, road: Road, frame: RoadFrame) -> float:
     """How far [m] the ego's centre lies outside the known road (0: on it): beyond the outer
     lane edges, or beyond the ends of a finite reference line."""
-    right_edge_m = -0.5 * road.lanes[0].width_m
-    left_edge_m = road.lane_center_d_m(road.lane_count - 1) + 0.5 * road.lanes[-1].width_m
-    lateral_m = max(0.0, right_edge_m - ego.d_m, ego.d_m - left_edge_m)
+    lateral_m = road.outside_m(ego.d_m)
     line = getattr(frame, "line", None)
     along_m = 0.0
     if line is not None:

@@ -164,9 +164,7 @@ def _assess_ego(
 
 def relevance_window(ego: EgoState, road: RoadSettings, checks: InputChecks) -> RelevanceWindow:
     """The objects kept around ``ego``: along the road ahead/behind, within the road's band."""
-    r = road.road
-    right_edge_m = -0.5 * r.lanes[0].width_m
-    left_edge_m = r.lane_center_d_m(r.lane_count - 1) + 0.5 * r.lanes[-1].width_m
+    right_edge_m, left_edge_m = road.road.edges_d_m
     return RelevanceWindow(
         ego.s_m,
         checks.range_ahead_m,

@@ -25,6 +25,9 @@ def test_lane_centres_and_lookup():
         and road.on_road(4.75)
         and not road.on_road(4.8)
     )
+    assert road.edges_d_m == (-1.75, pytest.approx(4.75))
+    assert road.outside_m(1.0) == 0.0 and road.outside_m(-2.75) == pytest.approx(1.0)
+    assert road.outside_m(6.75) == pytest.approx(2.0) and road.outside_m(math.nan) == math.inf
 
 
 def test_lane_ends_and_continuation():

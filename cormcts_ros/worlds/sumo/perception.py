@@ -229,13 +229,7 @@ class SumoPerception:
         """On a modelled edge or a junction, and within the road's edges laterally."""
         if not reading.edge_id.startswith(":") and reading.edge_id not in self._main_edges:
             return False
-        road = self.road
-        margin = self.config.off_road_margin_m
-        right_edge = -0.5 * road.lanes[0].width_m - margin
-        left_edge = (
-            road.lane_center_d_m(road.lane_count - 1) + 0.5 * road.lanes[-1].width_m + margin
-        )
-        return right_edge <= reading.d_m <= left_edge
+        return self.road.outside_m(reading.d_m) <= self.config.off_road_margin_m
 
     def ego_state(self, reading: VehicleReading | None = None) -> EgoState:
         reading = reading or self.ego_reading()
