@@ -14,7 +14,6 @@ Non-finite numbers travel as null.
 from __future__ import annotations
 
 import json
-import math
 from typing import Any, Mapping
 
 from std_msgs.msg import String
@@ -22,12 +21,9 @@ from std_msgs.msg import String
 from cormcts_ros.planner.safety_gate import GateResult
 from cormcts_ros.planner.supervisor import SupervisedDecision
 from msg_adapters.decision import json_payload, maneuver_value_dict
+from msg_adapters.json_numbers import json_number
 
 DEBUG_SCHEMA = "cormcts_ros/debug/1"
-
-
-def _finite(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
 
 
 def gate_dict(gate: GateResult | None) -> dict[str, Any] | None:
@@ -37,10 +33,10 @@ def gate_dict(gate: GateResult | None) -> dict[str, Any] | None:
     return {
         "safe": bool(gate.safe),
         "target_lane": int(gate.target_lane),
-        "leader_gap_m": _finite(gate.leader_gap_m),
-        "leader_required_m": _finite(gate.leader_required_m),
-        "follower_gap_m": _finite(gate.follower_gap_m),
-        "follower_required_m": _finite(gate.follower_required_m),
+        "leader_gap_m": json_number(gate.leader_gap_m),
+        "leader_required_m": json_number(gate.leader_required_m),
+        "follower_gap_m": json_number(gate.follower_gap_m),
+        "follower_required_m": json_number(gate.follower_required_m),
         "reason": gate.reason,
     }
 
@@ -68,7 +64,7 @@ def debug_dict(
         "depth": int(d.depth),
         "iterations": int(d.iterations),
         "stop_reason": d.stop_reason,
-        "planning_time_ms": _finite(1000.0 * d.elapsed_s),
+        "planning_time_ms": json_number(1000.0 * d.elapsed_s),
         "best_sequence": [m.name for m in d.best_sequence],
         "maneuvers": [maneuver_value_dict(v) for v in d.values],
     }

@@ -15,13 +15,13 @@
 from __future__ import annotations
 
 import json
-import math
 from typing import Any, Mapping
 
 from std_msgs.msg import String
 
 from cormcts_ros.planner import Decision, Maneuver, ManeuverValue
 from msg_adapters.errors import AdapterError
+from msg_adapters.json_numbers import json_number
 
 VALUES_SCHEMA = "cormcts_ros/maneuver_values/1"
 REUSE_FIELDS: tuple[str, ...] = (
@@ -55,25 +55,18 @@ def maneuver_from_msg(msg: String) -> Maneuver:
     return Maneuver[name]
 
 
-def _finite(x: float) -> float | None:
-    """JSON has no NaN/inf: non-finite numbers travel as null."""
-    return float(x) if math.isfinite(x) else None
-
-
 def maneuver_value_dict(value: ManeuverValue) -> dict[str, Any]:
     """One labelled entry of the ``maneuvers`` list."""
     return {
         "maneuver": value.maneuver.name,
         "feasible": bool(value.feasible),
-        "immediate_value": _finite(value.immediate_value),
-        "mean_value": _finite(value.mean_value),
-        "accumulated_value": _finite(value.accumulated_value),
+        "immediate_value": json_number(value.immediate_value),
+        "mean_value": json_number(value.mean_value),
+        "accumulated_value": json_number(value.accumulated_value),
         "visits": int(value.visits),
         "terminal": bool(value.terminal),
         "target_lane": value.target_lane,
-        "target_speed_mps": _finite(value.target_speed_mps)
-        if value.target_speed_mps is not None
-        else None,
+        "target_speed_mps": json_number(value.target_speed_mps),
     }
 
 
@@ -92,14 +85,12 @@ def decision_to_values_dict(
         "depth": int(decision.depth),
         "iterations": int(decision.iterations),
         "stop_reason": decision.stop_reason,
-        "planning_time_ms": _finite(1000.0 * decision.elapsed_s),
-        "horizon_s": _finite(decision.horizon_s),
+        "planning_time_ms": json_number(1000.0 * decision.elapsed_s),
+        "horizon_s": json_number(decision.horizon_s),
         "best_sequence": [m.name for m in decision.best_sequence],
         "ego_lane": decision.ego_lane,
         "target_lane": decision.target_lane,
-        "target_speed_mps": None
-        if decision.target_speed_mps is None
-        else _finite(decision.target_speed_mps),
+        "target_speed_mps": json_number(decision.target_speed_mps),
         "maneuvers": [maneuver_value_dict(v) for v in decision.values],
     }
     for key in REUSE_FIELDS:  # present when tree reuse is enabled (core.reuse.enabled)

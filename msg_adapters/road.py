@@ -45,6 +45,7 @@ from cormcts_ros.planner import (
 )
 from cormcts_ros.planner.reference_line import ReferenceLine, ReferenceLineFrame
 from msg_adapters.errors import AdapterError
+from msg_adapters.json_numbers import json_number
 from msg_adapters.stamps import ns_from_time
 
 ROAD_SCHEMA = "cormcts_ros/road/1"
@@ -66,10 +67,6 @@ class DecodedRoad:
     stamp_ns: int
 
 
-def _finite_or_none(value: float) -> float | None:
-    return float(value) if math.isfinite(value) else None
-
-
 def _open(value: Any, default: float) -> float:
     return default if value is None else float(value)
 
@@ -84,8 +81,8 @@ def road_dict(road: Road, mission: Mission, s_first_m: float) -> dict[str, Any]:
             {
                 "width_m": lane.width_m,
                 "speed_limit_mps": lane.speed_limit_mps,
-                "start_s_m": _finite_or_none(lane.start_s_m),
-                "end_s_m": _finite_or_none(lane.end_s_m),
+                "start_s_m": json_number(lane.start_s_m),
+                "end_s_m": json_number(lane.end_s_m),
             }
             for lane in road.lanes
         ],
@@ -108,8 +105,8 @@ def road_dict(road: Road, mission: Mission, s_first_m: float) -> dict[str, Any]:
         "mission": {
             "kind": mission.kind.value,
             "target_lane": mission.target_lane,
-            "open_s_m": _finite_or_none(mission.open_s_m),
-            "close_s_m": _finite_or_none(mission.close_s_m),
+            "open_s_m": json_number(mission.open_s_m),
+            "close_s_m": json_number(mission.close_s_m),
         },
     }
 
