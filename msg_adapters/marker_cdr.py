@@ -338,6 +338,17 @@ def supports_representation(data: bytes | bytearray | memoryview) -> bool:
     return head == CDR_LITTLE_ENDIAN and sys.byteorder == "little"
 
 
+def first_stamp_ns(data: bytes | bytearray | memoryview) -> int | None:
+    """The header stamp [ns] of the first marker, read without parsing the array; None when
+    there is no marker or the bytes are not a representation this module reads."""
+    view = memoryview(data)
+    start = ENCAPSULATION_BYTES + U32_BYTES  # the first marker starts after the count
+    if not supports_representation(view) or len(view) < start + TIME_BYTES:
+        return None
+    count, sec, nanosec = np.frombuffer(view[ENCAPSULATION_BYTES : start + TIME_BYTES], "<u4")
+    return int(np.int32(sec)) * NS_PER_S + int(nanosec) if count else None
+
+
 def warm_up_marker_parser() -> str:
     """Compile the parser now (at node start, not on the first message); its backend name."""
     empty = CDR_LITTLE_ENDIAN + bytes(ENCAPSULATION_BYTES - len(CDR_LITTLE_ENDIAN) + U32_BYTES)

@@ -40,13 +40,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from cormcts_ros.planner import Agent, RoadFrame
 from msg_adapters.errors import AdapterError
 from msg_adapters.geometry import quaternion_from_yaw
-from msg_adapters.marker_cdr import (
-    CDR_LITTLE_ENDIAN,
-    ENCAPSULATION_BYTES,
-    U32_BYTES,
-    MarkerFields,
-    parse_marker_array,
-)
+from msg_adapters.marker_cdr import MarkerFields, first_stamp_ns, parse_marker_array
 from msg_adapters.stamps import ns_from_time
 
 OBJECTS_NAMESPACE = "objects"
@@ -247,12 +241,7 @@ def objects_stamp_ns(msg: MarkerArray | bytes | memoryview) -> int | None:
     """The list's stamp [ns] (its first marker's header) without decoding the list; None when
     there is no marker (or the bytes are not little-endian CDR)."""
     if isinstance(msg, (bytes, bytearray, memoryview)):
-        data = memoryview(msg)
-        start = ENCAPSULATION_BYTES + U32_BYTES  # after the marker count
-        if bytes(data[:2]) != CDR_LITTLE_ENDIAN or len(data) < start + 8:
-            return None
-        count, sec, nanosec = np.frombuffer(data[ENCAPSULATION_BYTES : start + 8], "<u4")
-        return int(np.int32(sec)) * 1_000_000_000 + int(nanosec) if count else None
+        return first_stamp_ns(msg)
     markers = getattr(msg, "markers", None)
     return ns_from_time(markers[0].header.stamp) if markers else None
 

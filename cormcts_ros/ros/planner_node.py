@@ -268,9 +268,10 @@ class PlannerBehaviour:
         return self.get_clock().now().nanoseconds
 
     def _on_ego(self: Any, msg: Odometry) -> None:
-        if self._is_out_of_order(self._ego, ns_from_time(msg.header.stamp)):
+        stamp_ns = ns_from_time(msg.header.stamp)
+        if self._is_out_of_order(self._ego, stamp_ns):
             return
-        self._ego = CachedInput(msg, self._now_ns(), self._clock_monitor.epoch)
+        self._ego = CachedInput(msg, self._now_ns(), self._clock_monitor.epoch, stamp_ns)
 
     def _on_objects(self: Any, data: bytes | MarkerArray) -> None:
         """Cache the serialized list (rclpy deserializes what the fast parser does not read)."""
@@ -279,9 +280,10 @@ class PlannerBehaviour:
                 data = deserialize_message(data, MarkerArray)
             except Exception:  # noqa: BLE001 - unreadable: decoding reports it in the cycle
                 pass
-        if self._is_out_of_order(self._objects, objects_stamp_ns(data)):
+        stamp_ns = objects_stamp_ns(data)
+        if self._is_out_of_order(self._objects, stamp_ns):
             return
-        self._objects = CachedInput(data, self._now_ns(), self._clock_monitor.epoch)
+        self._objects = CachedInput(data, self._now_ns(), self._clock_monitor.epoch, stamp_ns)
 
     def _on_road(self: Any, msg: MarkerArray) -> None:
         """A road message: the next cycles plan on it (a bad one is dropped, with a warning)."""
@@ -309,10 +311,7 @@ class PlannerBehaviour:
         """True (and counted) for a message stamped before the one already cached."""
         if cached is None or stamp_ns is None or cached.epoch != self._clock_monitor.epoch:
             return False
-        msg = cached.msg
-        cached_ns = (
-            ns_from_time(msg.header.stamp) if hasattr(msg, "header") else objects_stamp_ns(msg)
-        )
+        cached_ns = cached.stamp_ns
         tolerance_ns = int(self._settings.inputs.stamp_tolerance_s * NS_PER_S)
         if cached_ns is None or cached_ns > self._now_ns() + tolerance_ns:
             return False  # the cached one is from the future: never let it block newer data

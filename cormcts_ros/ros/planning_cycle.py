@@ -64,6 +64,7 @@ class CachedInput:
     msg: Any
     received_ns: int  # node clock
     epoch: int = 0  # the ClockMonitor epoch it arrived in (older epochs: before a jump back)
+    stamp_ns: int | None = None  # its header stamp (None: none readable)
 
 
 @dataclass(frozen=True)
