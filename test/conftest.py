@@ -77,3 +77,15 @@ def sumo_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
             os.environ.pop("CORMCTS_SUMO_CACHE", None)
         else:
             os.environ["CORMCTS_SUMO_CACHE"] = old
+
+
+@pytest.fixture
+def harness(ros_context: object) -> Iterator[object]:
+    """An in-process planner node with a feeder and a recorder (support.planner_harness)."""
+    from support.planner_harness import Harness
+
+    h = Harness(ros_context)
+    try:
+        yield h
+    finally:
+        h.close()

@@ -5,7 +5,7 @@ jumps and a missing ``/clock`` under ``use_sim_time``."""
 from __future__ import annotations
 
 import math
-from typing import Any, Iterator
+from typing import Any
 
 import pytest
 
@@ -17,15 +17,6 @@ pytestmark = pytest.mark.ros
 
 SIM_START_NS = 1_000_000_000_000  # [ns] the simulated clock starts at 1000 s
 CLOCK_STEP_NS = 20_000_000  # [ns] /clock advances this much per 20 ms of wall time (RTF 1)
-
-
-@pytest.fixture
-def harness(ros_context: Any) -> Iterator[Harness]:
-    h = Harness(ros_context)
-    try:
-        yield h
-    finally:
-        h.close()
 
 
 class SimClock:

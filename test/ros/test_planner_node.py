@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import pytest
 import yaml
@@ -22,15 +22,6 @@ def _write(tmp_path: Path, params: dict[str, Any]) -> str:
     path = tmp_path / "params.yaml"
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}), encoding="utf-8")
     return str(path)
-
-
-@pytest.fixture
-def harness(ros_context: Any) -> Iterator[Harness]:
-    h = Harness(ros_context)
-    try:
-        yield h
-    finally:
-        h.close()
 
 
 # --- parameters -------------------------------------------------------------------------
