@@ -13,7 +13,7 @@ PACKAGE = "cormcts_ros"
 
 setup(
     name=PACKAGE,
-    version="0.3.0",
+    version="0.4.0",
     description="COR-MCTS tactical maneuver planner for ROS 2 Jazzy",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "msg_adapters", "msg_adapters.*"]),
     data_files=[
@@ -39,6 +39,23 @@ setup(
         ],  # the compiled backend (search.backend); the Python backend without it
         "sweep": ["ray==2.60.0"],  # eval --executor ray
         "map": ["lanelet2==1.2.3"],  # road.source map: Lanelet2 maps (cormcts_ros.maps)
+        # eval --world commonroad (cormcts_ros.worlds.commonroad): the dependencies of
+        # commonroad-io 2024.3 and commonroad-drivability-checker 2025.4.0, and lanelet2 (the
+        # corridor builder). The two CommonRoad packages themselves are installed with
+        # --no-deps from requirements-commonroad.txt: commonroad-io pins protobuf==3.20.2,
+        # ray (sweep) needs >= 3.20.3, and we only use its XML reader/writer (no protobuf).
+        "commonroad": [
+            "commonroad-vehicle-models==3.0.2",
+            "iso3166==3.0.0",
+            "lxml==6.2.1",
+            "networkx==3.6.1",
+            "omegaconf==2.4.0",
+            "Polygon3==3.0.9.1",
+            "rtree==1.4.1",
+            "scipy==1.17.1",
+            "shapely==2.2.0",
+            "lanelet2==1.2.3",
+        ],
     },
     zip_safe=True,
     maintainer="cormcts_ros maintainers",

@@ -1,21 +1,28 @@
-# Parameters of the cormcts_ros planner node: the PAPER profile (the node's defaults).
-# COR-MCTS with pruning, at most 50 nodes and a 1 s deadline per plan (the paper's settings),
-# planning at 0.9 Hz (the period must exceed the deadline). Every value here equals the
-# node's built-in default, so `planner_node` without arguments behaves the same (tested).
-# Faster, vehicle-style profile: config/planner_vehicle.yaml.
+# Parameters of the cormcts_ros planner node: the VEHICLE profile, the node's defaults.
+# Every value here equals the node's built-in default (cormcts_ros/planner/profiles.py;
+# tested), so `planner_node` without arguments behaves the same. COR-MCTS planning at
+# 10 Hz with a 50 ms deadline, so decisions follow the traffic closely, and a deeper search
+# than the paper's: 3000 nodes (the paper: 50) with the mixed-return backup (a node's value
+# is half the mean of the paths tried below it, half its best path's; docs/planner.md);
+# vehicles moving into the ego's lane are predicted in it, and the search takes only gaps
+# the safety gate accepts. With the compiled
+# search a 3000-node plan takes about 5 ms, well inside the deadline. The paper's profile,
+# for reproducing its figures: config/planner_paper.yaml.
+#
+#   evaluate exactly this profile's core settings:
+#   python -m cormcts_ros.eval --planner-config config/planner.yaml
+#   python -m cormcts_ros.sumo_eval --planner-config config/planner.yaml
 #
 #   planner_node --ros-args --params-file config/planner.yaml
-#   ros2 run cormcts_ros planner_node --ros-args --params-file \
-#       $(ros2 pkg prefix cormcts_ros)/share/cormcts_ros/config/planner.yaml
 /**:
   ros__parameters:
     # --- node ---
     # Planner: one of cor_mcts, cor_mcts_no_pruning, cor_mp.
     planner_name: "cor_mcts"
     # [Hz] Planning timer rate; the period must exceed core.search.time_budget_s.
-    planning_rate_hz: 0.9
+    planning_rate_hz: 10.0
     # [s] An input received longer ago than this is stale: fallback and diagnostics ERROR.
-    stale_timeout_s: 0.5
+    stale_timeout_s: 0.3
     # Maneuver published when inputs are missing, stale or invalid: one of KEEP_LANE_DECELERATE, STOP, KEEP_LANE_SAME_SPEED.
     fallback_maneuver: "KEEP_LANE_DECELERATE"
     # Marker namespace of the tracked objects in perception/objects ('' = every namespace).
@@ -70,11 +77,25 @@
     # [m] turn_left: be in the turn lane this long before the stop line.
     # mission.window_m: 5.0
     # --- planner core: core.<section>.<field>, every field of the core's PlannerConfig; the
-    # rest keep the core's defaults (list: docs/ros_interface.md) ---
+    # rest keep the node's defaults (list: docs/ros_interface.md) ---
     # [-] nodes in the tree, root included (paper: 50) (core search.node_budget; validated by the planner core)
-    core.search.node_budget: 50
+    core.search.node_budget: 3000
     # [s] wall-clock deadline per plan (paper: 1 s) (core search.time_budget_s; validated by the planner core)
-    core.search.time_budget_s: 1.0
+    core.search.time_budget_s: 0.05
+    # "mixed_return": U/m = (1 - w) mean path return + w best path return (docs/planner.md);
+    # the paper profile keeps "horizon_return"
+    core.search.backup: "mixed_return"
+    # [-] w of the mixed-return backup
+    core.search.mixed_max_weight: 0.5
+    # [m/s] a vehicle next to the ego's lane moving toward it this fast (and due to touch it
+    # within core.prediction.cut_in_horizon_s, seen for core.prediction.cut_in_persistence_s)
+    # is predicted in the ego's lane too: a cut-in under way (docs/planner.md, "Prediction";
+    # the paper profile: 0, off)
+    core.prediction.cut_in_lateral_speed_mps: 0.4
+    # The search judges every lane change with the gap model the safety gate uses (core.gap.*:
+    # the braking a new follower would need, the ego's toward its new leader; docs/planner.md,
+    # "Lane-change gaps"); a change into a refused gap is a collision at any depth
+    core.gap.in_search: true
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)

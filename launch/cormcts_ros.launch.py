@@ -1,10 +1,11 @@
 """Launch the planner node (and, optionally, the fake perception) on a real ROS 2 install.
 
     ros2 launch cormcts_ros cormcts_ros.launch.py
-    ros2 launch cormcts_ros cormcts_ros.launch.py profile:=vehicle fake_perception:=false
+    ros2 launch cormcts_ros cormcts_ros.launch.py profile:=paper fake_perception:=false
     ros2 launch cormcts_ros cormcts_ros.launch.py params_file:=/path/to/planner.yaml
 
-``profile`` picks config/planner.yaml (paper, default) or config/planner_vehicle.yaml;
+``profile`` picks config/planner.yaml (vehicle, default: the node's defaults) or
+config/planner_paper.yaml (the paper's settings);
 ``params_file`` overrides it. With ``fake_perception:=true`` (default) both nodes run the
 ``scenario`` (default lane_end); without it the planner's road comes from ``params_file``
 (a profile carries none: the planner reports "no road" until it is given one). Needs the
@@ -25,16 +26,16 @@ def generate_launch_description() -> LaunchDescription:
     config_dir = PathJoinSubstitution([FindPackageShare("cormcts_ros"), "config"])
     profile_file = PythonExpression(
         [
-            "'planner_vehicle.yaml' if '",
+            "'planner_paper.yaml' if '",
             LaunchConfiguration("profile"),
-            "' == 'vehicle' else 'planner.yaml'",
+            "' == 'paper' else 'planner.yaml'",
         ]
     )
     default_params = PathJoinSubstitution([config_dir, profile_file])
     return LaunchDescription(
         [
             DeclareLaunchArgument(
-                "profile", default_value="paper", description="paper (default) or vehicle"
+                "profile", default_value="vehicle", description="vehicle (default) or paper"
             ),
             DeclareLaunchArgument(
                 "params_file",

@@ -4,8 +4,9 @@ This package is the only place that knows the wire encodings (see docs/ros_inter
 
 - ego: ``nav_msgs/Odometry`` <-> :class:`~cormcts_ros.planner.EgoState`
   (:func:`odometry_to_ego`, :func:`ego_to_odometry`);
-- tracked objects: ``visualization_msgs/MarkerArray`` of CUBE markers, velocity in
-  ``points[0]`` <-> :class:`~cormcts_ros.planner.Agent` (:func:`encode_objects`,
+- tracked objects: ``visualization_msgs/MarkerArray`` of CUBE markers, heading in the
+  orientation, velocity (lateral motion included) in ``points[0]`` <->
+  :class:`~cormcts_ros.planner.Agent` (:func:`encode_objects`,
   :func:`decode_objects`; the serialized form parsed by :mod:`msg_adapters.marker_cdr`);
 - the road: ``visualization_msgs/MarkerArray`` of a reference line with a JSON road and
   mission <-> reference-line frame, Road, Mission (:func:`encode_road`, :func:`decode_road`);

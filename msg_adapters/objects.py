@@ -13,6 +13,12 @@ knows it):
   centre and heading, ``scale.x`` = length [m], ``scale.y`` = width [m],
   ``scale.z`` = height [m], and ``points[0]`` = the velocity (vx, vy, vz) [m/s] in the
   header frame (RViz ignores ``points`` for cubes, so the boxes still display).
+- Road coordinates of an object (:func:`decode_objects`): ``s, d`` = the road frame's
+  projection of the box centre; the velocity projected on the road direction at ``s``
+  gives the speed along the road and the lateral speed (d-dot, positive to the left);
+  ``heading_rad`` = the box yaw minus the road direction's yaw at ``s``, wrapped to
+  [-pi, pi) (a non-finite orientation gives 0, a zero quaternion is the identity).
+  :func:`encode_objects` writes the inverse, so a round trip keeps all of them.
 
 Decoding checks every object on its own: one in another frame, without a velocity, with a
 non-finite or implausible size, speed or position, with a stamp outside the accepted
@@ -38,8 +44,9 @@ from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 
 from cormcts_ros.planner import Agent, RoadFrame
+from cormcts_ros.planner.reference_line import wrap_angle_array_rad
 from msg_adapters.errors import AdapterError
-from msg_adapters.geometry import quaternion_from_yaw
+from msg_adapters.geometry import quaternion_from_yaw, yaw_from_quaternion_array
 from msg_adapters.marker_cdr import MarkerFields, first_stamp_ns, parse_marker_array
 from msg_adapters.stamps import ns_from_time
 
@@ -135,7 +142,8 @@ def encode_objects(
     height_m: float = DEFAULT_OBJECT_HEIGHT_M,
     namespace: str = OBJECTS_NAMESPACE,
 ) -> MarkerArray:
-    """The MarkerArray encoding of ``agents`` (road coordinates, moving along the road)."""
+    """The MarkerArray encoding of ``agents`` (road coordinates; box yaw = road yaw plus the
+    agent's heading, velocity = its speed along the road plus its lateral speed)."""
     clear = Marker(ns=namespace, id=0, action=Marker.DELETEALL)
     clear.header.stamp = stamp
     clear.header.frame_id = frame.frame_id
@@ -148,13 +156,13 @@ def encode_objects(
 def _agent_marker(
     agent: Agent, frame: RoadFrame, stamp: Time, height_m: float, namespace: str
 ) -> Marker:
-    x_m, y_m, yaw_rad = frame.to_world(agent.s_m, agent.d_m)
+    x_m, y_m, road_yaw_rad = frame.to_world(agent.s_m, agent.d_m)
     marker = Marker(ns=namespace, id=int(agent.agent_id), type=Marker.CUBE, action=Marker.ADD)
     marker.header.stamp = stamp
     marker.header.frame_id = frame.frame_id
     marker.pose.position.x, marker.pose.position.y = float(x_m), float(y_m)
     marker.pose.position.z = 0.5 * height_m
-    qx, qy, qz, qw = quaternion_from_yaw(yaw_rad)
+    qx, qy, qz, qw = quaternion_from_yaw(road_yaw_rad + agent.heading_rad)
     marker.pose.orientation.x, marker.pose.orientation.y = qx, qy
     marker.pose.orientation.z, marker.pose.orientation.w = qz, qw
     marker.scale.x, marker.scale.y, marker.scale.z = (
@@ -163,10 +171,11 @@ def _agent_marker(
         float(height_m),
     )
     marker.color.r, marker.color.g, marker.color.b, marker.color.a = OBJECT_COLOR_RGBA
-    marker.points = [
+    cos_road, sin_road = math.cos(road_yaw_rad), math.sin(road_yaw_rad)
+    marker.points = [  # along the road's tangent plus along its left normal (-sin, cos)
         Point(
-            x=float(agent.speed_mps * math.cos(yaw_rad)),
-            y=float(agent.speed_mps * math.sin(yaw_rad)),
+            x=float(agent.speed_mps * cos_road - agent.lateral_speed_mps * sin_road),
+            y=float(agent.speed_mps * sin_road + agent.lateral_speed_mps * cos_road),
             z=0.0,
         )
     ]
@@ -281,21 +290,25 @@ def decode_objects(
     valid = is_object & (reason < 0)
     index = np.flatnonzero(valid)
     s_m, d_m = frame.to_road_array(f.x[index], f.y[index])
-    heading_rad = frame.heading_array(s_m)
-    speed_mps = f.vx[index] * np.cos(heading_rad) + f.vy[index] * np.sin(heading_rad)
     keep = np.arange(index.size)
     if relevance is not None:
         keep = _relevant(s_m, d_m, relevance)
+    kept = index[keep]
+    s_m, d_m = s_m[keep], d_m[keep]
+    speed_mps, lateral_speed_mps = frame.velocity_to_road_array(s_m, f.vx[kept], f.vy[kept])
+    heading_rad = _relative_heading_rad(f, kept, frame.heading_array(s_m))
     agents = tuple(
-        Agent(
-            int(f.id[index[k]]),
-            float(s_m[k]),
-            float(d_m[k]),
-            float(speed_mps[k]),
-            float(f.length_m[index[k]]),
-            float(f.width_m[index[k]]),
+        map(
+            Agent,
+            f.id[kept].tolist(),
+            s_m.tolist(),
+            d_m.tolist(),
+            speed_mps.tolist(),
+            f.length_m[kept].tolist(),
+            f.width_m[kept].tolist(),
+            heading_rad.tolist(),
+            lateral_speed_mps.tolist(),
         )
-        for k in keep
     )
     counts = Counter(DROP_REASONS[r] for r in reason[is_object & (reason >= 0)].tolist())
     return DecodedObjects(
@@ -307,6 +320,17 @@ def decode_objects(
         dict(counts),
         int(index.size - len(keep)),
     )
+
+
+def _relative_heading_rad(
+    f: MarkerFields, index: np.ndarray, road_yaw_rad: np.ndarray
+) -> np.ndarray:
+    """Box yaws of the markers at ``index`` relative to the road's yaw there, wrapped to
+    [-pi, pi); 0 (along the road) where the orientation is not finite."""
+    yaw_rad = yaw_from_quaternion_array(f.qx[index], f.qy[index], f.qz[index], f.qw[index])
+    with np.errstate(invalid="ignore"):
+        relative_rad = wrap_angle_array_rad(yaw_rad - road_yaw_rad)
+    return np.where(np.isfinite(relative_rad), relative_rad, 0.0)
 
 
 def _namespace_mask(f: MarkerFields, namespace: str) -> np.ndarray:

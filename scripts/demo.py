@@ -1,8 +1,9 @@
 """The README demo: planner_node + fake_perception on the paper's lane_end scenario.
 
 Starts both nodes as separate processes with their default configuration (no
-arguments) on a private ROS domain (LOCALHOST discovery), prints every decision with
-its per-maneuver values as it arrives on ``planner/maneuver_values``, and the episode's
+arguments: the vehicle profile, 10 Hz) on a private ROS domain (LOCALHOST discovery),
+prints the decisions with their per-maneuver values as they arrive on
+``planner/maneuver_values`` (each change of maneuver, else one a second), and the episode's
 outcome from ``fake_perception/outcome``; stops the nodes and exits when the episode
 ends (exit code 0 on success). Usage: ``python scripts/demo.py [--scenario NAME]``.
 """
@@ -29,6 +30,7 @@ SHORT = {
     "STOP": "stop",
 }
 EXTRA_TIME_S = 60.0  # [s] allowed beyond the scenario's own duration (start-up, discovery)
+PRINT_PERIOD_S = 1.0  # [s] an unchanged decision is printed at most this often
 
 
 def _decision_line(v: dict[str, Any], t0: float) -> str:
@@ -85,10 +87,15 @@ def main(argv: list[str] | None = None) -> int:
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = Node("cormcts_demo", context=context)
-    state: dict[str, Any] = {"outcome": None, "t0": time.monotonic()}
+    state: dict[str, Any] = {"outcome": None, "t0": time.monotonic(), "last": None}
 
     def on_values(msg: String) -> None:
-        print(_decision_line(json.loads(msg.data), state["t0"]), flush=True)
+        values = json.loads(msg.data)
+        now = time.monotonic()
+        last = state["last"]
+        if last is None or values["chosen"] != last[0] or now - last[1] >= PRINT_PERIOD_S:
+            state["last"] = (values["chosen"], now)
+            print(_decision_line(values, state["t0"]), flush=True)
 
     def on_outcome(msg: String) -> None:
         state["outcome"] = json.loads(msg.data)

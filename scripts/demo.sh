@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # README command one: set up the pinned environment (first run only), then run the demo:
-# planner_node + fake_perception on the paper's lane_end scenario, printing every decision
-# with its per-maneuver values and the outcome. Extra arguments go to scripts/demo.py.
+# planner_node (its defaults: the vehicle profile) + fake_perception on the lane_end scenario,
+# printing its decisions with their per-maneuver values and the outcome. Extra arguments go
+# to scripts/demo.py.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${VENV:-$ROOT/.venv}"

@@ -8,7 +8,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${VENV:-$ROOT/.venv}"
 PYTHON="${PYTHON:-python3}"
 STAMP="$VENV/.cormcts_ros_installed"
-INPUTS=("$ROOT/setup.py" "$ROOT/requirements-ros.txt" "$ROOT/requirements-tools.txt" "$ROOT/constraints.txt")
+INPUTS=("$ROOT/setup.py" "$ROOT/requirements-ros.txt" "$ROOT/requirements-tools.txt" "$ROOT/constraints.txt" "$ROOT/requirements-commonroad.txt")
 
 if ! "$PYTHON" -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else 1)'; then
     echo "error: $PYTHON is $("$PYTHON" --version 2>&1); Python >= 3.11 is required (set PYTHON=...)" >&2
@@ -37,6 +37,8 @@ pip_install() {  # quiet unless it fails: then show the end of the log
 : > "$LOG"
 pip_install --upgrade "pip==26.3"
 pip_install -c "$ROOT/constraints.txt" -r "$ROOT/requirements-ros.txt" -r "$ROOT/requirements-tools.txt"
-pip_install -c "$ROOT/constraints.txt" -e "$ROOT[test,eval,sumo,bag,fast,sweep,map]"
+pip_install -c "$ROOT/constraints.txt" -e "$ROOT[test,eval,sumo,bag,fast,sweep,map,commonroad]"
+# commonroad-io pins protobuf==3.20.2, ray needs >= 3.20.3: see requirements-commonroad.txt
+pip_install -c "$ROOT/constraints.txt" --no-deps -r "$ROOT/requirements-commonroad.txt"
 echo "$wanted" > "$STAMP"
 echo "== environment ready in $(( $(date +%s) - start )) s =="

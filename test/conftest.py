@@ -65,6 +65,15 @@ def session(ros_domain: int, tmp_path: Path):
 
 
 @pytest.fixture(scope="session", autouse=True)
+def compiled_planner() -> None:
+    """Compile (or load from numba's cache) the planner's kernels once, before any test plans:
+    as the node does at startup, so no test's first plan pays for it against its deadline."""
+    from cormcts_ros.planner import warm_up
+
+    warm_up()
+
+
+@pytest.fixture(scope="session", autouse=True)
 def sumo_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """Generate the networks of this test session into a fresh folder ($CORMCTS_SUMO_CACHE)."""
     path = tmp_path_factory.mktemp("sumo_cache")

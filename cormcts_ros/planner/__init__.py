@@ -45,6 +45,12 @@ from cormcts_ros.planner.road import (
 from cormcts_ros.planner.scene import Agent, AgentArrays, EgoState, Mission, MissionKind, Scene
 from cormcts_ros.planner.search.mcts import CorMctsPlanner, fallback_maneuver
 from cormcts_ros.planner.step_model import EgoNodeState, Outcome, StepModel, StepResult
+from cormcts_ros.planner.supervised import (
+    SupervisedPlanner,
+    make_decision_pipeline,
+    supervision_of,
+)
+from cormcts_ros.planner.supervisor import SupervisedDecision, SupervisorConfig
 
 __all__ = [
     "ALL_MANEUVERS",
@@ -87,12 +93,17 @@ __all__ = [
     "StepModel",
     "StepResult",
     "StraightRoadFrame",
+    "SupervisedDecision",
+    "SupervisedPlanner",
+    "SupervisorConfig",
     "VehicleConfig",
     "config_from_dict",
     "config_to_dict",
     "curvature_speed_limit_mps",
     "fallback_maneuver",
+    "make_decision_pipeline",
     "make_planner",
     "note_executed",
+    "supervision_of",
     "warm_up",
 ]

@@ -127,9 +127,18 @@ class PredictionConfig:
     idm_comfort_decel_mps2: float = 2.0  # [m/s^2] IDM b
     idm_delta: float = 4.0  # [-] IDM acceleration exponent
     idm_desired_speed_factor: float = 1.0  # [-] desired speed = factor x current speed
-    # [m] an agent next to the ego's lane this far off its centre toward it is predicted in it too
-    # (prediction.with_cut_in_copies; 0 = off, the paper's reading: agents keep their lane)
-    cut_in_offset_m: float = 0.0
+    # [m/s] an agent next to the ego's lane moving toward it at least this fast (lateral speed,
+    # or speed x sin(heading) where no lateral speed is measured) and due to touch it within
+    # cut_in_horizon_s is predicted in the ego's lane too (prediction.cutting_in; 0 = off,
+    # the paper's reading: agents keep their lane). Lane-position noise has no such speed.
+    cut_in_lateral_speed_mps: float = 0.0
+    cut_in_horizon_s: float = 2.0  # [s] how soon the agent's box must reach the ego's lane
+    # [s] the cut-in must be seen this long without a break (one cycle's noise is not a cut-in)
+    cut_in_persistence_s: float = 0.3
+    # vehicles in a lane that ends (acceleration lanes, lane drops) are predicted to merge into
+    # the neighbouring lane before its end, when the gap model (gap.*) accepts their gap, or at
+    # the end at the latest (prediction.predict_merges; off: they keep their lane, the paper's)
+    merge_from_ending_lanes: bool = False
 
     def __post_init__(self) -> None:
         _require(
@@ -153,7 +162,13 @@ class PredictionConfig:
         ):
             _positive(getattr(self, name), f"prediction.{name}")
         _non_negative(self.idm_min_gap_m, "prediction.idm_min_gap_m")
-        _non_negative(self.cut_in_offset_m, "prediction.cut_in_offset_m")
+        for name in ("cut_in_lateral_speed_mps", "cut_in_horizon_s", "cut_in_persistence_s"):
+            _non_negative(getattr(self, name), f"prediction.{name}")
+        _require(
+            isinstance(self.merge_from_ending_lanes, bool),
+            "prediction.merge_from_ending_lanes",
+            "must be a boolean",
+        )
 
 
 @dataclass(frozen=True)
@@ -350,21 +365,51 @@ class RulesConfig:
     # [-] a lane change in progress is reversed only when continuing it is less safe than this
     # (0.25: the level below which the search does not expand a state; 0: only when all fail)
     abort_below_safety_level: float = 0.25
-    # [-] at the root, a lane change the RSS gap check refuses is infeasible
-    lane_change_rss_gate: bool = False
 
     def __post_init__(self) -> None:
         _non_negative(self.min_lane_change_speed_mps, "rules.min_lane_change_speed_mps")
         _unit_interval(self.abort_below_safety_level, "rules.abort_below_safety_level")
-        _require(
-            isinstance(self.lane_change_rss_gate, bool),
-            "rules.lane_change_rss_gate",
-            "must be a boolean",
-        )
         _non_negative(self.lane_end_buffer_m, "rules.lane_end_buffer_m")
         _non_negative(
             self.no_lane_change_before_intersection_m, "rules.no_lane_change_before_intersection_m"
         )
+
+
+@dataclass(frozen=True)
+class GapAcceptanceConfig:
+    """The one lane-change gap model (:mod:`.gap_acceptance`): search and safety gate use it.
+
+    A lane change is acceptable when, in the lane it enters, every vehicle behind (the new
+    followers) can avoid the ego by braking at no more than ``follower_decel_mps2`` after
+    noticing it within ``follower_reaction_s``, and the ego can settle behind every vehicle
+    ahead (its new leaders) braking at ``ego_decel_mps2`` after ``ego_reaction_s``; both keep
+    ``min_gap_m`` plus ``time_gap_s`` at the rear vehicle's speed. A faster vehicle
+    approaching in the target lane is judged by the braking it would need, never assumed
+    to keep its own gap. A vehicle alongside (negative gap) is never acceptable.
+    """
+
+    # the search treats a lane change into an unacceptable gap as a collision (every depth);
+    # off in the paper's profile (its search has no such rule)
+    in_search: bool = False
+    # [s] the new follower keeps its speed this long before it brakes (a human driver)
+    follower_reaction_s: float = 1.0
+    # [m/s^2] the most braking a lane change may ask of the new follower (comfortable braking)
+    follower_decel_mps2: float = 2.0
+    # [s] the ego keeps its speed this long before it brakes (planning cycle + actuation)
+    ego_reaction_s: float = 0.3
+    # [m/s^2] the ego's braking toward its new leader
+    ego_decel_mps2: float = 3.0
+    # [s] time gap at the rear vehicle's speed kept on top of min_gap_m, ahead and behind
+    time_gap_s: float = 0.8
+    # [m] bumper-to-bumper gap kept in every case
+    min_gap_m: float = 2.0
+
+    def __post_init__(self) -> None:
+        _require(isinstance(self.in_search, bool), "gap.in_search", "must be a boolean")
+        for name in ("follower_reaction_s", "ego_reaction_s", "time_gap_s", "min_gap_m"):
+            _non_negative(getattr(self, name), f"gap.{name}")
+        _positive(self.follower_decel_mps2, "gap.follower_decel_mps2")
+        _positive(self.ego_decel_mps2, "gap.ego_decel_mps2")
 
 
 @dataclass(frozen=True)
@@ -435,6 +480,7 @@ class PlannerConfig:
     search: SearchConfig = field(default_factory=SearchConfig)
     rules: RulesConfig = field(default_factory=RulesConfig)
     reuse: ReuseConfig = field(default_factory=ReuseConfig)
+    gap: GapAcceptanceConfig = field(default_factory=GapAcceptanceConfig)
 
 
 ConfigT = TypeVar("ConfigT")

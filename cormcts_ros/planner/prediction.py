@@ -17,18 +17,26 @@ Models (``PredictionConfig.model``):
 
 from __future__ import annotations
 
-from typing import Callable
+import math
+from typing import Callable, NamedTuple
 
 import numpy as np
 
 from cormcts_ros.planner.backends.shared import jitable
-from cormcts_ros.planner.config import PredictionConfig
+from cormcts_ros.planner.config import GapAcceptanceConfig, PredictionConfig
+from cormcts_ros.planner.gap_acceptance import TargetLaneGaps, target_lane_gaps
 from cormcts_ros.planner.road import Road
 from cormcts_ros.planner.scene import AgentArrays, EgoState
+from cormcts_ros.planner.step_tables import agent_table
 
 IDM_MIN_GAP_FLOOR_M = 0.1  # [m] keeps the IDM interaction term finite when boxes touch
 # [m/s] faster perceived speeds are clamped (a perception error, 360 km/h)
 MAX_AGENT_SPEED_MPS = 100.0
+# [m/s] faster perceived lateral speeds are clamped (no car moves sideways faster)
+MAX_AGENT_LATERAL_SPEED_MPS = 5.0
+MAX_AGENT_HEADING_RAD = 1.0  # [rad] larger headings off the road direction are clamped
+PERSISTENCE_TOLERANCE_S = 1e-6  # [s] rounding of cycle times does not cost a cycle
+MERGE_END_MARGIN_M = 5.0  # [m] a merger is in the continuing lane this far before its lane ends
 INITIAL_CAPACITY = 64  # [samples] preallocated rows of the forecast, grown by doubling
 IDM_SAMPLES_PER_STEP = 2  # IDM is integrated every 2 samples (0.5 s at the default 0.25 s)
 
@@ -63,43 +71,214 @@ def select_agents(agents: AgentArrays, ego: EgoState, config: PredictionConfig) 
         np.clip(selected.speed_mps, 0.0, MAX_AGENT_SPEED_MPS),
         np.clip(selected.length_m, 0.5, 30.0),
         np.clip(selected.width_m, 0.3, 5.0),
+        _finite_clipped(selected.heading_rad, MAX_AGENT_HEADING_RAD),
+        _finite_clipped(selected.lateral_speed_mps, MAX_AGENT_LATERAL_SPEED_MPS),
     )
 
 
-def with_cut_in_copies(
-    agents: AgentArrays, road: Road, ego_lane: int, offset_m: float
-) -> AgentArrays:
-    """``agents`` plus a copy, in the ego's lane, of each agent cutting into it.
+def _finite_clipped(values: np.ndarray, bound: float) -> np.ndarray:
+    """``values`` clipped to [-bound, bound]; unknown (non-finite) values become 0 (no motion)."""
+    return np.clip(np.where(np.isfinite(values), values, 0.0), -bound, bound)
 
-    An agent counts as cutting in when it is in a lane next to ``ego_lane`` and at least
-    ``offset_m`` off that lane's centre toward the ego's lane (where the ego's lane exists). The
-    forecast keeps every agent's lateral position, so without the copy a vehicle half-way into the
-    ego's lane stays out of the ego's corridor for the whole prediction and the ego drives on at
-    speed until it is fully in. The copy has the agent's id, s, speed and size, on the ego lane's
-    centre; the original stays where it is, since which way the move ends is not known.
-    ``offset_m`` <= 0: off.
+
+def cutting_in(
+    agents: AgentArrays, road: Road, ego_lane: int, config: PredictionConfig
+) -> np.ndarray:
+    """Which agents are seen moving into the ego's lane now (before persistence).
+
+    An agent in a lane next to ``ego_lane`` (where the ego's lane exists at its s) whose
+    lateral speed toward the ego's lane is at least ``cut_in_lateral_speed_mps`` and whose box
+    reaches the ego's lane within ``cut_in_horizon_s`` at that speed (or already does). The
+    lateral speed is the measured one; where a source measures none (0) it is
+    speed x sin(heading). A vehicle off its lane centre but not moving sideways is not cutting in.
     """
-    if offset_m <= 0.0 or len(agents) == 0 or not 0 <= ego_lane < road.lane_count:
-        return agents
+    none = np.zeros(len(agents), dtype=bool)
+    threshold = config.cut_in_lateral_speed_mps
+    if threshold <= 0.0 or len(agents) == 0 or not 0 <= ego_lane < road.lane_count:
+        return none
     lanes = road.lane_index_array(agents.d_m)
     centres = road.lane_centers_d_m()
-    toward_ego_m = (agents.d_m - centres[lanes]) * np.sign(centres[ego_lane] - centres[lanes])
+    toward = np.sign(centres[ego_lane] - centres[lanes])
+    lateral_mps = np.where(
+        agents.lateral_speed_mps != 0.0,
+        agents.lateral_speed_mps,
+        agents.speed_mps * np.sin(agents.heading_rad),
+    )
+    toward_mps = toward * lateral_mps
+    half_lane_m = 0.5 * np.array([lane.width_m for lane in road.lanes])[lanes]
+    # distance the agent's near edge still has to cover to the boundary with the ego's lane
+    to_boundary_m = half_lane_m - toward * (agents.d_m - centres[lanes]) - 0.5 * agents.width_m
+    arrival_s = np.maximum(to_boundary_m, 0.0) / np.maximum(toward_mps, 1e-9)
     ego_lane_there = np.array(
         [road.lane_exists(ego_lane, float(s)) for s in agents.s_m], dtype=bool
     )
-    cutting_in = (np.abs(lanes - ego_lane) == 1) & (toward_ego_m >= offset_m) & ego_lane_there
-    if not cutting_in.any():
+    return (
+        (np.abs(lanes - ego_lane) == 1)
+        & (toward_mps >= threshold)
+        & (arrival_s <= config.cut_in_horizon_s)
+        & ego_lane_there
+    )
+
+
+class CutInTracker:
+    """Persistence of cut-ins across plans: an agent counts once it has been seen cutting in
+    (:func:`cutting_in`) for ``cut_in_persistence_s`` without a break.
+
+    Kept by a planner between cycles; without a time (``now_s`` None) every sighting counts
+    at once.
+    """
+
+    def __init__(self, persistence_s: float) -> None:
+        self.persistence_s = persistence_s
+        self._since_s: dict[int, float] = {}
+
+    def confirm(self, ids: np.ndarray, seen: np.ndarray, now_s: float | None) -> np.ndarray:
+        """The agents of ``seen`` (a mask over ``ids``) that have been cutting in long enough."""
+        if now_s is None or self.persistence_s <= 0.0:
+            return seen
+        confirmed = np.zeros(seen.shape, dtype=bool)
+        since_s: dict[int, float] = {}  # agents not seen now start again when seen next
+        for k in np.flatnonzero(seen):
+            agent_id = int(ids[k])
+            first_s = min(self._since_s.get(agent_id, now_s), now_s)  # a time jump back restarts
+            since_s[agent_id] = first_s
+            confirmed[k] = now_s - first_s >= self.persistence_s - PERSISTENCE_TOLERANCE_S
+        self._since_s = since_s
+        return confirmed
+
+    def reset(self) -> None:
+        self._since_s = {}
+
+
+def with_cut_in_copies(
+    agents: AgentArrays, road: Road, ego_lane: int, cutting_in_mask: np.ndarray
+) -> AgentArrays:
+    """``agents`` plus a copy, in the ego's lane, of each agent cutting into it.
+
+    The forecast keeps every agent's lateral position, so without the copy a vehicle moving
+    into the ego's lane stays out of the ego's corridor for the whole prediction and the ego
+    drives on at speed until it is fully in. The copy has the agent's id, s, speed and size,
+    on the ego lane's centre; the original stays where it is, since which way the move ends
+    is not known.
+    """
+    index = np.flatnonzero(cutting_in_mask)
+    return with_copies(agents, index, np.full(index.size, road.lane_center_d_m(ego_lane)))
+
+
+def with_copies(agents: AgentArrays, index: np.ndarray, d_m: np.ndarray) -> AgentArrays:
+    """``agents`` plus a copy of the agents at ``index`` at lateral positions ``d_m`` (same id,
+    s, speed and size; no lateral motion: the copy stands for where the move ends)."""
+    if index.size == 0:
         return agents
-    index = np.flatnonzero(cutting_in)
     copies = agents.take(index)
+    zeros = np.zeros(index.size)
     return AgentArrays(
         np.concatenate([agents.ids, copies.ids]),
         np.concatenate([agents.s_m, copies.s_m]),
-        np.concatenate([agents.d_m, np.full(index.size, centres[ego_lane])]),
+        np.concatenate([agents.d_m, d_m]),
         np.concatenate([agents.speed_mps, copies.speed_mps]),
         np.concatenate([agents.length_m, copies.length_m]),
         np.concatenate([agents.width_m, copies.width_m]),
+        np.concatenate([agents.heading_rad, zeros]),
+        np.concatenate([agents.lateral_speed_mps, zeros]),
     )
+
+
+class PredictedMerges(NamedTuple):
+    """Agents predicted to merge out of an ending lane (:func:`predict_merges`)."""
+
+    index: np.ndarray  # into the agents given
+    target_d_m: np.ndarray  # centre of the lane each merges into
+    from_sample: np.ndarray  # forecast sample at which each is in that lane
+
+
+def predict_merges(
+    agents: AgentArrays,
+    road: Road,
+    ego: EgoState,
+    ego_length_m: float,
+    ego_width_m: float,
+    lateral_margin_m: float,
+    gap: GapAcceptanceConfig,
+    dt_s: float,
+    samples: int,
+) -> PredictedMerges:
+    """When vehicles in a lane that ends merge into the neighbouring lane toward the lane that
+    continues.
+
+    Each such vehicle is assumed to take the first gap the gap model accepts (the same model
+    the ego's lane changes are judged by), with everyone at constant speed (the ego too), and
+    to be in the new lane ``MERGE_END_MARGIN_M`` before its lane's end at the latest, gap or
+    not (a forced merge), checked every ``IDM_SAMPLES_PER_STEP`` samples up to ``samples``.
+    Vehicles that neither find a gap nor reach the end within that horizon are not merging.
+    """
+    found: list[tuple[int, float, int]] = []
+    if len(agents) == 0:
+        return _merges(found)
+    lanes = road.lane_index_array(agents.d_m)
+    all_s = np.append(agents.s_m, ego.s_m)
+    all_v = np.append(agents.speed_mps, max(ego.speed_mps, 0.0))
+    all_d = np.append(agents.d_m, ego.d_m)
+    all_length = np.append(agents.length_m, ego_length_m)
+    all_width = np.append(agents.width_m, ego_width_m)
+    for i in range(len(agents)):
+        lane, s_i = int(lanes[i]), float(agents.s_m[i])
+        end_m = road.lane_end_s_m(lane)
+        if not (math.isfinite(end_m) and s_i <= end_m):
+            continue
+        continuing = road.continuing_lane_toward(lane, s_i)
+        if continuing is None:
+            continue
+        target = lane + (1 if continuing > lane else -1)
+        target_d_m = road.lane_center_d_m(target)
+        half_width_sum_m = 0.5 * (all_width + all_width[i])
+        table = agent_table(
+            all_d,
+            0.5 * (all_length + all_length[i]),
+            half_width_sum_m,
+            half_width_sum_m + lateral_margin_m,
+        )
+        table["corridor_m"][i] = -1.0  # not its own neighbour
+        for k in range(0, samples + 1, IDM_SAMPLES_PER_STEP):
+            s_k = all_s + all_v * (k * dt_s)
+            if s_k[i] + 0.5 * all_length[i] >= end_m - MERGE_END_MARGIN_M:
+                found.append((i, target_d_m, k))  # forced: at the end at the latest
+                break
+            gaps = TargetLaneGaps(
+                *target_lane_gaps(
+                    float(s_k[i]),
+                    float(all_v[i]),
+                    target_d_m,
+                    s_k,
+                    all_v,
+                    table,
+                    0,
+                    gap.follower_reaction_s,
+                    gap.follower_decel_mps2,
+                    gap.ego_reaction_s,
+                    gap.ego_decel_mps2,
+                    gap.time_gap_s,
+                    gap.min_gap_m,
+                )
+            )
+            if gaps.acceptable:
+                found.append((i, target_d_m, k))
+                break
+    return _merges(found)
+
+
+def _merges(found: list[tuple[int, float, int]]) -> PredictedMerges:
+    return PredictedMerges(
+        np.array([f[0] for f in found], dtype=np.int64),
+        np.array([f[1] for f in found], dtype=float),
+        np.array([f[2] for f in found], dtype=np.int64),
+    )
+
+
+def with_merge_copies(agents: AgentArrays, merges: PredictedMerges) -> AgentArrays:
+    """``agents`` plus a copy of each merging agent on the centre of the lane it merges into
+    (it counts from ``merges.from_sample``; the original stays)."""
+    return with_copies(agents, merges.index, merges.target_d_m)
 
 
 @jitable

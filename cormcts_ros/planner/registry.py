@@ -1,52 +1,43 @@
-"""The planner interface every caller (ROS node, simulator, SUMO harness) uses."""
+"""Planners by name, optionally behind the tactical supervisor: the one decision pipeline.
+
+The :class:`~cormcts_ros.planner.protocol.Planner` protocol and :func:`note_executed` are
+re-exported here.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Protocol
 
 from cormcts_ros.planner.baseline import CorMpPlanner
 from cormcts_ros.planner.config import ConfigError, PlannerConfig
-from cormcts_ros.planner.decision import Decision
-from cormcts_ros.planner.maneuvers import Maneuver
-from cormcts_ros.planner.scene import Scene
+from cormcts_ros.planner.protocol import Planner, note_executed
 from cormcts_ros.planner.search.mcts import Clock, CorMctsPlanner
+from cormcts_ros.planner.supervised import make_decision_pipeline
+from cormcts_ros.planner.supervisor import SupervisorConfig
 
 PLANNER_NAMES: tuple[str, ...] = ("cor_mcts", "cor_mcts_no_pruning", "cor_mp")
 
-
-class Planner(Protocol):
-    """Anything that turns a scene into a decision within a time budget."""
-
-    name: str
-
-    def plan(
-        self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None
-    ) -> Decision:
-        """Plan once; ``time_budget_s`` overrides the configured wall-clock budget.
-
-        ``now_s`` is the time of the scene on the caller's clock [s]; planners that keep
-        state between cycles (COR-MCTS with tree reuse) anchor on it, others ignore it.
-        """
-
-
-def note_executed(planner: Planner, maneuver: Maneuver) -> None:
-    """Tell a stateful planner which maneuver was actually commanded this cycle.
-
-    A supervisor may replace the planner's choice; COR-MCTS with tree reuse then drops
-    the tree it kept for its own choice. Planners without state ignore it.
-    """
-    hook = getattr(planner, "note_executed", None)
-    if hook is not None:
-        hook(maneuver)
+__all__ = ["PLANNER_NAMES", "Planner", "make_planner", "note_executed"]
 
 
 def make_planner(
-    name: str, config: PlannerConfig | None = None, clock: Clock = time.perf_counter
+    name: str,
+    config: PlannerConfig | None = None,
+    clock: Clock = time.perf_counter,
+    supervisor: SupervisorConfig | None = None,
 ) -> Planner:
-    """Build a planner by name: ``cor_mcts``, ``cor_mcts_no_pruning`` or ``cor_mp``."""
+    """Build a planner by name: ``cor_mcts``, ``cor_mcts_no_pruning`` or ``cor_mp``.
+
+    With ``supervisor`` its decisions go through the tactical supervisor
+    (:func:`~cormcts_ros.planner.supervised.make_decision_pipeline`, gaps judged with
+    ``config``); without, the planner's choice is the decision.
+    """
     config = config or PlannerConfig()
+    return make_decision_pipeline(_core_planner(name, config, clock), supervisor, config)
+
+
+def _core_planner(name: str, config: PlannerConfig, clock: Clock) -> Planner:
     if name == "cor_mcts":
         return CorMctsPlanner(
             dataclasses.replace(config, search=dataclasses.replace(config.search, pruning=True)),

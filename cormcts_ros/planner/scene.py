@@ -88,11 +88,17 @@ class Agent:
     speed_mps: float
     length_m: float = 4.5
     width_m: float = 1.8
+    heading_rad: float = 0.0  # [rad] relative to the road direction (positive: to the left)
+    lateral_speed_mps: float = 0.0  # [m/s] d-dot in the road frame (positive: to the left)
 
 
 @dataclass(frozen=True)
 class AgentArrays:
-    """The agents of a scene as parallel numpy arrays (the form the hot path works on)."""
+    """The agents of a scene as parallel numpy arrays (the form the hot path works on).
+
+    ``heading_rad`` and ``lateral_speed_mps`` are optional: left empty (sources that do not
+    measure them) they are filled with zeros, i.e. no lateral motion.
+    """
 
     ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     s_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -100,6 +106,18 @@ class AgentArrays:
     speed_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
     length_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     width_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    heading_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lateral_speed_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        n = self.s_m.shape[0]
+        for name in ("heading_rad", "lateral_speed_mps"):
+            if getattr(self, name).shape[0] != n:
+                if getattr(self, name).shape[0] != 0:
+                    raise ValueError(
+                        f"AgentArrays.{name}: {getattr(self, name).shape[0]} values for {n} agents"
+                    )
+                object.__setattr__(self, name, np.zeros(n))
 
     @staticmethod
     def from_agents(agents: "list[Agent] | tuple[Agent, ...]") -> "AgentArrays":
@@ -112,6 +130,8 @@ class AgentArrays:
             speed_mps=np.array([a.speed_mps for a in agents], dtype=float),
             length_m=np.array([a.length_m for a in agents], dtype=float),
             width_m=np.array([a.width_m for a in agents], dtype=float),
+            heading_rad=np.array([a.heading_rad for a in agents], dtype=float),
+            lateral_speed_mps=np.array([a.lateral_speed_mps for a in agents], dtype=float),
         )
 
     def __len__(self) -> int:
@@ -126,13 +146,24 @@ class AgentArrays:
             self.speed_mps[index],
             self.length_m[index],
             self.width_m[index],
+            self.heading_rad[index],
+            self.lateral_speed_mps[index],
         )
 
     def to_agents(self) -> list[Agent]:
         return [
-            Agent(int(i), float(s), float(d), float(v), float(length), float(w))
-            for i, s, d, v, length, w in zip(
-                self.ids, self.s_m, self.d_m, self.speed_mps, self.length_m, self.width_m
+            Agent(
+                int(i), float(s), float(d), float(v), float(length), float(w), float(h), float(vd)
+            )
+            for i, s, d, v, length, w, h, vd in zip(
+                self.ids,
+                self.s_m,
+                self.d_m,
+                self.speed_mps,
+                self.length_m,
+                self.width_m,
+                self.heading_rad,
+                self.lateral_speed_mps,
             )
         ]
 

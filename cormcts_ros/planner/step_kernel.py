@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from cormcts_ros.planner.backends.shared import jitable
+from cormcts_ros.planner.gap_acceptance import gaps_acceptable, target_lane_gaps
 from cormcts_ros.planner.maneuvers import Maneuver, bounded_motion_at, lateral_offset_m
 from cormcts_ros.planner.profit import (
     apriori_lane_level,
@@ -89,6 +90,8 @@ def merge_speed_mps(tables, fs, fv, lane: int, s0_m: float, sample: int) -> floa
     for k in range(count):
         member = tables.members[lane, k]
         j = member["column"]
+        if sample < tables.agents[j]["active_from_sample"]:
+            continue  # a predicted merger not in the lane yet
         s_j = fs[sample, j]
         if s_j > s0_m and s_j - s0_m - member["half_length_sum_m"] < p["speed_lookahead_m"]:
             if not found or fv[sample, j] < slowest:
@@ -129,6 +132,8 @@ def needed_distance_m(
     for k in range(tables.lanes[side]["members"]):
         member = tables.members[side, k]
         j = member["column"]
+        if sample < tables.agents[j]["active_from_sample"]:
+            continue
         half_lengths_m = member["half_length_sum_m"]
         ds = fs[sample, j] - s_m
         other_speed_mps = fv[sample, j]
@@ -310,7 +315,9 @@ def interaction(
     agents.
 
     Only agents whose corridor the ego can touch moving from d0 to its final d count.
-    Agents behind the ego when the step starts follow it: the prediction does not make
+    An agent counts from its ``active_from_sample`` on (a predicted merger appears in the lane
+    it merges into then, and is no follower: it merges in beside or ahead of the ego). Agents
+    behind the ego when the step starts follow it: the prediction does not make
     them react, so their overlaps are not the ego's collisions; those in the lane the ego
     starts from are responsible for their gap. A non-follower whose box overlaps the ego's
     is a collision -> (0, inf, True). The gap ratio is the smallest, over samples and
@@ -334,8 +341,13 @@ def interaction(
         row = sample + 1 + k
         for j in range(m):
             d_j, corridor = agents[j]["d_m"], agents[j]["corridor_m"]
-            if not (d_j + corridor > low and d_j - corridor < high) or fs[sample, j] < s0_m:
-                continue  # outside the swept corridor, or a follower
+            active_from = agents[j]["active_from_sample"]
+            if (
+                not (d_j + corridor > low and d_j - corridor < high)
+                or (fs[sample, j] < s0_m and sample >= active_from)
+                or row < active_from
+            ):
+                continue  # outside the swept corridor, a follower, or not there yet
             ds = fs[row, j] - s_e[k]
             dd = abs(d_j - d_e[k])
             gap = abs(ds) - agents[j]["half_length_sum_m"]
@@ -355,7 +367,8 @@ def interaction(
                 continue
             start_s = fs[sample, j]
             if (
-                not start_s < s0_m
+                sample < agents[j]["active_from_sample"]
+                or not start_s < s0_m
                 or abs(d_j - d0_m) < corridor
                 or abs(d_j - d_e[n - 1]) >= corridor
             ):
@@ -371,6 +384,31 @@ def interaction(
             if r < min_ratio:
                 min_ratio = r
     return min_ratio, leader_speed, False
+
+
+@jitable
+def lane_change_gaps_ok(
+    tables, fs, fv, sample: int, s0_m: float, v0_mps: float, target_d_m: float
+) -> bool:
+    """Whether a lane change toward ``target_d_m`` begun at forecast row ``sample`` takes a gap
+    the gap model accepts (:mod:`.gap_acceptance`, the same rule as the safety gate)."""
+    p = tables.params[0]
+    gaps = target_lane_gaps(
+        s0_m,
+        v0_mps,
+        target_d_m,
+        fs[sample],
+        fv[sample],
+        tables.agents,
+        sample,
+        p["gap_follower_reaction_s"],
+        p["gap_follower_decel_mps2"],
+        p["gap_ego_reaction_s"],
+        p["gap_ego_decel_mps2"],
+        p["gap_time_gap_s"],
+        p["gap_min_gap_m"],
+    )
+    return gaps_acceptable(gaps[1], gaps[2], gaps[4], gaps[5])
 
 
 # --- the whole step ----------------------------------------------------------------------------
@@ -486,9 +524,16 @@ def simulate_step(
     used = index + 1 if code == STEP_MISSION_DONE else samples
     last = used - 1
     a_end = bounded_motion_at(s0_m, v0_mps, accel, bound, dt * (last + 1.0))[2]
-    gap_ratio, leader_speed, collided = interaction(
-        tables, fs, fv, sample, used, s_e, v_e, d_e, s0_m, d0_m, v0_mps, command["lane_change"]
-    )
+    if (
+        command["lane_change"]
+        and p["gap_in_search"]
+        and not lane_change_gaps_ok(tables, fs, fv, sample, s0_m, v0_mps, d_target)
+    ):  # a gap the new follower cannot brake for, or the ego for its new leader: a collision
+        gap_ratio, leader_speed, collided = 0.0, math.inf, True
+    else:
+        gap_ratio, leader_speed, collided = interaction(
+            tables, fs, fv, sample, used, s_e, v_e, d_e, s0_m, d0_m, v0_mps, command["lane_change"]
+        )
     s_end, v_end = s_e[last], v_e[last]
     lateral_used = 1
     if code == STEP_MISSION_DONE:

@@ -27,10 +27,17 @@ from cormcts_ros.planner.maneuvers import (
     lateral_offset_m,
     lateral_peak_mps2,
 )
-from cormcts_ros.planner.prediction import AgentForecast, select_agents, with_cut_in_copies
+from cormcts_ros.planner.prediction import (
+    AgentForecast,
+    CutInTracker,
+    cutting_in,
+    predict_merges,
+    select_agents,
+    with_cut_in_copies,
+    with_merge_copies,
+)
 from cormcts_ros.planner.profit import ResourceLevels
 from cormcts_ros.planner.road import Road
-from cormcts_ros.planner.safety_gate import SafetyGateConfig, check_lane_change
 from cormcts_ros.planner.scene import Mission, Scene
 from cormcts_ros.planner.step_kernel import (
     STANDSTILL_MPS,
@@ -56,6 +63,7 @@ MAX_EGO_SPEED_MPS = 100.0  # [m/s] a faster ego speed is a measurement error: cl
 # [rad] a heading this far off the road direction is a lateral move in progress
 LANE_CHANGE_HEADING_RAD = 0.01
 LANE_DEPARTURE_M = 0.01  # [m] this close to a lane centre, the ego has not left the lane yet
+MERGE_HORIZON_S = 15.0  # [s] merges out of ending lanes are predicted this far ahead at most
 
 
 class Outcome(enum.Enum):
@@ -290,19 +298,40 @@ class StepModel:
         config: PlannerConfig,
         kernels: Kernels | None = None,
         road_tables: RoadTablesCache | None = None,
+        cut_ins: CutInTracker | None = None,
+        now_s: float | None = None,
     ) -> None:
+        """``cut_ins`` (kept by the planner) makes cut-ins persist across plans, at ``now_s``."""
         self.scene = scene
         self.road: Road = scene.road
         self.config = config
         self.kernels = kernels if kernels is not None else kernels_for(config.search.backend)
         self.dt_s = config.maneuver.sample_dt_s
         root_lane = reference_lane(self.road, scene.ego.d_m, scene.ego.heading_rad)
-        self.agents = with_cut_in_copies(
-            select_agents(scene.agents, scene.ego, config.prediction),
-            self.road,
-            root_lane,
-            config.prediction.cut_in_offset_m,
-        )
+        selected = select_agents(scene.agents, scene.ego, config.prediction)
+        seen = cutting_in(selected, self.road, root_lane, config.prediction)
+        if cut_ins is not None:
+            seen = cut_ins.confirm(selected.ids, seen, now_s)
+        agents = with_cut_in_copies(selected, self.road, root_lane, seen)
+        active_from = np.zeros(len(agents), dtype=np.int64)
+        if config.prediction.merge_from_ending_lanes:
+            merges = predict_merges(
+                selected,
+                self.road,
+                scene.ego,
+                config.vehicle.length_m,
+                config.vehicle.width_m,
+                config.profit.lateral_margin_m,
+                config.gap,
+                self.dt_s,
+                min(
+                    config.search.max_depth * config.maneuver.samples_per_step,
+                    int(round(MERGE_HORIZON_S / self.dt_s)),
+                ),
+            )
+            agents = with_merge_copies(agents, merges)
+            active_from = np.concatenate([active_from, merges.from_sample])
+        self.agents = agents
         self.forecast = AgentForecast(
             self.agents,
             self.road,
@@ -341,6 +370,7 @@ class StepModel:
                 self.half_length_sum_m,
                 half_width_sum_m,
                 half_width_sum_m + config.profit.lateral_margin_m,
+                active_from,
             ),
             road_tables.comfort(self.root_state()),
         )
@@ -464,8 +494,8 @@ class StepModel:
         :func:`.step_kernel.feasible_mask`, and at the root (sample 0) while a lane change
         is in progress: its reversal only when continuing it is unsafe
         (:meth:`abort_allowed`); no braking below ``min_lane_change_speed_mps`` unless
-        continuing without braking is unsafe (:meth:`braking_allowed_mid_change`); with
-        ``rules.lane_change_rss_gate``, no new lane change the RSS gap check refuses.
+        continuing without braking is unsafe (:meth:`braking_allowed_mid_change`). (A lane
+        change into a gap the gap model refuses fails in the step itself, ``gap.in_search``.)
         """
         mask = int(
             self.kernels.feasible_mask(
@@ -489,8 +519,6 @@ class StepModel:
             out.remove(
                 self.abort_maneuver
             )  # a lane change in progress is reversed only when continuing is unsafe
-        if rules.lane_change_rss_gate:
-            out = [m for m in out if not m.is_lane_change or self._rss_gaps_safe(m)]
         return out
 
     def _abort_maneuver(self) -> Maneuver | None:
@@ -544,15 +572,6 @@ class StepModel:
             not result.outcome.failure
             and result.levels.safety >= self.config.rules.abort_below_safety_level
         )
-
-    def _rss_gaps_safe(self, maneuver: Maneuver) -> bool:
-        """Whether a lane change begun now passes the RSS gap check of the safety gate
-        (``rules.lane_change_rss_gate``; a change already in progress is not re-checked)."""
-        if self.abort_maneuver is not None:
-            return True
-        return check_lane_change(
-            self.scene, maneuver, SafetyGateConfig(), self.config.vehicle.length_m
-        ).safe
 
 
 __all__ = [

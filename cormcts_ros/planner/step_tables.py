@@ -46,6 +46,14 @@ PARAMS = np.dtype(
         ("rear_headway_s", F8),
         ("cut_in_decel_mps2", F8),
         ("speed_lookahead_m", F8),
+        # the lane-change gap model (gap_acceptance; config.gap)
+        ("gap_in_search", B1),
+        ("gap_follower_reaction_s", F8),
+        ("gap_follower_decel_mps2", F8),
+        ("gap_ego_reaction_s", F8),
+        ("gap_ego_decel_mps2", F8),
+        ("gap_time_gap_s", F8),
+        ("gap_min_gap_m", F8),
         # road and mission
         ("lane_count", I8),
         ("mission_active", B1),
@@ -115,7 +123,15 @@ LANE = np.dtype(
 MEMBER = np.dtype([("column", I8), ("half_length_sum_m", F8)], align=True)
 
 AGENT = np.dtype(
-    [("d_m", F8), ("half_length_sum_m", F8), ("half_width_sum_m", F8), ("corridor_m", F8)],
+    [
+        ("d_m", F8),
+        ("half_length_sum_m", F8),
+        ("half_width_sum_m", F8),
+        ("corridor_m", F8),
+        # the agent exists from this forecast sample on (a predicted merge: its copy in the
+        # lane it merges into appears when it is predicted to merge; 0 = from now)
+        ("active_from_sample", I8),
+    ],
     align=True,
 )
 
@@ -141,7 +157,7 @@ class StepTables(NamedTuple):
 def params_record(config, road, mission, enter_index: int, leave_index: int) -> np.ndarray:
     """The :data:`PARAMS` record of a plan (``config``: PlannerConfig; ``mission`` active or
     not)."""
-    pc, rules, m = config.profit, config.rules, config.maneuver
+    pc, rules, m, gap = config.profit, config.rules, config.maneuver, config.gap
     w, ref = pc.weights, pc.references
     intersection = road.intersection
     active = mission.kind is not MissionKind.DRIVE_ON and mission.target_lane is not None
@@ -158,6 +174,13 @@ def params_record(config, road, mission, enter_index: int, leave_index: int) -> 
         "rear_headway_s": pc.rear_time_headway_s,
         "cut_in_decel_mps2": pc.cut_in_safe_decel_mps2,
         "speed_lookahead_m": pc.speed_lookahead_m,
+        "gap_in_search": gap.in_search,
+        "gap_follower_reaction_s": gap.follower_reaction_s,
+        "gap_follower_decel_mps2": gap.follower_decel_mps2,
+        "gap_ego_reaction_s": gap.ego_reaction_s,
+        "gap_ego_decel_mps2": gap.ego_decel_mps2,
+        "gap_time_gap_s": gap.time_gap_s,
+        "gap_min_gap_m": gap.min_gap_m,
         "lane_count": road.lane_count,
         "mission_active": active,
         "mission_lane": mission.target_lane if mission.target_lane is not None else -1,
@@ -245,11 +268,14 @@ def agent_table(
     half_length_sum_m: np.ndarray,
     half_width_sum_m: np.ndarray,
     corridor_m: np.ndarray,
+    active_from_sample: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The :data:`AGENT` records, by forecast column."""
+    """The :data:`AGENT` records, by forecast column (``active_from_sample`` None: all now)."""
     table = np.zeros(d_m.shape[0], dtype=AGENT)
     table["d_m"], table["half_length_sum_m"] = d_m, half_length_sum_m
     table["half_width_sum_m"], table["corridor_m"] = half_width_sum_m, corridor_m
+    if active_from_sample is not None:
+        table["active_from_sample"] = active_from_sample
     return table
 
 

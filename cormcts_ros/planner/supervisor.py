@@ -12,17 +12,21 @@ applies, in order:
    executor that cannot reverse a started change (SUMO) completes it anyway; the abort
    then ends in the target lane instead of commanding a new change back, at the lane
    change's acceleration, toward the slow vehicle the ego pulled out from.
-2. **Safety gate** — a new lane change must pass the RSS check
-   (:mod:`safety_gate`); otherwise the best safe maneuver replaces it.
-3. **Hold time** — no new lane change within ``lane_change_hold_s`` after one ended.
+2. **Safety gate** — a new lane change must pass the planner's gap model on the current
+   scene (:mod:`safety_gate`, :mod:`gap_acceptance`); otherwise the best safe maneuver
+   replaces it. A running change is aborted only when the gap fails the committed model
+   (no reaction time or time gap left to cover: :func:`.safety_gate.committed_gap_config`).
+3. **Margin and hold time** — a new lane change must beat the best keep-lane maneuver by
+   ``lane_change_margin`` in U/m (no weaving on near-equal values), and none starts within
+   ``lane_change_hold_s`` after one ended.
 4. **Hysteresis** — the previous maneuver is kept unless the new one is better by more
    than ``hysteresis`` in U/m (both must be feasible); never when the new one brakes
    harder (``BRAKING_ORDER``): hysteresis is for comfort, and held-back braking can run
    the ego into the vehicle ahead.
 5. **Stuck recovery** (checked before 2-4) — standing (slower than ``stuck_speed_mps``) for
    more than ``stuck_time_s`` with the ego's lane ending within ``stuck_lane_end_m``
-   triggers a lane change toward the continuing lane as soon as the gap passes the gate
-   without its reaction-time terms (a zipper merge from standstill).
+   triggers a lane change toward the continuing lane as soon as the gap passes the
+   committed gap model (a zipper merge from standstill).
 
 The supervisor is pure Python (no ROS) and deterministic; it keeps the little state the
 rules need (the running lane change, the hold timer, the stuck timer, the last output).
@@ -30,14 +34,18 @@ rules need (the running lane change, the hold timer, the stuck timer, the last o
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.config import ConfigError, GapAcceptanceConfig, PlannerConfig
 from cormcts_ros.planner.decision import Decision
 from cormcts_ros.planner.maneuvers import KEEP_LANE_MANEUVERS, Maneuver
-from cormcts_ros.planner.safety_gate import GateResult, SafetyGateConfig, check_lane_change
+from cormcts_ros.planner.safety_gate import (
+    GateResult,
+    SafetyGateConfig,
+    check_lane_change,
+    committed_gap_config,
+)
 from cormcts_ros.planner.scene import Scene
 
 LANE_CHANGE_COMPLETE_M = 0.3  # [m] within this of the target centre a lane change is complete
@@ -60,6 +68,9 @@ class SupervisorConfig:
     commit_lane_changes: bool = True
     lane_change_hold_s: float = 3.0  # [s] no new lane change this long after one ended
     hysteresis: float = 0.02  # [-] U/m margin a new maneuver needs to replace the held one
+    # [-] U/m a new lane change must win by over the best keep-lane maneuver (a lane change
+    # costs the others a reaction and the ego a risk the values do not carry; 0 = off)
+    lane_change_margin: float = 0.02
     stuck_speed_mps: float = 1.0  # [m/s] slower than this counts as standing
     stuck_time_s: float = 3.0  # [s] standing this long counts as stuck
     # [m] stuck recovery applies when the ego's lane ends this close
@@ -69,6 +80,7 @@ class SupervisorConfig:
         for name in (
             "lane_change_hold_s",
             "hysteresis",
+            "lane_change_margin",
             "stuck_speed_mps",
             "stuck_time_s",
             "stuck_lane_end_m",
@@ -88,7 +100,8 @@ class SupervisedDecision:
 
     maneuver: Maneuver
     decision: Decision
-    rule: str  # "planner", "commit", "abort", "gate", "hold", "hysteresis", "recovery", "fallback"
+    # "planner", "commit", "abort", "gate", "margin", "hold", "hysteresis", "recovery", "fallback"
+    rule: str
     reason: str
     gate: GateResult | None = None
     lane_change_active: bool = False
@@ -106,9 +119,13 @@ class _LaneChange:
 class TacticalSupervisor:
     """Stateful filter between the planner and the vehicle (one per ego)."""
 
-    def __init__(self, config: SupervisorConfig | None = None, ego_length_m: float = 4.5) -> None:
+    def __init__(
+        self, config: SupervisorConfig | None = None, planner_config: PlannerConfig | None = None
+    ) -> None:
+        """``planner_config`` gives the gap model and the ego's size (the planner's, so the gate
+        and the search judge gaps alike)."""
         self.config = config or SupervisorConfig()
-        self.ego_length_m = ego_length_m
+        self.planner_config = planner_config or PlannerConfig()
         self._lane_change: _LaneChange | None = None
         self._hold_until_s = -math.inf
         self._standing_since_s: float | None = None
@@ -116,7 +133,7 @@ class TacticalSupervisor:
 
     def reset(self) -> None:
         """Forget all state (new episode, or inputs lost for long)."""
-        self.__init__(self.config, self.ego_length_m)  # type: ignore[misc]
+        self.__init__(self.config, self.planner_config)  # type: ignore[misc]
 
     @property
     def lane_change_active(self) -> bool:
@@ -183,6 +200,16 @@ class TacticalSupervisor:
             if recovery is not None:
                 return recovery
         if wanted.is_lane_change:
+            keep = self._keep_lane_within_margin(decision)
+            if keep is not None:
+                return SupervisedDecision(
+                    keep,
+                    decision,
+                    "margin",
+                    f"{wanted.name} not better than {keep.name} by more than "
+                    f"{cfg.lane_change_margin:.3f}",
+                    stuck=stuck,
+                )
             if now_s < self._hold_until_s:
                 alt = self._best(decision, lambda m: not m.is_lane_change)
                 return SupervisedDecision(
@@ -193,7 +220,7 @@ class TacticalSupervisor:
                     f"post-lane-change hold left",
                     stuck=stuck,
                 )
-            gate = check_lane_change(scene, wanted, cfg.gate, self.ego_length_m)
+            gate = self._gate(scene, wanted)
             if not gate.safe:
                 alt = self._best_safe(scene, decision, exclude=wanted)
                 return SupervisedDecision(
@@ -241,12 +268,11 @@ class TacticalSupervisor:
                 lane_change_active=True,
                 stuck=stuck,
             )
-        gate = check_lane_change(
+        gate = self._gate(
             scene,
             change.maneuver,
-            self.config.gate,
-            self.ego_length_m,
             target_lane=change.target_lane,
+            gap=committed_gap_config(self.planner_config.gap),
         )
         road = scene.road
         both_exist = all(
@@ -290,6 +316,24 @@ class TacticalSupervisor:
             stuck=stuck,
         )
 
+    def _keep_lane_within_margin(self, decision: Decision) -> Maneuver | None:
+        """The best keep-lane maneuver when the planner's lane change does not beat it by
+        ``lane_change_margin`` (None: the lane change wins, or nothing to keep)."""
+        margin = self.config.lane_change_margin
+        if margin <= 0.0:
+            return None
+        keeps = [
+            v
+            for v in decision.values
+            if v.feasible and v.visits > 0 and not v.terminal and not v.maneuver.is_lane_change
+        ]
+        if not keeps:
+            return None
+        best = max(keeps, key=lambda v: (v.mean_value, -int(v.maneuver)))
+        if decision.value_of(decision.maneuver).mean_value - best.mean_value <= margin:
+            return best.maneuver
+        return None
+
     def _hysteresis(self, decision: Decision) -> Maneuver | None:
         last = self._last
         if (
@@ -320,10 +364,8 @@ class TacticalSupervisor:
         if other is None:
             return None
         maneuver = Maneuver.CHANGE_LANE_LEFT if other > lane else Maneuver.CHANGE_LANE_RIGHT
-        # standing at a lane end, the ego has no reaction time to cover and does not
-        # accelerate into the gap: the gate drops those two terms (zipper merge)
-        relaxed = dataclasses.replace(self.config.gate, reaction_time_s=0.0, max_accel_mps2=0.0)
-        gate = check_lane_change(scene, maneuver, relaxed, self.ego_length_m)
+        # standing at a lane end, the ego is seen by everyone: the committed model (zipper merge)
+        gate = self._gate(scene, maneuver, gap=committed_gap_config(self.planner_config.gap))
         if not gate.safe:
             return None
         return SupervisedDecision(
@@ -353,6 +395,21 @@ class TacticalSupervisor:
                 return False
             if m in KEEP_LANE_MANEUVERS or m is Maneuver.STOP:
                 return True
-            return check_lane_change(scene, m, self.config.gate, self.ego_length_m).safe
+            return self._gate(scene, m).safe
 
         return self._best(decision, allowed)
+
+    def _gate(
+        self,
+        scene: Scene,
+        maneuver: Maneuver,
+        target_lane: int | None = None,
+        gap: GapAcceptanceConfig | None = None,
+    ) -> GateResult:
+        """The gap model's verdict (:func:`.safety_gate.check_lane_change`), unless disabled."""
+        if not self.config.gate.enabled:
+            lane = scene.road.lane_at_d(scene.ego.d_m) + maneuver.lane_offset
+            return GateResult(
+                True, lane if target_lane is None else target_lane, reason="gate disabled"
+            )
+        return check_lane_change(scene, maneuver, self.planner_config, target_lane, gap)

@@ -46,7 +46,9 @@ from cormcts_ros.planner import (
     RoadFrame,
     StraightRoadFrame,
     config_from_dict,
+    config_to_dict,
 )
+from cormcts_ros.planner.profiles import VEHICLE_RATE_HZ, VEHICLE_STALE_TIMEOUT_S, vehicle_config
 from cormcts_ros.planner.supervisor import SupervisorConfig
 from cormcts_ros.ros.input_checks import InputChecks
 from cormcts_ros.worlds.scenario import (
@@ -88,8 +90,8 @@ SUPERVISOR_ENABLED = "supervisor.enabled"
 GATE_MESSAGE_PREFIX = "safety_gate"  # the core's SafetyGateConfig names its errors like this
 MAX_SUPERVISOR_VALUE = 1e6  # [-] upper end of the declared ranges of the supervisor's numbers
 SUPERVISOR_DESCRIPTIONS = {  # fields the core documents without an inline comment
-    "gate.enabled": "Check lane changes against the RSS gaps to the target lane's leader and "
-    "follower",
+    "gate.enabled": "Check lane changes with the planner's gap model (core.gap.*) on the current "
+    "scene: the braking a new follower would need, the ego's braking toward its new leader",
     "commit_lane_changes": "Carry a started lane change on until the ego is in the target lane: "
     "keep-lane choices pass, the planner's opposite change becomes its best keep-lane maneuver "
     "(or abort it back when the gate finds the gap unsafe)",
@@ -97,9 +99,6 @@ SUPERVISOR_DESCRIPTIONS = {  # fields the core documents without an inline comme
 DEFAULT_TREE_MAX_DEPTH = 3  # [-] tree levels below the root in the optional debug tree dump
 FALLBACK_CHOICES: tuple[str, ...] = ("KEEP_LANE_DECELERATE", "STOP", "KEEP_LANE_SAME_SPEED")
 MISSION_KINDS: tuple[str, ...] = ("drive_on", "take_exit", "turn_left")
-# [Hz] fastest round rate whose period (1.11 s) exceeds the paper's 1 s deadline
-PAPER_RATE_HZ = 0.9
-DEFAULT_STALE_TIMEOUT_S = 0.5  # [s] inputs older than this are stale
 DEFAULT_LANE_SPEED_MPS = 50.0 / KPH_PER_MPS  # [m/s] the paper's 50 km/h
 MAX_RATE_HZ = 50.0  # [Hz] beyond this the node cannot publish and plan in time
 
@@ -150,14 +149,14 @@ def node_specs() -> list[ParamSpec]:
         ),
         ParamSpec(
             "planning_rate_hz",
-            PAPER_RATE_HZ,
+            VEHICLE_RATE_HZ,
             "[Hz] Planning timer rate; the period must exceed core.search.time_budget_s.",
             min_value=0.01,
             max_value=MAX_RATE_HZ,
         ),
         ParamSpec(
             "stale_timeout_s",
-            DEFAULT_STALE_TIMEOUT_S,
+            VEHICLE_STALE_TIMEOUT_S,
             "[s] An input received longer ago than this is stale: fallback and diagnostics ERROR.",
             min_value=0.01,
             max_value=60.0,
@@ -462,9 +461,10 @@ def dataclass_specs(
 
 
 def core_specs(config: PlannerConfig | None = None, prefix: str = "") -> list[ParamSpec]:
-    """One parameter per scalar field of the core config, named ``core.<section>.<field>``."""
+    """One parameter per scalar field of the core config, named ``core.<section>.<field>``;
+    the defaults are the vehicle profile's (:func:`.profiles.vehicle_config`), the node's."""
     return dataclass_specs(
-        config if config is not None else PlannerConfig(), CORE_PREFIX, prefix, CORE_RANGES
+        config if config is not None else vehicle_config(), CORE_PREFIX, prefix, CORE_RANGES
     )
 
 
@@ -697,12 +697,25 @@ def supervisor_config_from_values(values: Mapping[str, Any]) -> SupervisorConfig
 
 
 def core_config_from_values(values: Mapping[str, Any]) -> PlannerConfig:
-    """The core's PlannerConfig from the ``core.*`` values (the core validates)."""
-    nested = nested_values(values, CORE_PREFIX)
+    """The core's PlannerConfig from the ``core.*`` values over the node's defaults (the
+    vehicle profile), so a parameter file gives the configuration the node would run; the
+    core validates."""
+    nested = _merged(config_to_dict(vehicle_config()), nested_values(values, CORE_PREFIX))
     try:
         return config_from_dict(PlannerConfig, nested)
     except ConfigError as exc:
         raise ParamsError(f"{CORE_PREFIX}{exc}") from exc
+
+
+def _merged(base: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``overrides`` laid over it, nested mappings merged key by key."""
+    out = dict(base)
+    for key, value in overrides.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def road_frame_from_values(

@@ -5,9 +5,9 @@ taken serialized (a ``raw`` subscription) and decoded vectorised in the cycle, o
 objects near the ego in full. A timer at ``planning_rate_hz`` snapshots the cache, runs
 one planning cycle (:mod:`cormcts_ros.ros.planning_cycle`: decode, check stamps and
 plausibility, plan once within ``core.search.time_budget_s`` of the tick, or fall back)
-and publishes the maneuver, the per-maneuver values, /diagnostics and RViz markers. Every
-decision goes through the core's TacticalSupervisor
-(:mod:`cormcts_ros.ros.cycle_supervision`). A wall-clock watchdog reports a node clock
+and publishes the maneuver, the per-maneuver values, /diagnostics and RViz markers. The
+planner is the core's decision pipeline: every decision goes through the tactical
+supervisor (:mod:`cormcts_ros.ros.cycle_supervision`). A wall-clock watchdog reports a node clock
 that does not advance (``use_sim_time`` without ``/clock``). Topics, QoS, parameters and
 the fallback are documented in docs/ros_interface.md.
 
@@ -42,10 +42,11 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from cormcts_ros.planner import make_planner, note_executed, warm_up
+from cormcts_ros.planner import warm_up
 from cormcts_ros.planner.search.tree import tree_to_dict
+from cormcts_ros.planner.supervised import keep_supervision, reset_supervision
 from cormcts_ros.ros import topics
-from cormcts_ros.ros.cycle_supervision import Supervision, make_supervisor, supervise
+from cormcts_ros.ros.cycle_supervision import Supervision, make_pipeline, supervise
 from cormcts_ros.ros.gc_policy import collect_between_cycles
 from cormcts_ros.ros.input_checks import ClockJump, ClockMonitor
 from cormcts_ros.ros.node_main import run_node
@@ -143,8 +144,7 @@ class PlannerBehaviour:
         kernels = warm_up(self._settings.core.search.backend)  # compile now, not in cycle 1
         warm_up_marker_parser()
         warm_up_s = time.perf_counter() - warm_started
-        self._planner = make_planner(self._settings.planner_name, self._settings.core)
-        self._supervisor = make_supervisor(self._settings)
+        self._planner = make_pipeline(self._settings)
         self._reset_inputs()
         self._create_topics()
         road = self._road
@@ -249,7 +249,7 @@ class PlannerBehaviour:
             self.destroy_publisher(publisher)
         self._own_subscriptions, self._own_publishers = [], []
         self._settings = self._road = None
-        self._planner = self._supervisor = None
+        self._planner = None
 
     @property
     def settings(self) -> PlanningSettings:
@@ -350,9 +350,9 @@ class PlannerBehaviour:
         if old is None:  # not configured: the values are used at configuration
             return
         self._settings = settings
-        self._planner = make_planner(settings.planner_name, settings.core)
-        if (settings.supervisor, settings.core.vehicle) != (old.supervisor, old.core.vehicle):
-            self._supervisor = make_supervisor(settings)  # new rules: start from a clean state
+        planner = make_pipeline(settings)
+        keep_supervision(planner, self._planner)  # same rules: the running lane change goes on
+        self._planner = planner
         if settings.planning_rate_hz != old.planning_rate_hz and self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = self.create_timer(settings.period_s, self._on_timer)
@@ -383,15 +383,14 @@ class PlannerBehaviour:
                 result, level=max(result.level, Level.WARN), problems=result.problems + notes
             )
         self._note_inputs(result)
-        supervision = supervise(self._supervisor, result, settings, snapshot.now_ns / NS_PER_S)
-        note_executed(self._planner, supervision.supervised.maneuver)  # a kept tree must match
+        supervision = supervise(self._planner, result)
         self._maneuver_pub.publish(maneuver_to_msg(supervision.supervised.maneuver))
         latency_ms = 1000.0 * (time.perf_counter() - tick_perf_s)
         self._cycle += 1
         if latency_ms > 1000.0 * settings.period_s:
             self._overruns += 1
         self._publish_details(result, supervision, now, latency_ms, input_stamps_ns(result))
-        self._log_cycle(result, supervision)
+        self._log_cycle(supervision)
         collect_between_cycles()
 
     def _follow_road(self: Any, update: RoadUpdate) -> None:
@@ -403,7 +402,7 @@ class PlannerBehaviour:
         if update.restationed or update.relabelled:
             self._last_ego = None  # its stations are not this road's: no jump check across
         if update.relabelled:
-            self._supervisor.reset()
+            reset_supervision(self._planner)
         self._road = update.road
         self._road_problem = update.problem
 
@@ -423,8 +422,7 @@ class PlannerBehaviour:
         """Time-based state is void after a jump: the kept tree, the supervisor's timers."""
         self.get_logger().warning(f"{jump.describe()}: inputs received before it are stale")
         assert self._settings is not None
-        self._planner = make_planner(self._settings.planner_name, self._settings.core)
-        self._supervisor.reset()
+        self._planner = make_pipeline(self._settings)  # a new tree and a fresh supervisor
         self._last_ego = None
 
     def _note_inputs(self: Any, result: CycleResult) -> None:
@@ -477,13 +475,14 @@ class PlannerBehaviour:
         stamp = now.to_msg()
         settings, road = self._settings, self._road
         a, sup = result.assessment, supervision.supervised
-        chosen_value = result.decision.value_of(sup.maneuver)
+        planned = sup.decision  # the planner's own decision (its choice, its values)
+        chosen_value = planned.value_of(sup.maneuver)
         cycle_fields = {
             "chosen": sup.maneuver.name,
             # the lanes and speed of what is published (the supervisor may have overridden)
             "target_lane": chosen_value.target_lane,
             "target_speed_mps": chosen_value.target_speed_mps,
-            "planner_maneuver": result.decision.maneuver.name,
+            "planner_maneuver": planned.maneuver.name,
             "supervisor_rule": sup.rule,
             "cycle": self._cycle,
             "stamp_ns": now.nanoseconds,
@@ -499,7 +498,7 @@ class PlannerBehaviour:
             "inputs_ms": round(result.inputs_ms, 4),
             "input_stamps_ns": stamps_ns,
         }
-        self._values_pub.publish(decision_to_values_msg(result.decision, cycle_fields))
+        self._values_pub.publish(decision_to_values_msg(planned, cycle_fields))
         self._debug_pub.publish(debug_to_msg(sup, cycle_fields, self._tree_dump(result)))
         message, values = diagnostic_summary(
             result, self._cycle, latency_ms, self._overruns, settings
@@ -513,9 +512,7 @@ class PlannerBehaviour:
         )
         self._diag_pub.publish(diagnostics_msg(stamp, [status]))
         if a.ego is not None:
-            self._markers_pub.publish(
-                decision_to_markers(result.decision, a.ego, road.frame, stamp)
-            )
+            self._markers_pub.publish(decision_to_markers(planned, a.ego, road.frame, stamp))
 
     def _input_counters(self: Any, result: CycleResult) -> dict[str, Any]:
         """The input checks' counts for /diagnostics (this cycle and since startup)."""
@@ -539,7 +536,7 @@ class PlannerBehaviour:
             return None
         return tree_to_dict(root, self._settings.tree_max_depth)
 
-    def _log_cycle(self: Any, result: CycleResult, supervision: Supervision) -> None:
+    def _log_cycle(self: Any, supervision: Supervision) -> None:
         logger = self.get_logger()
         level, problems = supervision.level, supervision.problems
         maneuver = supervision.supervised.maneuver
@@ -556,22 +553,23 @@ class PlannerBehaviour:
         elif self._was_degraded:
             logger.info("inputs OK: planning resumed")
         self._was_degraded = degraded
-        if self._settings.log_decisions and not result.decision.fallback:
+        planned = supervision.supervised.decision
+        if self._settings.log_decisions and not planned.fallback:
             values = " ".join(
                 f"{v.maneuver.name}={v.accumulated_value:.2f}/{v.visits}"
-                for v in result.decision.values
+                for v in planned.values
                 if v.feasible
             )
             rule = supervision.supervised.rule
             override = (
                 ""
-                if maneuver is result.decision.maneuver
-                else f" (planner: {result.decision.maneuver.name}; {rule}: "
+                if maneuver is planned.maneuver
+                else f" (planner: {planned.maneuver.name}; {rule}: "
                 f"{supervision.supervised.reason})"
             )
             logger.info(
                 f"decision {maneuver.name}{override} [{values}] "
-                f"{1000.0 * result.decision.elapsed_s:.1f} ms, {result.decision.nodes} nodes"
+                f"{1000.0 * planned.elapsed_s:.1f} ms, {planned.nodes} nodes"
             )
 
 

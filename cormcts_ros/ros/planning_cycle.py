@@ -9,8 +9,9 @@ with the remaining deadline, or builds the documented fallback decision, and
 :func:`cycle_level` rates the cycle OK / WARN / ERROR for /diagnostics.
 
 Fallback (docs/ros_interface.md, "Fallback"): when the ego odometry or the object list
-as a whole is missing, stale or invalid, or the planner raised, the node publishes
-``fallback_maneuver`` (default KEEP_LANE_DECELERATE: brake gently, stay in the lane);
+as a whole is missing, stale or invalid, or the planner (or its supervisor) raised, the
+node publishes ``fallback_maneuver`` (default KEEP_LANE_DECELERATE: brake gently, stay in
+the lane);
 when the ego is known to stand still it publishes KEEP_LANE_SAME_SPEED (hold). When the
 core itself finds no feasible maneuver it returns its own fallback (STOP / hold).
 Planning resumes in the first cycle whose inputs are good again.
@@ -35,6 +36,7 @@ from cormcts_ros.planner import (
 )
 from cormcts_ros.planner.search.mcts import MISSION_UNREACHABLE
 from cormcts_ros.planner.step_kernel import STANDSTILL_MPS
+from cormcts_ros.planner.supervised import SupervisorError
 from cormcts_ros.ros.input_checks import (
     InputChecks,
     ego_jump_m,
@@ -295,6 +297,7 @@ class CycleResult:
     # the scene the planner planned on (None: input fallback / planner raised)
     scene: Scene | None = None
     inputs_ms: float = 0.0  # [ms] decoding and checking the inputs (tick -> scene)
+    supervisor_error: bool = False  # the supervisor of the pipeline raised (plan_error says how)
 
 
 def run_cycle(
@@ -326,7 +329,8 @@ def run_cycle(
             scene, time_budget_s=max(MIN_PLAN_BUDGET_S, remaining_s), now_s=scene_time_s(snapshot)
         )
     except Exception as exc:  # noqa: BLE001 - the node must never crash on a planner bug
-        error = f"planner raised {type(exc).__name__}: {exc}"
+        supervisor_error = isinstance(exc, SupervisorError)
+        error = str(exc) if supervisor_error else f"planner raised {type(exc).__name__}: {exc}"
         return CycleResult(
             fallback_decision(settings, assessment.ego, error),
             assessment,
@@ -334,6 +338,7 @@ def run_cycle(
             assessment.problems + (error,),
             plan_error=error,
             inputs_ms=inputs_ms,
+            supervisor_error=supervisor_error,
         )
     level, problems = cycle_level(decision, assessment, settings)
     return CycleResult(decision, assessment, level, problems, scene=scene, inputs_ms=inputs_ms)

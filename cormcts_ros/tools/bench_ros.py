@@ -76,10 +76,10 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         "horizon_return)",
     )
     parser.add_argument(
-        "--cut-in-offset-m",
+        "--cut-in-lateral-speed-mps",
         type=float,
-        default=0.5,
-        help="core.prediction.cut_in_offset_m (default 0.5, the vehicle profile's; "
+        default=0.4,
+        help="core.prediction.cut_in_lateral_speed_mps (default 0.4, the vehicle profile's; "
         "the paper's: 0)",
     )
     parser.add_argument("--planner", default="cor_mcts", help="planner name (default cor_mcts)")
@@ -269,7 +269,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "-p",
         f"core.search.backup:={args.backup}",
         "-p",
-        f"core.prediction.cut_in_offset_m:={args.cut_in_offset_m}",
+        f"core.prediction.cut_in_lateral_speed_mps:={args.cut_in_lateral_speed_mps}",
         "-p",
         f"planner_name:={args.planner}",
         "-p",
@@ -344,7 +344,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             "budget_s": args.budget_s,
             "node_budget": args.nodes,
             "backup": args.backup,
-            "cut_in_offset_m": args.cut_in_offset_m,
+            "cut_in_lateral_speed_mps": args.cut_in_lateral_speed_mps,
             "objects": args.objects,
             "perception": perception[0],
             "perception_hz": perception_hz,
@@ -360,8 +360,8 @@ def _table(s: dict[str, Any]) -> str:
     rows = [
         (
             "setup",
-            f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}, cut-in offset "
-            f"{s['cut_in_offset_m']:g} m), {s['rate_hz']:g} Hz, "
+            f"{s['planner']}, {s['node_budget']} nodes ({s['backup']}, cut-in from "
+            f"{s['cut_in_lateral_speed_mps']:g} m/s), {s['rate_hz']:g} Hz, "
             f"{1000 * s['budget_s']:g} ms "
             f"budget; {s['objects']} objects at {s['perception_hz']:g} Hz from "
             f"{s['perception']} (min seen {s['objects_min']}); scenario {s['scenario']}",

@@ -1,6 +1,6 @@
 """Fault campaign against a live planner node: ``python -m cormcts_ros.faults``.
 
-Starts ``planner_node`` with the vehicle profile (10 Hz, ``config/planner_vehicle.yaml``,
+Starts ``planner_node`` with the vehicle profile (10 Hz, ``config/planner.yaml``,
 ``scenario:=open_road``) as its own process on a private ROS domain with LOCALHOST
 discovery, and feeds it from this process (ego odometry and a six-object list at 20 Hz,
 sensor-data QoS; the object list reliable, with the planner's subscription overridden to
@@ -79,7 +79,7 @@ LATE_SUBSCRIBER_WAIT_S = 10.0  # [s] qos_override: the latched subscriber is ser
 ONE_CLOCK_TOLERANCE_NS = 2 * 1_000_000_000  # [ns] the JSON stamp_ns is this close to /clock
 
 REPO_CONFIG = Path(__file__).resolve().parents[2] / "config"
-VEHICLE_PARAMS = "planner_vehicle.yaml"
+VEHICLE_PARAMS = "planner.yaml"
 # object lists are published reliable and the planner's subscription is overridden to match:
 # a 10,000-object list is 2.5 MB, and best effort loses most of them to dropped fragments
 RELIABLE_OBJECTS_OVERRIDE = "qos_overrides./perception/objects.subscription.reliability:=reliable"

@@ -4,7 +4,7 @@ Runs ``N`` planning cycles (default 100,000) of COR-MCTS at the paper's budget (
 1 s deadline: the vehicle profile's 100 ms budget would make 100k cycles far too long)
 on randomised scenes (:func:`cormcts_ros.tools.bench.random_scenes`, regenerated in chunks with
 a varying number of vehicles so the scene pool itself does not grow), optionally through
-the TacticalSupervisor, and prints:
+the tactical supervisor (the node's decision pipeline), and prints:
 
 - crashes: cycles in which ``plan`` (or the supervisor) raised, with the first messages;
 - memory: resident set size after the warm-up and at the end (``/proc/self/statm``,
@@ -37,9 +37,8 @@ from typing import Sequence
 
 import numpy as np
 
-from cormcts_ros.planner import PlannerConfig, make_planner
+from cormcts_ros.planner import PlannerConfig, SupervisorConfig, make_planner
 from cormcts_ros.planner.backends import warm_up
-from cormcts_ros.planner.supervisor import TacticalSupervisor
 from cormcts_ros.ros.gc_policy import adopt_cycle_gc_policy, collect_between_cycles
 from cormcts_ros.tools.bench import random_scenes
 
@@ -133,8 +132,9 @@ def run_soak(
         ),
     )
     warm_up(config.search.backend)  # compile before the clock starts
-    planner = make_planner("cor_mcts", config)
-    gate = TacticalSupervisor(ego_length_m=config.vehicle.length_m) if supervisor else None
+    planner = make_planner(
+        "cor_mcts", config, supervisor=SupervisorConfig() if supervisor else None
+    )
     result = SoakResult(cycles, seed, supervisor, gc_policy)
     if gc_policy == "cycle":
         adopt_cycle_gc_policy()
@@ -150,9 +150,7 @@ def run_soak(
             scenes = list(reversed(next(chunks)))
         scene = scenes.pop()
         try:
-            decision = planner.plan(scene)
-            if gate is not None:
-                gate.step(scene, decision, k * SUPERVISOR_PERIOD_S)
+            decision = planner.plan(scene, now_s=k * SUPERVISOR_PERIOD_S)
         except Exception as exc:  # noqa: BLE001 - counting crashes is the point of the soak
             result.crashes += 1
             if len(result.crash_messages) < MAX_CRASH_MESSAGES:
@@ -233,7 +231,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--cycles", type=int, default=DEFAULT_CYCLES, help="planning cycles")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene generator")
     parser.add_argument(
-        "--supervisor", action="store_true", help="also step the TacticalSupervisor every cycle"
+        "--supervisor",
+        action="store_true",
+        help="plan through the tactical supervisor (the node's decision pipeline)",
     )
     parser.add_argument(
         "--gc",

@@ -1,11 +1,11 @@
 """The closed loop of an episode, the same for every world: plan, command, step.
 
 Every ``decision_every_steps`` world steps the planner gets the world's scene and plans;
-with a supervisor the decision first goes through the core's :class:`TacticalSupervisor`
-(lane-change commitment / abort, safety gate, hold time, hysteresis, stuck recovery),
-and the supervised maneuver is what the world's executor gets and what the plan record
-holds. Planning takes no world time (the world waits for the planner; its wall-clock time
-is recorded). Between decisions the executor keeps executing the last one.
+a supervised planner (:mod:`cormcts_ros.planner.supervised`, the node's decision pipeline)
+returns the supervised maneuver, which is what the world's executor gets and what the plan
+record holds, beside the planner's own choice and the rule that decided. Planning takes
+no world time (the world waits for the planner; its wall-clock time is recorded). Between
+decisions the executor keeps executing the last one.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import json
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
-from cormcts_ros.planner.registry import Planner, note_executed
-from cormcts_ros.planner.supervisor import TacticalSupervisor
+from cormcts_ros.planner.protocol import Planner
+from cormcts_ros.planner.supervised import supervision_of
 from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.protocol import World
 
@@ -44,32 +44,23 @@ def decision_digest(plans: Sequence[PlanRecord]) -> str:
     return hashlib.sha256(json.dumps(rows).encode()).hexdigest()[:16]
 
 
-def plan_once(
-    world: World,
-    planner: Planner,
-    supervisor: TacticalSupervisor | None,
-    time_budget_s: float | None = None,
-) -> PlanRecord:
-    """Plan on the world's scene now, supervise, command; the record of it."""
-    scene = world.scene()
+def plan_once(world: World, planner: Planner, time_budget_s: float | None = None) -> PlanRecord:
+    """Plan on the world's scene now, command the (supervised) decision; the record of it."""
     now_s = world.time_s
-    decision = planner.plan(scene, time_budget_s, now_s=now_s)
-    executed, rule = decision.maneuver, "planner"
-    if supervisor is not None:
-        supervised = supervisor.step(scene, decision, now_s)
-        executed, rule = supervised.maneuver, supervised.rule
-        note_executed(planner, executed)
-    started = world.command(executed)
+    decision = planner.plan(world.scene(), time_budget_s, now_s=now_s)
+    supervised = supervision_of(decision)
+    planner_maneuver = decision.maneuver if supervised is None else supervised.decision.maneuver
+    started = world.command(decision.maneuver)
     return PlanRecord(
         now_s,
-        int(executed),
+        int(decision.maneuver),
         1000.0 * decision.elapsed_s,
         decision.nodes,
         decision.depth,
         decision.fallback,
         started,
-        int(decision.maneuver),
-        rule,
+        int(planner_maneuver),
+        "planner" if supervised is None else supervised.rule,
         str(decision.extra.get("tree_reuse", "")),
     )
 
@@ -78,7 +69,6 @@ def drive(
     world: World,
     planner: Planner | None,
     decision_every_steps: int,
-    supervisor: TacticalSupervisor | None = None,
     time_budget_s: float | None = None,
     before_step: Callable[[World], None] | None = None,
 ) -> tuple[EpisodeOutcome, list[PlanRecord]]:
@@ -91,7 +81,7 @@ def drive(
     step = 0
     while True:
         if planner is not None and step % decision_every_steps == 0 and world.accepts_decisions:
-            plans.append(plan_once(world, planner, supervisor, time_budget_s))
+            plans.append(plan_once(world, planner, time_budget_s))
         if before_step is not None:
             before_step(world)
         outcome = world.step()

@@ -187,6 +187,8 @@ class FakeWorld:
         return EgoState(self.ego_s_m, self.ego_d_m, self.ego_speed_mps, 0.0, heading)
 
     def agents(self) -> list[Agent]:
+        """The vehicles as the planner's Agents; they keep their lane, so their heading and
+        lateral speed are 0 (the Agent defaults)."""
         return [
             Agent(v.vehicle_id, v.s_m, v.d_m, v.speed_mps, v.length_m, v.width_m)
             for v in self.vehicles

@@ -43,11 +43,28 @@ from cormcts_ros.planner.road_geometry import (
     s_curve_line,
 )
 from cormcts_ros.planner.scene import Agent, EgoState, Mission, MissionKind
+from cormcts_ros.worlds.road_layout import RoadLayout, check_known_keys, resolve_lane
+from cormcts_ros.worlds.traffic_mix import (
+    EGO_LENGTH_M,
+    VEHICLE_ROLES,
+    TrafficMix,
+    capped_start_speed_mps,
+    generate_traffic,
+)
 
 KPH_PER_MPS = 3.6  # [km/h per m/s]
 SCENARIO_NAMES: tuple[str, ...] = ("lane_end", "exit", "intersection_left_turn", "open_road")
 CURVED_SUFFIX = "_curved"  # <name>_curved.yaml: the same scenario on a curved road
 CURVED_SCENARIO_NAMES: tuple[str, ...] = tuple(f"{n}{CURVED_SUFFIX}" for n in SCENARIO_NAMES)
+# the generated families of multi-lane roads (``layout`` and ``traffic`` sections; also SUMO)
+FAMILY_SCENARIO_NAMES: tuple[str, ...] = (
+    "forced_merge_queue",
+    "lane_drop_traffic",
+    "exit_right",
+    "exit_left",
+    "stalled_vehicle",
+    "open_highway",
+)
 GEOMETRY_KINDS: tuple[str, ...] = ("straight", "arc", "clothoid", "s_curve")
 GEOMETRY_START_S_M = -100.0  # [m] a curved line starts this far behind s = 0 by default
 GEOMETRY_LENGTH_M = 1200.0  # [m] default length: past every shipped scenario's goal
@@ -57,6 +74,7 @@ EXTRA_TRAFFIC_MIN_SPACING_M = 25.0  # [m] minimum distance between inserted vehi
 EXTRA_TRAFFIC_EGO_CLEARANCE_M = 15.0  # [m] inserted vehicles keep at least this from the ego
 GOAL_PAST_LANE_END_M = 100.0  # [m] a lane-end episode is won this far past the lane end
 OPEN_ROAD_GOAL_M = 500.0  # [m] an open-road episode is won this far ahead of the start
+NOMINAL_TRAFFIC_SEED = 0  # the nominal case of a file with ``traffic`` draws it from this seed
 
 
 @dataclass(frozen=True)
@@ -70,6 +88,7 @@ class VehicleSpec:
     length_m: float = 4.5
     width_m: float = 1.8
     role: str = "traffic"  # "lead" marks the interacting slow vehicle of the paper
+    desired_speed_mps: float | None = None  # [m/s] None: its start speed (traffic_mix.py)
 
 
 @dataclass(frozen=True)
@@ -87,11 +106,15 @@ class ScenarioInstance:
     duration_s: float  # [s] episode time limit
     seed: int | None = None  # None for the nominal case
     frame: RoadFrame = field(default_factory=StraightRoadFrame)  # world placement of the road
+    layout: RoadLayout | None = None  # the generated road's layout (files with ``layout``)
+    traffic: TrafficMix | None = None  # the traffic it was generated from (``traffic``)
 
     def ego_state(self) -> EgoState:
         return EgoState(self.ego_s_m, self.road.lane_center_d_m(self.ego_lane), self.ego_speed_mps)
 
     def agents(self) -> list[Agent]:
+        """The vehicles at the start, as the planner's Agents: on their lane centres, so
+        with heading and lateral speed 0 (the Agent defaults; files do not give them)."""
         return [
             Agent(
                 v.vehicle_id,
@@ -153,7 +176,7 @@ def scenario_path(name_or_path: str) -> Path:
             return path
     raise ConfigError(
         f"scenario: {name_or_path!r} is neither a file nor a shipped scenario "
-        f"(shipped: {', '.join(SCENARIO_NAMES + CURVED_SCENARIO_NAMES)})"
+        f"(shipped: {', '.join(SCENARIO_NAMES + CURVED_SCENARIO_NAMES + FAMILY_SCENARIO_NAMES)})"
     )
 
 
@@ -192,12 +215,7 @@ def road_from_dict(data: Mapping[str, Any]) -> Road:
     return Road(lanes, exits, intersection)
 
 
-def _known_keys(data: Mapping[str, Any], known: set[str], where: str) -> None:
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{where}: must be a mapping")
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+_known_keys = check_known_keys
 
 
 def _opt_float(data: Mapping[str, Any], key: str, default: float) -> float:
@@ -347,19 +365,55 @@ def build_instance(
     rng: np.random.Generator | None = None,
     extra_traffic: int = 0,
 ) -> ScenarioInstance:
-    """Build a concrete instance from scenario data (already sampled, if from a family)."""
+    """Build a concrete instance from scenario data (already sampled, if from a family).
+
+    A ``layout`` section (:class:`~cormcts_ros.worlds.road_layout.RoadLayout`) replaces
+    ``road`` and ``mission``; lanes may then be named (``ego.lane: ending``); ``ego.
+    speed_fraction`` gives the ego's speed as a fraction of its lane's limit; a
+    ``traffic`` section (:class:`~cormcts_ros.worlds.traffic_mix.TrafficMix`) adds the
+    vehicles it generates with ``rng`` (the nominal case: its own generator, seed 0).
+    """
+    layout = None
+    if data.get("layout") is not None:
+        if data.get("road") is not None or data.get("mission") is not None:
+            raise ConfigError("layout: replaces road and mission; give one or the other")
+        layout = RoadLayout.from_dict(data["layout"])
+        data = {**data, "road": layout.road_dict(), "mission": layout.mission_dict()}
     road = road_from_dict(data.get("road") or {})
     mission = mission_from_dict(data.get("mission"), road)
     mission.validate(road)
     ego = data.get("ego") or {}
-    _known_keys(ego, {"s_m", "lane", "speed_kph"}, "ego")
-    ego_lane = int(ego.get("lane", 0))
-    if not 0 <= ego_lane < road.lane_count:
-        raise ConfigError(f"ego.lane: lane {ego_lane} does not exist")
+    _known_keys(ego, {"s_m", "lane", "speed_kph", "speed_fraction"}, "ego")
+    ego_lane = resolve_lane(ego.get("lane", 0), layout, road.lane_count, rng)
     vehicles = [_vehicle(v, i, road) for i, v in enumerate(data.get("vehicles") or [])]
     ego_s = float(ego.get("s_m", 0.0))
     if rng is not None and extra_traffic > 0:
         vehicles.extend(_extra_traffic(road, ego_s, vehicles, extra_traffic, rng, data))
+    traffic = None
+    if data.get("traffic") is not None:
+        traffic = TrafficMix.from_dict(data["traffic"])
+        first_id = max([v.vehicle_id for v in vehicles], default=0) + 1
+        generated = generate_traffic(
+            traffic,
+            road,
+            layout,
+            ego_s,
+            ego_lane,
+            rng if rng is not None else np.random.default_rng(NOMINAL_TRAFFIC_SEED),
+            first_id,
+        )
+        vehicles.extend(_vehicle(v, len(vehicles) + i, road) for i, v in enumerate(generated))
+    if "speed_fraction" in ego and "speed_kph" in ego:
+        raise ConfigError("ego: give speed_kph or speed_fraction, not both")
+    ego_speed_mps = (
+        float(ego["speed_fraction"]) * road.speed_limit_mps(ego_lane)
+        if "speed_fraction" in ego
+        else float(ego.get("speed_kph", 20.0)) / KPH_PER_MPS
+    )
+    if traffic is not None:  # generated traffic: the ego, too, can stop behind its leader
+        ego_speed_mps = capped_start_speed_mps(
+            ego_s, ego_lane, EGO_LENGTH_M, ego_speed_mps, vehicles, road.lane_end_s_m(ego_lane)
+        )
     goal = data.get("goal_s_m")
     goal_s_m = float(goal) if goal is not None else default_goal_s_m(road, mission, ego_s)
     frame = frame_from_geometry(data.get("geometry"))
@@ -369,12 +423,14 @@ def build_instance(
         mission,
         ego_s,
         ego_lane,
-        float(ego.get("speed_kph", 20.0)) / KPH_PER_MPS,
+        ego_speed_mps,
         tuple(vehicles),
         goal_s_m,
         float(data.get("duration_s", 60.0)),
         seed,
         frame,
+        layout,
+        traffic,
     )
 
 
@@ -395,12 +451,18 @@ def default_goal_s_m(road: Road, mission: Mission, ego_s_m: float) -> float:
 def _vehicle(data: Mapping[str, Any], index: int, road: Road) -> VehicleSpec:
     _known_keys(
         data,
-        {"id", "s_m", "lane", "speed_kph", "length_m", "width_m", "role"},
+        {"id", "s_m", "lane", "speed_kph", "length_m", "width_m", "role", "desired_speed_kph"},
         f"vehicles[{index}]",
     )
     lane = int(data.get("lane", 0))
     if not 0 <= lane < road.lane_count:
         raise ConfigError(f"vehicles[{index}].lane: lane {lane} does not exist")
+    desired = data.get("desired_speed_kph")
+    role = str(data.get("role", "traffic"))
+    if role not in VEHICLE_ROLES:
+        raise ConfigError(
+            f"vehicles[{index}].role: unknown role {role!r} (known: {', '.join(VEHICLE_ROLES)})"
+        )
     return VehicleSpec(
         int(data.get("id", index + 1)),
         float(data["s_m"]),
@@ -408,7 +470,8 @@ def _vehicle(data: Mapping[str, Any], index: int, road: Road) -> VehicleSpec:
         float(data.get("speed_kph", 20.0)) / KPH_PER_MPS,
         float(data.get("length_m", 4.5)),
         float(data.get("width_m", 1.8)),
-        str(data.get("role", "traffic")),
+        role,
+        None if desired is None else float(desired) / KPH_PER_MPS,
     )
 
 
@@ -449,23 +512,55 @@ def sample_instance(scenario: Scenario, seed: int) -> ScenarioInstance:
     """A randomised instance of the scenario's family, reproducible from ``seed``.
 
     ``family`` maps dotted paths into the scenario data (``road.lanes.1.end_s_m``,
-    ``vehicles.0.speed_kph``...) to ``[low, high]`` uniform ranges; ``a|b`` gives several
-    fields one draw; ``extra_traffic`` is an integer range of additional vehicles.
+    ``vehicles.0.speed_kph``, ``layout.lanes``, ``traffic.queue.mean_gap_m``...) to
+    ``[low, high]`` uniform ranges, ``[low, high, step]`` ranges on a grid (integers when
+    all three are), or ``{choice: [a, b, ...]}`` (one of the items, uniformly); ``a|b``
+    gives several fields one draw; ``extra_traffic`` is an integer range of additional
+    vehicles. Every draw comes from one numpy Generator seeded with ``seed``, in the
+    sorted order of the paths, then the lanes named ``random`` and the ``traffic``.
     """
     rng = np.random.default_rng(seed)
     data = copy.deepcopy(dict(scenario.data))
     extra = 0
-    for path, bounds in sorted(scenario.family.items()):
-        if not (isinstance(bounds, list) and len(bounds) == 2):
-            raise ConfigError(f"family.{path}: must be a [low, high] range")
-        low, high = float(bounds[0]), float(bounds[1])
+    for path, spec in sorted(scenario.family.items()):
         if path == "extra_traffic":
+            low, high = _range(path, spec)[:2]
             extra = int(rng.integers(int(low), int(high) + 1))
             continue
-        value = float(rng.uniform(low, high))
+        value = _draw(path, spec, rng)
         for one_path in path.split("|"):  # "a|b" sets several fields to the same draw
             _set_path(data, one_path, value)
     return build_instance(scenario.name, data, seed=seed, rng=rng, extra_traffic=extra)
+
+
+def _range(path: str, spec: Any) -> tuple[float, float, float | None]:
+    if not (isinstance(spec, list) and len(spec) in (2, 3)):
+        raise ConfigError(
+            f"family.{path}: must be [low, high], [low, high, step] or {{choice: [...]}}"
+        )
+    low, high = float(spec[0]), float(spec[1])
+    step = float(spec[2]) if len(spec) == 3 else None
+    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+        raise ConfigError(f"family.{path}: needs finite low <= high, got {spec!r}")
+    if step is not None and not (math.isfinite(step) and step > 0.0):
+        raise ConfigError(f"family.{path}: the step must be > 0, got {spec[2]!r}")
+    return low, high, step
+
+
+def _draw(path: str, spec: Any, rng: np.random.Generator) -> Any:
+    """One draw of a family entry (see :func:`sample_instance`)."""
+    if isinstance(spec, Mapping):
+        _known_keys(spec, {"choice"}, f"family.{path}")
+        items = spec["choice"]
+        if not (isinstance(items, list) and items):
+            raise ConfigError(f"family.{path}.choice: must be a non-empty list")
+        return copy.deepcopy(items[int(rng.integers(0, len(items)))])
+    low, high, step = _range(path, spec)
+    if step is None:
+        return float(rng.uniform(low, high))
+    value = low + step * int(rng.integers(0, int(math.floor((high - low) / step + 1e-9)) + 1))
+    integral = all(isinstance(x, int) and not isinstance(x, bool) for x in spec)
+    return int(round(value)) if integral else float(value)
 
 
 def _set_path(data: Any, path: str, value: float) -> None:

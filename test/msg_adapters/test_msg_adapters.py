@@ -6,6 +6,7 @@ import json
 import math
 
 import pytest
+from geometry_msgs.msg import Point
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
@@ -19,10 +20,12 @@ from cormcts_ros.planner import (
     Maneuver,
     ManeuverValue,
     PlannerConfig,
+    ReferenceLineFrame,
     Scene,
     StraightRoadFrame,
     make_planner,
 )
+from cormcts_ros.planner.road_geometry import Placement, arc_line
 from cormcts_ros.worlds.scenario import load_scenario
 from msg_adapters import (
     MANEUVER_NAMES,
@@ -156,6 +159,100 @@ def test_objects_encoding_is_cubes_with_velocity_in_points() -> None:
     assert cube.type == Marker.CUBE and cube.ns == "objects" and cube.id == 7
     assert (cube.pose.position.x, cube.scale.x, cube.scale.y) == (30.0, 4.5, 1.8)
     assert (cube.points[0].x, cube.points[0].y) == pytest.approx((5.0, 0.0))
+
+
+CURVED_FRAME = ReferenceLineFrame(  # bends left at R = 120 m from a road pointing near -x
+    arc_line(
+        120.0,
+        Placement(
+            origin_x_m=100.0, origin_y_m=-20.0, heading_rad=3.0, start_s_m=-50.0, length_m=400.0
+        ),
+    )
+)
+moving_agent_st = st.builds(
+    Agent,
+    agent_id=st.integers(0, 2**31 - 1),
+    s_m=st.floats(-20.0, 300.0),
+    d_m=st.floats(-5.0, 10.0),
+    speed_mps=st.floats(-5.0, 60.0),
+    heading_rad=st.floats(-1.2, 1.2),
+    lateral_speed_mps=st.floats(-4.0, 4.0),
+)
+
+
+@pytest.mark.parametrize("frame", [FRAME, CURVED_FRAME], ids=["straight", "curved"])
+@settings(max_examples=40, deadline=None)
+@given(agents=st.lists(moving_agent_st, max_size=12, unique_by=lambda a: a.agent_id))
+def test_objects_heading_and_lateral_speed_round_trip(
+    frame: StraightRoadFrame | ReferenceLineFrame, agents: list[Agent]
+) -> None:
+    message, raw = _both_forms(encode_objects(agents, frame, STAMP))
+    from_message = decode_objects(message, frame).agents
+    assert decode_objects(raw, frame).agents == from_message  # the CDR path agrees exactly
+    assert len(from_message) == len(agents)
+    for got, want in zip(from_message, agents):
+        assert got.heading_rad == pytest.approx(want.heading_rad, abs=1e-6)
+        assert got.lateral_speed_mps == pytest.approx(want.lateral_speed_mps, abs=1e-6)
+        assert got.speed_mps == pytest.approx(want.speed_mps, abs=1e-6)
+
+
+def _moving_cube(yaw_rad: float, vx_mps: float, vy_mps: float) -> MarkerArray:
+    """One object at the origin with box yaw ``yaw_rad`` and velocity (vx, vy)."""
+    cube = Marker(ns="objects", id=5, type=Marker.CUBE, action=Marker.ADD)
+    cube.header.frame_id = "map"
+    cube.header.stamp = STAMP
+    cube.pose.orientation.z, cube.pose.orientation.w = math.sin(yaw_rad / 2), math.cos(yaw_rad / 2)
+    cube.scale.x, cube.scale.y, cube.scale.z = 4.5, 1.8, 1.5
+    cube.points = [Point(x=vx_mps, y=vy_mps, z=0.0)]
+    return MarkerArray(markers=[cube])
+
+
+@pytest.mark.parametrize(
+    "road_yaw_rad, box_yaw_rad, velocity, heading_rad, speed_mps, lateral_mps",
+    [
+        (math.pi / 2, math.pi / 2 + 0.05, (-1.0, 20.0), 0.05, 20.0, 1.0),  # road along +y
+        (math.pi, -math.pi + 0.1, (-20.0, -1.0), 0.1, 20.0, 1.0),  # along -x: wraps
+        (0.0, -0.2, (15.0, -2.0), -0.2, 15.0, -2.0),  # drifting right
+    ],
+)
+def test_objects_heading_is_the_box_yaw_relative_to_the_road_and_lateral_speed_is_d_dot(
+    road_yaw_rad: float,
+    box_yaw_rad: float,
+    velocity: tuple[float, float],
+    heading_rad: float,
+    speed_mps: float,
+    lateral_mps: float,
+) -> None:
+    frame = StraightRoadFrame(heading_rad=road_yaw_rad)
+    for form in _both_forms(_moving_cube(box_yaw_rad, *velocity)):
+        (agent,) = decode_objects(form, frame).agents
+        assert agent.heading_rad == pytest.approx(heading_rad, abs=1e-12)
+        assert agent.speed_mps == pytest.approx(speed_mps, abs=1e-12)
+        assert agent.lateral_speed_mps == pytest.approx(lateral_mps, abs=1e-12)
+
+
+def test_objects_without_a_usable_orientation_keep_heading_zero_and_are_kept() -> None:
+    nan_yaw = _moving_cube(0.3, 10.0, 0.0)
+    nan_yaw.markers[0].pose.orientation.z = math.nan
+    zero = _moving_cube(0.3, 10.0, 0.0)
+    zero.markers[0].pose.orientation.z = zero.markers[0].pose.orientation.w = 0.0
+    frame = StraightRoadFrame(heading_rad=0.4)
+    for form in _both_forms(nan_yaw):
+        (agent,) = decode_objects(form, frame).agents
+        assert agent.heading_rad == 0.0  # unknown: along the road
+    for form in _both_forms(zero):
+        (agent,) = decode_objects(form, frame).agents
+        assert agent.heading_rad == pytest.approx(-0.4)  # the identity, as RViz reads it
+
+
+def test_objects_encoding_carries_heading_and_lateral_speed() -> None:
+    msg = encode_objects(
+        [Agent(7, 30.0, 0.0, 5.0, 4.5, 1.8, 0.1, 1.0)], StraightRoadFrame(), STAMP
+    )
+    cube = msg.markers[1]
+    q = cube.pose.orientation
+    assert 2.0 * math.atan2(q.z, q.w) == pytest.approx(0.1)
+    assert (cube.points[0].x, cube.points[0].y) == pytest.approx((5.0, 1.0))
 
 
 def test_objects_empty_list_and_empty_message() -> None:

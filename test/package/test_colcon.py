@@ -83,7 +83,7 @@ def test_colcon_build_and_run_installed_planner(tmp_path: Path, ros_domain: int)
         prefix / "share" / "ament_index" / "resource_index" / "packages" / "cormcts_ros"
     ).is_file()
 
-    params = share / "config" / "planner_vehicle.yaml"
+    params = share / "config" / "planner.yaml"
     node_env = child_env(ros_domain)
     planner = NodeProcess(
         _installed(

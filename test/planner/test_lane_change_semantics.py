@@ -1,8 +1,6 @@
 """The lane the keep-lane maneuvers keep during a lane change in progress, and the speed a
 lane change adapts to (docs/planner.md, "Maneuvers")."""
 
-import dataclasses
-
 import pytest
 
 from cormcts_ros.planner import (
@@ -17,7 +15,7 @@ from cormcts_ros.planner import (
 )
 from cormcts_ros.planner.config import config_from_dict
 from cormcts_ros.planner.step_model import LANE_CHANGE_HEADING_RAD, reference_lane
-from support.scenes import KPH, scene, two_lane_road
+from support.scenes import KPH, two_lane_road
 
 SAMPLES = PlannerConfig().maneuver.samples_per_step
 MOVING_LEFT_RAD = 0.1  # [rad] clearly a lateral move to the left
@@ -164,20 +162,3 @@ def test_a_lane_change_into_a_faster_lane_accelerates_only_up_to_its_speed():
     ev = StepModel(merge_scene(leader_speed_mps=10.0), PlannerConfig())
     result = ev.step(ev.root_state(), Maneuver.CHANGE_LANE_RIGHT, SAMPLES)
     assert result.state.speed_mps == pytest.approx(10.0)
-
-
-def test_rss_gate_rule_makes_refused_lane_changes_infeasible_at_the_root() -> None:
-    """rules.lane_change_rss_gate: a change into a gap the RSS check refuses is not offered."""
-    left = two_lane_road().lane_center_d_m(1)
-    crowded = scene(
-        [Agent(3, -8.0, left, 12.0)], ego_speed_mps=8.0
-    )  # a fast follower 8 m behind in the left lane
-    config = PlannerConfig()
-    gated = dataclasses.replace(
-        config, rules=dataclasses.replace(config.rules, lane_change_rss_gate=True)
-    )
-    samples = config.maneuver.samples_per_step
-    for cfg, offered in ((config, True), (gated, False)):
-        model = StepModel(crowded, cfg)
-        feasible = model.feasible_maneuvers(model.root_state(), samples)
-        assert (Maneuver.CHANGE_LANE_LEFT in feasible) is offered

@@ -1,5 +1,6 @@
 """Agent selection and prediction (constant velocity, IDM), vectorised over agents."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,13 +10,22 @@ from cormcts_ros.planner import (
     Agent,
     AgentArrays,
     EgoState,
+    Lane,
     PlannerConfig,
     PredictionConfig,
+    Road,
     Scene,
     make_planner,
 )
 from cormcts_ros.planner.config import config_from_dict
-from cormcts_ros.planner.prediction import AgentForecast, select_agents, with_cut_in_copies
+from cormcts_ros.planner.prediction import (
+    AgentForecast,
+    CutInTracker,
+    cutting_in,
+    predict_merges,
+    select_agents,
+    with_cut_in_copies,
+)
 from support.scenes import two_lane_road
 
 
@@ -97,52 +107,133 @@ def test_select_agents_is_linear_time_and_bounded():
     )
 
 
-def test_cut_in_copies_put_a_vehicle_moving_into_the_ego_lane_into_it():
-    """Lane 1 agents: one 0.6 m off centre toward lane 0 (cutting in), one 0.6 m off
-    centre away from it, one centred; a lane 0 agent off centre. Only the first is copied
-    into lane 0 (the ego's), with its id, s and speed; the originals stay."""
+CUT_IN = PredictionConfig(cut_in_lateral_speed_mps=0.4)
+
+
+def lateral_agents(d_m, lateral_mps, heading_rad=None, speed_mps=10.0) -> AgentArrays:
+    n = len(d_m)
+    return AgentArrays(
+        np.arange(1, n + 1),
+        30.0 + 10.0 * np.arange(n),
+        np.array(d_m, dtype=float),
+        np.full(n, speed_mps),
+        np.full(n, 4.5),
+        np.full(n, 1.8),
+        np.zeros(n) if heading_rad is None else np.array(heading_rad, dtype=float),
+        np.array(lateral_mps, dtype=float),
+    )
+
+
+def test_cut_ins_are_read_from_lateral_motion_not_from_lane_position() -> None:
+    """Lane 1 agents: moving toward lane 0 (the ego's) at 0.8 m/s; moving away; 1 m off
+    centre toward the ego but not moving sideways (lane-position noise); moving toward it by
+    heading only (no lateral speed measured); creeping at 0.2 m/s. Only the first and the
+    fourth cut in."""
     road = two_lane_road()
-    agents = AgentArrays(
-        np.array([1, 2, 3, 4]),
-        np.array([30.0, 40.0, 50.0, 60.0]),
-        np.array([3.5 - 0.6, 3.5 + 0.6, 3.5, 0.6]),
-        np.array([1.0, 2.0, 3.0, 4.0]),
-        np.full(4, 4.5),
-        np.full(4, 1.8),
+    agents = lateral_agents(
+        [3.5, 3.5, 2.5, 3.5, 3.5], [-0.8, 0.8, 0.0, 0.0, -0.2], [0, 0, 0, -0.06, 0]
     )
-    out = with_cut_in_copies(agents, road, ego_lane=0, offset_m=0.5)
-    assert len(out) == 5
-    assert (out.ids[:4] == agents.ids).all() and (out.d_m[:4] == agents.d_m).all()
-    assert out.ids[4] == 1 and out.s_m[4] == 30.0 and out.speed_mps[4] == 1.0 and out.d_m[4] == 0.0
-    assert with_cut_in_copies(agents, road, ego_lane=0, offset_m=0.0) is agents  # off
-    assert len(with_cut_in_copies(agents, road, ego_lane=0, offset_m=0.7)) == 4  # below the offset
-    # the ego in lane 1: the lane 0 agent 0.6 m toward lane 1 is the one cutting in
-    into_left = with_cut_in_copies(agents, road, ego_lane=1, offset_m=0.5)
-    assert len(into_left) == 5 and into_left.ids[4] == 4 and into_left.d_m[4] == 3.5
+    assert list(cutting_in(agents, road, 0, CUT_IN)) == [True, False, False, True, False]
+    assert not cutting_in(agents, road, 0, PredictionConfig()).any()  # off: the paper's reading
+    out = with_cut_in_copies(agents, road, 0, cutting_in(agents, road, 0, CUT_IN))
+    assert len(out) == 7 and list(out.ids[5:]) == [1, 4] and (out.d_m[5:] == 0.0).all()
+    assert (out.s_m[5:] == agents.s_m[[0, 3]]).all() and (out.d_m[:5] == agents.d_m).all()
+    # far from the ego's lane and slow sideways: not due within the horizon
+    slow_far = lateral_agents([3.5 + 0.6], [-0.45])
+    assert not cutting_in(slow_far, road, 0, dataclasses.replace(CUT_IN, cut_in_horizon_s=1.0))[0]
+    # the ego in lane 1: a lane 0 agent moving left cuts in
+    assert cutting_in(lateral_agents([0.0], [0.8]), road, 1, CUT_IN)[0]
 
 
-def test_no_cut_in_copy_where_the_ego_lane_has_ended():
+def test_no_cut_in_where_the_ego_lane_has_ended() -> None:
     road = two_lane_road(left_end_m=45.0)
-    agents = AgentArrays(
-        np.array([1, 2]),
-        np.array([30.0, 60.0]),
-        np.array([0.6, 0.6]),
-        np.array([5.0, 5.0]),
-        np.full(2, 4.5),
-        np.full(2, 1.8),
-    )
-    out = with_cut_in_copies(agents, road, ego_lane=1, offset_m=0.5)
-    assert list(out.ids) == [1, 2, 1]  # the agent at s = 60 m is past the end of lane 1
+    agents = lateral_agents([0.0, 0.0, 0.0], [0.8, 0.8, 0.8])  # at s = 30, 40, 50 m
+    assert list(cutting_in(agents, road, 1, CUT_IN)) == [True, True, False]
+
+
+def test_a_cut_in_counts_once_it_persists() -> None:
+    tracker = CutInTracker(persistence_s=0.3)
+    ids, seen = np.array([7, 8]), np.array([True, False])
+    assert not tracker.confirm(ids, seen, 10.0).any()  # first sighting
+    assert not tracker.confirm(ids, seen, 10.2).any()
+    assert list(tracker.confirm(ids, seen, 10.3)) == [True, False]  # seen for 0.3 s
+    assert not tracker.confirm(ids, np.array([False, False]), 10.4).any()  # a break
+    assert not tracker.confirm(ids, seen, 10.5).any()  # starts again
+    assert list(tracker.confirm(ids, seen, 10.8)) == [True, False]
+    assert list(CutInTracker(0.3).confirm(ids, seen, None)) == [True, False]  # no clock
 
 
 def test_planner_brakes_for_a_vehicle_cutting_in_ahead():
     """The ego at 12 m/s in lane 0; a vehicle standing 30 m ahead half-way out of lane 1
-    toward lane 0 (d = 2.3 m, its body still outside the ego's corridor). Without the
-    cut-in copies the planner keeps its speed; with them it brakes."""
+    toward lane 0 (d = 2.3 m, its body still outside the ego's corridor), moving in at 0.6 m/s.
+    Without the cut-in copies the planner keeps its speed; with them it brakes; the same
+    vehicle not moving sideways (lane-position noise) does not make it brake."""
     road = two_lane_road()
     ego = EgoState(0.0, 0.0, 12.0)
-    scene = Scene.build(ego, [Agent(9, 30.0, 2.3, 0.0)], road, None)
+    moving_in = Agent(9, 30.0, 2.3, 0.0, lateral_speed_mps=-0.6)
+    scene = Scene.build(ego, [moving_in], road, None)
     braking = {"KEEP_LANE_DECELERATE", "STOP"}
-    aware_config = config_from_dict(PlannerConfig, {"prediction": {"cut_in_offset_m": 0.5}})
+    aware_config = config_from_dict(
+        PlannerConfig,
+        {"prediction": {"cut_in_lateral_speed_mps": 0.4, "cut_in_persistence_s": 0.0}},
+    )
     assert make_planner("cor_mcts", PlannerConfig()).plan(scene).maneuver.name not in braking
     assert make_planner("cor_mcts", aware_config).plan(scene).maneuver.name in braking
+    still = Scene.build(ego, [Agent(9, 30.0, 2.3, 0.0)], road, None)
+    assert make_planner("cor_mcts", aware_config).plan(still).maneuver.name not in braking
+
+
+def merge_road() -> Road:
+    """An acceleration lane (lane 0) that ends at 100 m beside a continuing lane 1."""
+    return Road((Lane(speed_limit_mps=30.0, end_s_m=100.0), Lane(speed_limit_mps=30.0)))
+
+
+MERGING = dataclasses.replace(
+    PlannerConfig(), prediction=PredictionConfig(merge_from_ending_lanes=True)
+)
+
+
+def merges_of(scene: Scene) -> object:
+    config = MERGING
+    return predict_merges(
+        scene.agents,
+        scene.road,
+        scene.ego,
+        config.vehicle.length_m,
+        config.vehicle.width_m,
+        config.profit.lateral_margin_m,
+        config.gap,
+        config.maneuver.sample_dt_s,
+        60,
+    )
+
+
+def test_a_vehicle_on_an_ending_lane_is_predicted_to_merge_into_the_gap_it_would_take() -> None:
+    road = merge_road()
+    ego = EgoState(0.0, road.lane_center_d_m(1), 25.0)
+    # beside the ego's front: no gap now; it merges at the lane end at the latest
+    blocked = merges_of(Scene.build(ego, [Agent(1, 10.0, 0.0, 25.0)], road))
+    assert list(blocked.index) == [0] and blocked.target_d_m[0] == road.lane_center_d_m(1)
+    end_sample = math.ceil((100.0 - 5.0 - 2.25 - 10.0) / 25.0 / 0.25)
+    assert end_sample <= blocked.from_sample[0] <= end_sample + 1
+    # far ahead of the ego with a free lane beside it: it merges at once
+    free = merges_of(Scene.build(ego, [Agent(1, 80.0, 0.0, 25.0)], road))
+    assert list(free.index) == [0] and free.from_sample[0] == 0
+    # a vehicle in the continuing lane, and one past the end, do not merge
+    none = merges_of(
+        Scene.build(ego, [Agent(1, 50.0, 3.5, 25.0), Agent(2, 120.0, 0.0, 9.0)], road)
+    )
+    assert none.index.size == 0
+
+
+def test_the_planner_makes_room_for_a_predicted_merge() -> None:
+    """Without the prediction the merger keeps its ending lane and the ego drives on beside
+    it; with it the ego yields (the merger comes in 5.5 m ahead at the lane end)."""
+    road = merge_road()
+    scene = Scene.build(
+        EgoState(0.0, road.lane_center_d_m(1), 25.0), [Agent(1, 10.0, 0.0, 25.0)], road
+    )
+    plain = make_planner("cor_mcts", PlannerConfig()).plan(scene).maneuver.name
+    aware = make_planner("cor_mcts", MERGING).plan(scene).maneuver.name
+    braking = {"KEEP_LANE_DECELERATE", "STOP"}
+    assert plain not in braking and aware in braking, (plain, aware)

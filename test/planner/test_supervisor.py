@@ -1,7 +1,7 @@
-"""Safety gate (RSS), lane-change commitment / abort, hold, hysteresis, stuck recovery."""
+"""Safety gate (the gap model on the scene), lane-change commitment / abort, hold, hysteresis,
+stuck recovery."""
 
 import json
-import math
 
 import pytest
 
@@ -17,46 +17,32 @@ from cormcts_ros.planner import (
 )
 from cormcts_ros.planner.decision import Decision, ManeuverValue
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
-from cormcts_ros.planner.safety_gate import (
-    SafetyGateConfig,
-    check_lane_change,
-    rss_safe_distance_m,
-)
+from cormcts_ros.planner.safety_gate import check_lane_change
 from cormcts_ros.planner.search.tree import tree_to_dict
 from cormcts_ros.planner.supervisor import SupervisorConfig, TacticalSupervisor
 from support.scenes import lead, nominal_scene, scene, two_lane_road
 
-GATE = SafetyGateConfig()
-
-
-def test_rss_distance_hand_case():
-    # rear 10 m/s, front 10 m/s: 10*0.5 + 0.5*1.5*0.25 + (10.75)^2/6 - 100/12 + 2
-    expected = 5.0 + 0.1875 + 10.75**2 / 6.0 - 100.0 / 12.0 + 2.0
-    assert rss_safe_distance_m(10.0, 10.0, GATE) == pytest.approx(expected)
-    assert rss_safe_distance_m(0.0, 30.0, GATE) == pytest.approx(
-        2.0
-    )  # never below the minimum gap
+CORE = PlannerConfig()
 
 
 def test_gate_checks_leader_and_follower_in_the_target_lane():
     left = two_lane_road().lane_center_d_m(1)
     ok = scene([Agent(2, 80.0, left, 10.0), Agent(3, -60.0, left, 5.0)], ego_speed_mps=8.0)
-    assert check_lane_change(ok, Maneuver.CHANGE_LANE_LEFT, GATE, 4.5).safe
+    assert check_lane_change(ok, Maneuver.CHANGE_LANE_LEFT, CORE).safe
     close_follower = scene([Agent(3, -8.0, left, 12.0)], ego_speed_mps=8.0)
-    result = check_lane_change(close_follower, Maneuver.CHANGE_LANE_LEFT, GATE, 4.5)
+    result = check_lane_change(close_follower, Maneuver.CHANGE_LANE_LEFT, CORE)
     assert not result.safe and "follower 3" in result.reason
     assert result.follower_gap_m == pytest.approx(8.0 - 4.5)
     close_leader = scene([Agent(2, 10.0, left, 2.0)], ego_speed_mps=8.0)
-    assert (
-        "leader 2" in check_lane_change(close_leader, Maneuver.CHANGE_LANE_LEFT, GATE, 4.5).reason
-    )
-    assert not check_lane_change(
-        scene(), Maneuver.CHANGE_LANE_RIGHT, GATE, 4.5
-    ).safe  # no such lane
+    assert "leader 2" in check_lane_change(close_leader, Maneuver.CHANGE_LANE_LEFT, CORE).reason
+    assert not check_lane_change(scene(), Maneuver.CHANGE_LANE_RIGHT, CORE).safe  # no such lane
 
 
 def fake_decision(chosen, means=None, feasible=None):
-    means = means or {}
+    """A decision for ``chosen``; a chosen lane change wins by 0.1 U/m unless ``means`` say."""
+    means = dict(means or {})
+    if chosen.is_lane_change:
+        means.setdefault(chosen, 0.6)
     feasible = (
         feasible if feasible is not None else set(ALL_MANEUVERS) - {Maneuver.CHANGE_LANE_RIGHT}
     )
@@ -265,13 +251,6 @@ def test_tree_dump_is_plain_data():
     assert all("children" not in c for c in shallow["children"])
 
 
-def test_rss_distance_stays_finite_for_absurd_speeds() -> None:
-    """Regression (hypothesis): a perceived speed of 1e200 m/s overflowed the RSS square."""
-    config = SafetyGateConfig()
-    assert math.isfinite(rss_safe_distance_m(1e200, 0.0, config))
-    assert rss_safe_distance_m(1e200, 0.0, config) == rss_safe_distance_m(100.0, 0.0, config)
-
-
 def test_a_lane_change_continued_onto_a_road_without_its_origin_lane_does_not_raise() -> None:
     """Regression (hypothesis): the origin lane's centre was looked up on a road without it."""
     sup = TacticalSupervisor()
@@ -283,3 +262,23 @@ def test_a_lane_change_continued_onto_a_road_without_its_origin_lane_does_not_ra
     one_lane = Scene.build(EgoState(5.0, 1.0, 8.0), [], Road((Lane(3.5, 50 / 3.6),)))
     out = sup.step(one_lane, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.2)  # must not raise
     assert isinstance(out.maneuver, Maneuver)
+
+
+def test_a_lane_change_must_win_by_the_margin() -> None:
+    """Near-equal values (the planner's estimates differ by their noise) do not make the ego
+    weave: the best keep-lane maneuver is kept; a clear gain passes."""
+    near = fake_decision(
+        Maneuver.CHANGE_LANE_LEFT,
+        means={Maneuver.CHANGE_LANE_LEFT: 0.51, Maneuver.KEEP_LANE_SAME_SPEED: 0.5},
+    )
+    out = TacticalSupervisor().step(ego_scene(0.0), near, 0.0)
+    assert out.rule == "margin" and not out.maneuver.is_lane_change
+    assert out.maneuver is Maneuver.KEEP_LANE_ACCELERATE or out.maneuver is (
+        Maneuver.KEEP_LANE_SAME_SPEED
+    )
+    clear = fake_decision(Maneuver.CHANGE_LANE_LEFT, means={Maneuver.CHANGE_LANE_LEFT: 0.6})
+    assert TacticalSupervisor().step(ego_scene(0.0), clear, 0.0).maneuver is (
+        Maneuver.CHANGE_LANE_LEFT
+    )
+    off = TacticalSupervisor(SupervisorConfig(lane_change_margin=0.0))
+    assert off.step(ego_scene(0.0), near, 0.0).maneuver is Maneuver.CHANGE_LANE_LEFT

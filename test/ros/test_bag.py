@@ -15,12 +15,15 @@ from pathlib import Path
 
 import pytest
 
+from support.paths import REPO_ROOT
 from support.ros import DISCOVERY_DEADLINE_S, Session
 
 pytest.importorskip("rosbags")
 pytestmark = [pytest.mark.ros, pytest.mark.integration]
 
-PLANNER_ARGS = (
+PLANNER_ARGS = (  # the paper profile, node-bound (not deadline-bound): replay is deterministic
+    "--params-file",
+    str(REPO_ROOT / "config" / "planner_paper.yaml"),
     "-p",
     "scenario:=lane_end",
     "-p",

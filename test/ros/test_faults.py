@@ -206,10 +206,7 @@ def test_invalid_parameter_updates_over_the_service_keep_the_node_planning(
         (Parameter("planning_rate_hz", value=0.0), "planning_rate_hz"),
         (Parameter("core.search.time_budget_s", value=0.5), "less than the planning period"),
         (Parameter("core.profit.weights.safety", value=0.9), "must sum to 1"),
-        (
-            Parameter("supervisor.gate.max_brake_mps2", value=0.0),
-            "braking decelerations must be > 0",
-        ),
+        (Parameter("supervisor.gate.enabled", value=3), "type"),
         (Parameter("supervisor.stuck_time_s", value=-1.0), "out of range"),
         (Parameter("debug.dump_tree", value="yes"), "type"),
         (Parameter("scenario", value="exit"), "read-only"),

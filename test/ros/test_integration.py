@@ -9,6 +9,7 @@ from typing import Any
 
 import pytest
 
+from cormcts_ros.planner.profiles import VEHICLE_RATE_HZ, vehicle_config
 from msg_adapters import MANEUVER_NAMES
 from support.paths import REPO_ROOT as ROOT
 from support.ros import DISCOVERY_DEADLINE_S, Session
@@ -28,7 +29,8 @@ def _decision_rate_hz(values: list[tuple[float, dict[str, Any]]]) -> float:
 
 @pytest.mark.slow
 def test_lane_end_default_configuration_closed_loop(session: Session) -> None:
-    """Both nodes with their defaults on the paper's lane_end scenario: not stuck."""
+    """Both nodes with their defaults (the vehicle profile) on the paper's lane_end scenario:
+    not stuck."""
     session.start("fake_perception", "cormcts_ros.ros.fake_perception")
     session.start("planner_node", "cormcts_ros.ros.planner_node", "-p", "scenario:=lane_end")
     rec = session.recorder
@@ -46,11 +48,11 @@ def test_lane_end_default_configuration_closed_loop(session: Session) -> None:
         outcome
     )  # left lane ended, ego was in lane 0
     assert "stuck" not in outcome["message"]
-    # decisions came at the configured (default, paper) rate, planned from real inputs
+    # decisions came at the configured (default: the vehicle profile's) rate, from real inputs
     planned = [(t, v) for t, v in rec.values if not v["fallback"]]
     assert len(planned) >= 10, session.logs()
-    assert _decision_rate_hz(rec.values) == pytest.approx(0.9, rel=RATE_TOLERANCE)
-    assert all(v["period_s"] == pytest.approx(1 / 0.9) for _, v in rec.values)
+    assert _decision_rate_hz(rec.values) == pytest.approx(VEHICLE_RATE_HZ, rel=RATE_TOLERANCE)
+    assert all(v["period_s"] == pytest.approx(1 / VEHICLE_RATE_HZ) for _, v in rec.values)
     for _, v in planned:
         entries = v["maneuvers"]
         assert [e["maneuver"] for e in entries] == list(MANEUVER_NAMES)
@@ -58,7 +60,7 @@ def test_lane_end_default_configuration_closed_loop(session: Session) -> None:
             isinstance(e["accumulated_value"], float) and isinstance(e["visits"], int)
             for e in entries
         )
-        assert v["chosen"] in MANEUVER_NAMES and v["nodes"] <= 50
+        assert v["chosen"] in MANEUVER_NAMES and v["nodes"] <= vehicle_config().search.node_budget
     assert set(rec.maneuvers) <= set(MANEUVER_NAMES)
 
 
@@ -76,7 +78,7 @@ def test_vehicle_profile_rate_values_and_clean_sigterm(session: Session) -> None
         "planner_node",
         "cormcts_ros.ros.planner_node",
         "--params-file",
-        str(ROOT / "config" / "planner_vehicle.yaml"),
+        str(ROOT / "config" / "planner.yaml"),
         "-p",
         "scenario:=open_road",
         "-p",
@@ -147,7 +149,7 @@ def test_tree_reuse_over_dds_keeps_the_tree_while_the_world_follows_it(session: 
         "planner_node",
         "cormcts_ros.ros.planner_node",
         "--params-file",
-        str(ROOT / "config" / "planner_vehicle.yaml"),
+        str(ROOT / "config" / "planner.yaml"),
         "-p",
         "scenario:=open_road",
         "-p",

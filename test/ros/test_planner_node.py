@@ -99,7 +99,7 @@ def test_road_and_mission_from_parameters(tmp_path: Path) -> None:
         rclpy.try_shutdown(context=context)
 
 
-@pytest.mark.parametrize("name", ["planner.yaml", "planner_vehicle.yaml"])
+@pytest.mark.parametrize("name", ["planner.yaml", "planner_paper.yaml"])
 def test_shipped_params_files_load(name: str) -> None:
     """The shipped files load; planner.yaml holds exactly the node's built-in defaults."""
     import rclpy
@@ -124,7 +124,8 @@ def test_shipped_params_files_load(name: str) -> None:
             given["planner_name"],
             given["core.search.node_budget"],
             given["core.search.time_budget_s"],
-        ) == ("cor_mcts", 50, 1.0)
+            given["planning_rate_hz"],
+        ) == ("cor_mcts", 3000, 0.05, 10.0)  # the vehicle profile is the product
 
 
 @pytest.mark.parametrize(
@@ -166,12 +167,12 @@ def test_shipped_params_files_load(name: str) -> None:
         ),  # unknown supervisor key, strict
         ({"supervisor.enabled": 1}, "supervisor.enabled"),  # integer for a bool
         (
-            {"supervisor.gate.reaction_time_s": "slow"},
-            "supervisor.gate.reaction_time_s",
+            {"supervisor.hysteresis": "slow"},
+            "supervisor.hysteresis",
         ),  # wrong type
         (
-            {"supervisor.gate.min_brake_mps2": 0.0},
-            "supervisor.gate",
+            {"core.gap.follower_decel_mps2": 0.0},
+            "core.gap.follower_decel_mps2",
         ),  # core validation: braking must be > 0
         ({"debug.tree_max_depth": 1000}, "debug.tree_max_depth"),  # out of range
     ],
@@ -208,10 +209,7 @@ def test_invalid_updates_rejected_with_reason_and_old_values_kept(ros_context: A
             (Parameter("fallback_maneuver", value="CHANGE_LANE_LEFT"), "fallback_maneuver"),
             (Parameter("scenario", value="exit"), "read-only"),
             (Parameter("planning_rate_hz", value="fast"), "type"),
-            (
-                Parameter("supervisor.gate.min_brake_mps2", value=0.0),
-                "braking decelerations must be > 0",
-            ),
+            (Parameter("core.gap.follower_decel_mps2", value=0.0), "must be a finite number > 0"),
             (Parameter("supervisor.hysteresis", value=-0.5), "out of range"),
             (Parameter("supervisor.commit_lane_changes", value="yes"), "type"),
             (Parameter("debug.tree_max_depth", value=-1), "out of range"),
@@ -223,15 +221,19 @@ def test_invalid_updates_rejected_with_reason_and_old_values_kept(ros_context: A
         assert node.settings == before
         assert node.get_parameter("core.search.time_budget_s").value == 0.05
         # a valid supervisor update is applied (and builds a new supervisor with the new rules)
-        old_supervisor = node._supervisor
+        old_supervisor = node._planner.supervisor
         assert node.set_parameters([Parameter("supervisor.lane_change_hold_s", value=1.5)])[
             0
         ].successful
         assert (
             node.settings.supervisor.lane_change_hold_s == 1.5
-            and node._supervisor is not old_supervisor
+            and node._planner.supervisor is not old_supervisor
         )
-        assert node._supervisor.config.lane_change_hold_s == 1.5
+        assert node._planner.supervisor.config.lane_change_hold_s == 1.5
+        # an update that leaves the rules alone keeps the supervisor (and its lane change)
+        kept = node._planner.supervisor
+        assert node.set_parameters([Parameter("debug.dump_tree", value=True)])[0].successful
+        assert node._planner.supervisor is kept
         # a valid update is applied: a new planner config and a new timer period
         result = node.set_parameters(
             [
@@ -400,10 +402,27 @@ def test_supervisor_disabled_publishes_the_planners_choice(harness: Harness) -> 
     assert planned[-1]["tree"] is None  # debug.dump_tree defaults to false
 
 
-@pytest.mark.ros_args(FAST + ["-p", "scenario:=open_road"])
+@pytest.mark.ros_args(FAST)
+def test_a_raising_supervisor_publishes_the_input_fallback(harness: Harness) -> None:
+    harness.wait_level(Level.OK, count=3)
+
+    def broken(*args: Any) -> None:
+        raise ZeroDivisionError("a supervisor bug")
+
+    harness.planner._planner.supervisor.step = broken  # the node's pipeline's supervisor
+    assert harness.wait_for(
+        lambda: any(d["rule"] == "supervisor_error" for d in harness.recorder.debug)
+    )
+    debug = [d for d in harness.recorder.debug if d["rule"] == "supervisor_error"][-1]
+    assert debug["level"] == "ERROR" and debug["chosen"] == "KEEP_LANE_DECELERATE"
+    assert "supervisor raised ZeroDivisionError: a supervisor bug" in debug["rule_reason"]
+
+
+@pytest.mark.ros_args(FAST + ["-p", "scenario:=open_road", "-p", "core.gap.in_search:=false"])
 def test_gate_blocks_a_lane_change_into_an_occupied_gap(harness: Harness) -> None:
     """A slow leader invites an overtake; a faster car close behind in the left lane makes it
-    unsafe (RSS)."""
+    unsafe (the gap model). A search without the gap rule (the paper's) proposes the change:
+    the gate refuses it."""
     harness.ego = EgoState(0.0, 0.0, 8.0)
     harness.agents = [Agent(1, 30.0, 0.0, 20.0 / 3.6), Agent(2, -15.0, 3.5, 12.0)]
     harness.wait_level(Level.OK, count=3)
@@ -423,6 +442,20 @@ def test_gate_blocks_a_lane_change_into_an_occupied_gap(harness: Harness) -> Non
         assert gate["follower_gap_m"] < gate["follower_required_m"]
     assert "CHANGE_LANE_LEFT" not in harness.recorder.maneuvers
     assert status_values(harness.last_status())["supervisor_rule"] == "gate"
+
+
+@pytest.mark.ros_args(FAST + ["-p", "scenario:=open_road"])
+def test_with_the_default_profile_the_search_already_refuses_the_gap(harness: Harness) -> None:
+    """The same scene with the node's defaults (core.gap.in_search): the search judges the gap
+    as the gate does, so it never proposes the change and the gate has nothing to refuse."""
+    harness.ego = EgoState(0.0, 0.0, 8.0)
+    harness.agents = [Agent(1, 30.0, 0.0, 20.0 / 3.6), Agent(2, -15.0, 3.5, 12.0)]
+    harness.wait_level(Level.OK, count=3)
+    assert harness.wait_for(lambda: len(harness.recorder.debug) >= 10)
+    debug = harness.recorder.debug
+    assert not any(d["planner_maneuver"] == "CHANGE_LANE_LEFT" for d in debug), debug[-1:]
+    assert not any(d["rule"] == "gate" for d in debug)
+    assert "CHANGE_LANE_LEFT" not in harness.recorder.maneuvers
 
 
 def test_gc_policy_freezes_startup_objects_and_collects_only_between_cycles() -> None:

@@ -13,6 +13,7 @@ from cormcts_ros.ros.params import road_frame_from_values, road_settings_from_va
 from cormcts_ros.worlds.scenario import (
     CURVED_SCENARIO_NAMES,
     CURVED_SUFFIX,
+    FAMILY_SCENARIO_NAMES,
     SCENARIO_NAMES,
     SOURCE_TREE_SCENARIO_DIR,
     build_instance,
@@ -32,9 +33,11 @@ def _values(**changes: object) -> dict[str, object]:
 
 
 def test_every_shipped_scenario_file_has_a_curved_variant() -> None:
+    """The paper's scenarios each ship a curved variant; the generated families (straight
+    layouts, issue #17) do not yet."""
     files = {p.stem for p in SOURCE_TREE_SCENARIO_DIR.glob("*.yaml")}
     straight = {name for name in files if not name.endswith(CURVED_SUFFIX)}
-    assert straight == set(SCENARIO_NAMES)
+    assert straight == set(SCENARIO_NAMES) | set(FAMILY_SCENARIO_NAMES)
     assert files - straight == set(CURVED_SCENARIO_NAMES)
 
 

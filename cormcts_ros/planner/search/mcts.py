@@ -52,6 +52,7 @@ from cormcts_ros.planner.backends import kernels_for
 from cormcts_ros.planner.config import PlannerConfig
 from cormcts_ros.planner.decision import Decision, ManeuverValue, with_lanes
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
+from cormcts_ros.planner.prediction import CutInTracker
 from cormcts_ros.planner.profit import weighted_utilities
 from cormcts_ros.planner.scene import Mission, MissionKind, Scene
 from cormcts_ros.planner.search import array_tree
@@ -121,6 +122,7 @@ class CorMctsPlanner:
             and array_tree.implements(config)
         )
         self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
+        self._cut_ins = CutInTracker(config.prediction.cut_in_persistence_s)  # across cycles
         self.last_root: TreeNode | None = None  # the tree of the last plan, for tree_to_dict
         self._bounds = ValueBounds()
         self._anchor: ReuseAnchor | None = None  # the kept tree (reuse enabled)
@@ -234,7 +236,9 @@ class CorMctsPlanner:
         sc = self.config.search
         self._rng = np.random.default_rng(sc.seed)
         self._bounds = ValueBounds()
-        model = StepModel(scene, self.config, self.kernels, self._road_tables)
+        model = StepModel(
+            scene, self.config, self.kernels, self._road_tables, self._cut_ins, now_s
+        )
         root = TreeNode(None, None, model.root_state(), 0.0, None, Outcome.RUNNING)
         root_feasible = self._feasibility(root, model)
         root.untried = [m for m in ALL_MANEUVERS if root_feasible[m] or not sc.pruning]

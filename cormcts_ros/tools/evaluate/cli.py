@@ -45,7 +45,7 @@ from cormcts_ros.tools.evaluate.report import results_markdown
 from cormcts_ros.tools.evaluate.results import aggregate, sort_records, write_results
 from cormcts_ros.tools.evaluate.tasks import build_tasks
 
-WORLDS: tuple[str, ...] = ("sim", "sumo")
+WORLDS: tuple[str, ...] = ("sim", "sumo", "commonroad")
 DEFAULT_EPISODES = 20
 
 
@@ -156,6 +156,27 @@ def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
         default=None,
         help="[m] SUMO departPos (front bumper) of the ego on the first edge (20)",
     )
+    cr = parser.add_argument_group("CommonRoad scenario files (--world commonroad)")
+    cr.add_argument(
+        "--traffic",
+        choices=("replay", "reactive"),
+        default=None,
+        help="replay: recorded trajectories (the benchmark's way, default); reactive: recorded "
+        "paths, IDM speed once interacting with the ego",
+    )
+    cr.add_argument(
+        "--ego-from-recorded",
+        default=None,
+        metavar="all|ID,...",
+        help="the ego takes the place of these recorded vehicles (one episode each) instead of "
+        "the files' planning problems",
+    )
+    cr.add_argument(
+        "--min-recorded-s",
+        type=float,
+        default=None,
+        help="[s] with --ego-from-recorded: vehicles on the road at least this long (5)",
+    )
     parser.add_argument(
         "--no-plots", action="store_true", help="own world: do not render the PNG plots"
     )
@@ -165,10 +186,11 @@ def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
 
 def _options(args: argparse.Namespace) -> dict[str, Any]:
     options: dict[str, Any] = {}
-    if args.world == "sim":
+    if args.world in ("sim", "commonroad"):
         options["world_config"] = yaml_mapping(args.world_config, "--world-config")
     elif args.world_config:
         raise ConfigError("--world-config: the own world's option (--world sim)")
+    options.update(_commonroad_options(args))
     if args.stuck_time is not None:
         if args.world != "sumo":
             raise ConfigError("--stuck-time: SUMO's option (--world sumo)")
@@ -176,6 +198,32 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
     net = _net_options(args)
     if net:
         options["net"] = net
+    return options
+
+
+def _commonroad_options(args: argparse.Namespace) -> dict[str, Any]:
+    """--traffic, --ego-from-recorded, --min-recorded-s (and where solutions go)."""
+    given = [args.traffic, args.ego_from_recorded, args.min_recorded_s]
+    if args.world != "commonroad":
+        if any(value is not None for value in given):
+            raise ConfigError(
+                "--traffic, --ego-from-recorded, --min-recorded-s: need --world commonroad"
+            )
+        return {}
+    from cormcts_ros.tools.evaluate import world_commonroad as cr
+
+    options: dict[str, Any] = {
+        "traffic": args.traffic or cr.DEFAULT_TRAFFIC,
+        "solutions_dir": str(Path(args.out or f"eval_out/{args.world}") / "solutions"),
+    }
+    selection = cr.recorded_selection(args.ego_from_recorded)
+    if selection is not None:
+        options["ego_from_recorded"] = selection
+        options["min_recorded_s"] = (
+            cr.DEFAULT_MIN_RECORDED_S if args.min_recorded_s is None else args.min_recorded_s
+        )
+    elif args.min_recorded_s is not None:
+        raise ConfigError("--min-recorded-s: needs --ego-from-recorded")
     return options
 
 
@@ -252,6 +300,12 @@ def _tasks(
     args: argparse.Namespace, scenarios, planners, rate_hz, planner_config, options
 ) -> list:
     """The tasks of validated options (nominal traces kept in the own world, for its plots)."""
+    if args.world == "commonroad":  # the files are the episodes
+        from cormcts_ros.tools.evaluate.world_commonroad import build_tasks as commonroad_tasks
+
+        return commonroad_tasks(
+            planners, args.seed, planner_config, rate_hz, args.supervisor, options
+        )
     return build_tasks(
         args.world,
         scenarios,

@@ -27,7 +27,7 @@ Result = tuple[dict[str, Any], "dict[str, Any] | None"]
 
 
 def world_module(name: str):
-    """The evaluation adapter of world ``name`` (``sim`` or ``sumo``)."""
+    """The evaluation adapter of world ``name`` (``sim``, ``sumo`` or ``commonroad``)."""
     if name == "sim":
         from cormcts_ros.tools.evaluate import world_sim
 
@@ -36,6 +36,10 @@ def world_module(name: str):
         from cormcts_ros.tools.evaluate import world_sumo
 
         return world_sumo
+    if name == "commonroad":
+        from cormcts_ros.tools.evaluate import world_commonroad
+
+        return world_commonroad
     raise ValueError(f"unknown world {name!r}")
 
 

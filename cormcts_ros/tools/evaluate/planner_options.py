@@ -5,7 +5,7 @@ take the same planner options, so a figure from one can be re-measured in the ot
 with the same planner: ``--planner-config FILE``, then ``--node-budget``,
 ``--time-budget-s`` and ``--tree-reuse`` on top of it. FILE is either a YAML mapping of
 :class:`PlannerConfig` overrides (``search: {node_budget: 3000}``) or a parameter file of
-the planner node (``config/planner_vehicle.yaml``), whose ``core.*`` parameters are the
+the planner node (``config/planner.yaml``), whose ``core.*`` parameters are the
 core configuration the node would run: a profile is evaluated exactly as it is shipped.
 """
 

@@ -9,6 +9,8 @@ import numpy as np
 WORLD_TITLES = {
     "sim": "own closed-loop world",
     "sumo": "SUMO (libsumo, in-process; outcomes judged from SUMO's state, docs/sumo.md)",
+    "commonroad": "CommonRoad scenario files (the own world's rules on their roads and traffic, "
+    "docs/commonroad.md)",
 }
 
 
@@ -92,17 +94,15 @@ def sim_tables(rows: Sequence[dict[str, Any]]) -> list[str]:
                 r["planner"],
                 "nominal" if r["nominal"] else f"family ({r['episodes']})",
                 fmt(r["max_abs_accel_mps2"]),
-                fmt(r["max_abs_jerk_mps3"], 1),
                 fmt(r["min_ttc_s"]),
                 str(r["aeb_interventions"]),
                 fmt(r["supervisor"]),
                 fmt(r["decision_changes_per_min"], 1),
                 str(r["reversals"]),
-                str(r.get("lane_change_aborts", 0)),
             ]
             + [
                 str(rules.get(name, 0))
-                for name in ("gate", "abort", "hold", "hysteresis", "recovery")
+                for name in ("gate", "abort", "margin", "hold", "hysteresis", "recovery")
             ]
             + [fmt(r.get("plan_nodes_median"), 0), share(r.get("tree_reuse_share"))]
         )
@@ -112,20 +112,54 @@ def sim_tables(rows: Sequence[dict[str, Any]]) -> list[str]:
             "planner",
             "episodes",
             "max abs a [m/s2]",
-            "max abs jerk [m/s3]",
             "min TTC [s]",
             "AEB",
             "supervisor",
             "decision changes/min",
             "reversals",
-            "aborts",
             "gate",
             "abort cycles",
+            "margin",
             "hold",
             "hysteresis",
             "recovery",
             "tree nodes med",
             "tree kept [%]",
+        ],
+        lines,
+    )
+
+
+def maneuver_table(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Lane-change starts, aborts, reversals, speed-command changes, jerk (every world)."""
+    lines = [
+        [
+            r["scenario"],
+            r["planner"],
+            "nominal" if r["nominal"] else f"family ({r['episodes']})",
+            fmt(r.get("lane_change_starts_per_episode")),
+            str(r.get("lane_change_aborts", "–")),
+            str(r.get("lane_change_reversals", "–")),
+            fmt(r.get("lane_change_reversals_per_100_episodes"), 1),
+            fmt(r.get("speed_command_changes_per_min"), 1),
+            fmt(r.get("max_abs_jerk_mps3"), 1),
+        ]
+        for r in rows
+    ]
+    return [
+        '## Lane changes and speed commands (executed, docs/evaluation.md "Metrics")',
+        "",
+    ] + table(
+        [
+            "scenario",
+            "planner",
+            "episodes",
+            "lane-change starts/episode",
+            "aborts",
+            "reversals (<= 10 s)",
+            "reversals/100 episodes",
+            "speed-command changes/min",
+            "max abs jerk [m/s3]",
         ],
         lines,
     )
@@ -224,6 +258,29 @@ def runtime_table(records: Sequence[dict[str, Any]], planners: Sequence[str]) ->
     )
 
 
+def commonroad_table(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """The CommonRoad scores: traffic mode, drivability-checker collisions, the planning
+    problems' goals, at-fault collisions, progress against replaced drivers."""
+    lines = [
+        [
+            r["scenario"],
+            r["planner"],
+            "nominal" if r["nominal"] else "family",
+            str(r.get("traffic_mode")),
+            str(r.get("dc_collisions")),
+            fmt(r.get("cr_goal_reached_rate")),
+            str(r.get("at_fault_collisions")),
+            str(r.get("not_at_fault_collisions")),
+            fmt(r.get("progress_ratio_mean")),
+        ]
+        for r in rows
+    ]
+    header = ["scenario", "planner", "case", "traffic", "collisions (drivability checker)"]
+    header += ["goal reached (planning problem)", "at fault", "not at fault"]
+    header += ["progress / replaced driver"]
+    return ["## CommonRoad scores", ""] + table(header, lines)
+
+
 def results_markdown(
     world: str,
     rows: Sequence[dict[str, Any]],
@@ -250,10 +307,13 @@ def results_markdown(
         part = [r for r in rows if r["nominal"] is nominal]
         if part:
             parts += [f"## {title}", ""] + outcome_table(part) + [""]
+    parts += maneuver_table(rows) + [""]
     if world == "sim":
         parts += sim_tables(rows) + [""]
     elif world == "sumo":
         parts += sumo_tables(rows, records) + [""]
+    elif world == "commonroad":
+        parts += sim_tables(rows) + [""] + commonroad_table(rows) + [""]
     parts += runtime_table(records, planners)
     if plots:
         parts += ["", "## Plots", ""] + [f"![{name}](plots/{name})" for name in plots]

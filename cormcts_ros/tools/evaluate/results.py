@@ -3,7 +3,8 @@
 An episode record is a flat, JSON-ready dict; every world gives the common keys
 (``world, scenario, planner, nominal, episode, seed, outcome, success, detail,
 duration_s, distance_m, mean_speed_mps, lane_changes, lane_changes_per_km,
-time_to_complete_s, plans, plan_times_ms, decision_digest, supervisor, wall_time_s``)
+time_to_complete_s, plans, plan_times_ms, decision_digest, supervisor, wall_time_s``,
+and the lane-change / speed-command metrics of :mod:`cormcts_ros.worlds.maneuver_metrics`)
 plus its own (the own world's comfort and stability metrics, SUMO's background-traffic
 counts). One row aggregates the records of one world x scenario x planner x
 nominal/family: the success rate with its Wilson 95 % interval, outcome counts, speeds
@@ -22,6 +23,8 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
+
+from cormcts_ros.worlds.maneuver_metrics import aggregate_maneuver_metrics
 
 WILSON_Z = 1.96  # [-] 95 % two-sided
 ERROR_OUTCOME = "error"  # an episode that raised
@@ -80,6 +83,7 @@ def common_row(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "plans": int(plan_ms.size),
         "supervisor": bool(first.get("supervisor", False)),
         "wall_time_per_episode_s": _mean(r.get("wall_time_s") for r in records),
+        **aggregate_maneuver_metrics(ok),
     }
 
 
@@ -107,7 +111,14 @@ def sumo_extras(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-WORLD_EXTRAS = {"sim": sim_extras, "sumo": sumo_extras}
+def commonroad_extras(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The CommonRoad world's aggregates (:mod:`.world_commonroad`)."""
+    from cormcts_ros.tools.evaluate.world_commonroad import commonroad_extras as extras
+
+    return extras(records)
+
+
+WORLD_EXTRAS = {"sim": sim_extras, "sumo": sumo_extras, "commonroad": commonroad_extras}
 
 
 def aggregate(records: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:

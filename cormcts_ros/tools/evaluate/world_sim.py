@@ -6,6 +6,7 @@ import time
 from typing import Any, Sequence
 
 from cormcts_ros.planner.config import ConfigError, PlannerConfig, config_from_dict
+from cormcts_ros.planner.supervisor import SupervisorConfig
 from cormcts_ros.tools.evaluate.planners import SUMO_DRIVER, make_eval_planner
 from cormcts_ros.tools.evaluate.tasks import EpisodeTask
 from cormcts_ros.worlds.scenario import SCENARIO_NAMES, Scenario, load_scenario, sample_instance
@@ -58,9 +59,13 @@ def run(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any] | None]:
     if scenario is None:
         scenario = _SCENARIO_CACHE.setdefault(source, load_scenario(source))
     instance = scenario.nominal() if task.nominal else sample_instance(scenario, task.seed)
-    planner = make_eval_planner(task.planner, config_from_dict(PlannerConfig, task.planner_config))
+    planner = make_eval_planner(
+        task.planner,
+        config_from_dict(PlannerConfig, task.planner_config),
+        SupervisorConfig() if task.supervisor else None,
+    )
     world_config = config_from_dict(WorldConfig, task.world_options.get("world_config"))
-    episode = EpisodeConfig(task.decision_rate_hz, supervisor=task.supervisor)
+    episode = EpisodeConfig(task.decision_rate_hz)
     run_ = run_episode(instance, planner, episode, world_config)
     record = episode_record(run_, world_config.dt_s, task.nominal, task.episode)
     record.update(

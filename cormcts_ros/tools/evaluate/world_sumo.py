@@ -7,8 +7,8 @@ import time
 from typing import Any, Sequence
 
 from cormcts_ros.planner.config import ConfigError, PlannerConfig, config_from_dict
-from cormcts_ros.planner.supervisor import SupervisorConfig, TacticalSupervisor
-from cormcts_ros.tools.evaluate.planners import SUPERVISABLE, make_eval_planner
+from cormcts_ros.planner.supervisor import SupervisorConfig
+from cormcts_ros.tools.evaluate.planners import make_eval_planner
 from cormcts_ros.tools.evaluate.tasks import EpisodeTask
 
 NAME = "sumo"
@@ -65,7 +65,8 @@ def harness_config(rate_hz: float, options: dict[str, Any], planner: PlannerConf
 
 
 def resolve_scenarios(names: Sequence[str], options: dict[str, Any]) -> list[str]:
-    """SUMO scenarios are named (``get_scenario`` lists them); with ``--net`` the one scenario
+    """SUMO scenarios and the generated families are named (``check_scenario``); with
+    ``--net`` the one scenario
     is the user's network, whose route is checked here (edges, connections)."""
     reason = available()
     if reason:
@@ -76,10 +77,10 @@ def resolve_scenarios(names: Sequence[str], options: dict[str, Any]) -> list[str
 
         build_route_network(params)
         return [params.label]
-    from cormcts_ros.worlds.sumo.scenarios import get_scenario
+    from cormcts_ros.worlds.sumo.scenarios import check_scenario
 
     for name in names:
-        get_scenario(name)
+        check_scenario(name)
     return list(names)
 
 
@@ -116,13 +117,10 @@ def run(task: EpisodeTask) -> tuple[dict[str, Any], None]:
         "supervisor": task.supervisor,
     }
     try:
-        planner = make_eval_planner(task.planner, planner_config)
-        supervisor = (
-            TacticalSupervisor(SupervisorConfig(), planner_config.vehicle.length_m)
-            if task.supervisor and task.planner in SUPERVISABLE
-            else None
+        planner = make_eval_planner(
+            task.planner, planner_config, SupervisorConfig() if task.supervisor else None
         )
-        result = run_episode(spec, planner, config, supervisor, task.planner)
+        result = run_episode(spec, planner, config, task.planner)
     except Exception as exc:  # noqa: BLE001 - reported as an 'error' record, never hidden
         return {
             **base,

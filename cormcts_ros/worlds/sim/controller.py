@@ -38,6 +38,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 from cormcts_ros.planner.maneuvers import Maneuver
 from cormcts_ros.planner.road import Road
@@ -49,6 +52,7 @@ MIN_STOP_DISTANCE_M = 0.05
 PHASE_EPS = 1e-9  # [-] a lane change this close to its end is complete (float round-off)
 # [s] an engagement this soon after the last release is the same intervention
 AEB_EVENT_GAP_S = 2.0
+HEADING_MIN_SPEED_MPS = 0.1  # [m/s] headings of slower vehicles use this speed (no 0/0)
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,12 @@ def lateral_position_m(d_from_m: float, d_to_m: float, phase: float) -> float:
     """Cosine lateral profile: d(phase) from d_from to d_to, phase in [0, 1]."""
     phase = min(max(phase, 0.0), 1.0)
     return d_from_m + (d_to_m - d_from_m) * 0.5 * (1.0 - math.cos(math.pi * phase))
+
+
+def heading_from_speeds_rad(lateral_speed_mps: Any, speed_mps: Any) -> Any:
+    """Heading relative to the road [rad] of a vehicle moving with these longitudinal and
+    lateral speeds (scalars or numpy arrays): atan2(lateral, longitudinal)."""
+    return np.arctan2(lateral_speed_mps, np.maximum(speed_mps, HEADING_MIN_SPEED_MPS))
 
 
 def required_decel_mps2(
@@ -258,4 +268,4 @@ class EgoController:
     @property
     def heading_rad(self) -> float:
         """Heading relative to the road, from the lateral and longitudinal speeds."""
-        return math.atan2(self.lateral_speed_mps, max(self.speed_mps, 0.1))
+        return float(heading_from_speeds_rad(self.lateral_speed_mps, self.speed_mps))

@@ -2,9 +2,10 @@
 
 The loop is :func:`cormcts_ros.worlds.episode.drive` (the same in every world): every
 ``1 / replan_rate_hz`` seconds of world time the planner gets the scene built from the
-world (``World.scene``: the core's ``Scene.build``), optionally supervised, and its
-decision goes to the ego's controller. This module adds the own world's configuration
-and its trace of the ego at every step.
+world (``World.scene``: the core's ``Scene.build``) and its decision goes to the ego's
+controller; a supervised planner (:mod:`cormcts_ros.planner.supervised`) brings its
+supervisor. This module adds the own world's configuration and its trace of the ego at
+every step.
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cormcts_ros.planner.config import ConfigError
-from cormcts_ros.planner.registry import Planner
-from cormcts_ros.planner.supervisor import SupervisorConfig, TacticalSupervisor
+from cormcts_ros.planner.protocol import Planner
+from cormcts_ros.planner.supervised import is_supervised
 from cormcts_ros.worlds.episode import PlanRecord, drive
 from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.scenario import ScenarioInstance
@@ -31,8 +32,6 @@ class EpisodeConfig:
     replan_rate_hz: float = 5.0  # [Hz] planner calls per second of world time
     # [s] passed to plan(); None: the planner's configured budget
     time_budget_s: float | None = None
-    supervisor: bool = False  # run the decisions through the core's TacticalSupervisor
-    supervisor_config: SupervisorConfig | None = None  # None: the supervisor's defaults
 
     def __post_init__(self) -> None:
         if not (
@@ -49,8 +48,6 @@ class EpisodeConfig:
             raise ConfigError(
                 f"episode.time_budget_s: must be in (0, 1] s, got {self.time_budget_s!r}"
             )
-        if not isinstance(self.supervisor, bool):
-            raise ConfigError("episode.supervisor: must be a boolean")
 
     def replan_every_steps(self, dt_s: float) -> int:
         """World steps between planner calls; the rate must be a whole number of steps."""
@@ -118,7 +115,7 @@ class EpisodeRun:
     traffic_collisions: int
     duration_s: float  # world time when the episode ended
     lane_change_aborts: int = 0  # running lane changes the controller reversed
-    supervised: bool = False  # the decisions went through the TacticalSupervisor
+    supervised: bool = False  # the planner was a supervised planner
 
 
 def run_episode(
@@ -132,13 +129,8 @@ def run_episode(
     episode = episode or EpisodeConfig()
     world = World(instance, world_config, rng)
     every = episode.replan_every_steps(world.config.dt_s)
-    supervisor = (
-        TacticalSupervisor(episode.supervisor_config, world.config.ego_length_m)
-        if episode.supervisor
-        else None
-    )
     trace = Trace()
-    outcome, plans = drive(world, planner, every, supervisor, episode.time_budget_s, trace.record)
+    outcome, plans = drive(world, planner, every, episode.time_budget_s, trace.record)
     trace.record(world)
     e = world.ego
     return EpisodeRun(
@@ -153,5 +145,5 @@ def run_episode(
         world.traffic.traffic_collisions,
         world.time_s,
         e.lane_change_aborts,
-        supervisor is not None,
+        is_supervised(planner),
     )

@@ -6,8 +6,9 @@ can produce the same keys. Definitions (docs/evaluation.md, "Metrics"):
 - ``mean_speed_mps``: distance along the road / episode duration.
 - ``time_to_complete_s``: episode duration of successful episodes (None otherwise).
 - ``lane_changes_per_km``: lane changes started by the ego per km driven.
-- ``max_abs_accel_mps2`` / ``max_abs_jerk_mps3``: of the ego's executed longitudinal
-  acceleration (jerk = its finite difference per world step).
+- ``max_abs_accel_mps2``: of the ego's executed longitudinal acceleration.
+- lane-change starts, aborts and reversals, speed-command changes per minute and
+  ``max_abs_jerk_mps3``: :mod:`cormcts_ros.worlds.maneuver_metrics` (every world's).
 - ``min_ttc_s``: smallest time-to-collision with a vehicle in the ego's path, ahead or
   behind, over the episode (None when nothing ever closed in).
 - ``decision_changes_per_min``: executed decisions (the supervisor's output when it is in
@@ -18,8 +19,7 @@ can produce the same keys. Definitions (docs/evaluation.md, "Metrics"):
   ``tree_reuse_share``: share of plans that kept the tree (continued or advanced; None
   when tree reuse is off).
 - ``supervisor_rules``: planning cycles decided by each supervisor rule (gate, abort,
-  hold, hysteresis, recovery, commit); ``lane_change_aborts``: running lane changes the
-  controller reversed.
+  hold, hysteresis, recovery, commit).
 """
 
 from __future__ import annotations
@@ -29,35 +29,31 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from cormcts_ros.worlds.episode import decision_digest
+from cormcts_ros.planner.maneuvers import Maneuver
+from cormcts_ros.worlds.episode import PlanRecord, decision_digest
+from cormcts_ros.worlds.maneuver_metrics import (  # noqa: F401 - re-exported
+    REVERSAL_WINDOW_S,
+    LaneChangeEvent,
+    count_reversals,
+    decision_changes,
+    maneuver_metrics,
+    max_abs_jerk_mps3,
+)
 from cormcts_ros.worlds.sim.episode import EpisodeRun
 
-REVERSAL_WINDOW_S = 2.0  # [s] B must not last longer than this for A -> B -> A to count
-SUPERVISOR_RULES: tuple[str, ...] = ("gate", "abort", "hold", "hysteresis", "recovery", "commit")
+SUPERVISOR_RULES: tuple[str, ...] = (
+    "gate",
+    "abort",
+    "margin",
+    "hold",
+    "hysteresis",
+    "recovery",
+    "commit",
+)
 
 
 def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
-
-
-def decision_changes(maneuvers: Sequence[int]) -> int:
-    """Number of decisions that differ from the previous one."""
-    return sum(1 for a, b in zip(maneuvers[:-1], maneuvers[1:]) if a != b)
-
-
-def count_reversals(
-    times_s: Sequence[float], maneuvers: Sequence[int], window_s: float = REVERSAL_WINDOW_S
-) -> int:
-    """A -> B -> A in the decision stream with B held for at most ``window_s``."""
-    runs: list[tuple[int, float]] = []  # (maneuver, start time) of each run of equal decisions
-    for t, m in zip(times_s, maneuvers):
-        if not runs or runs[-1][0] != m:
-            runs.append((m, t))
-    return sum(
-        1
-        for k in range(1, len(runs) - 1)
-        if runs[k - 1][0] == runs[k + 1][0] and runs[k + 1][1] - runs[k][1] <= window_s + 1e-9
-    )
 
 
 def supervisor_rule_counts(rules: Sequence[str]) -> dict[str, int]:
@@ -65,10 +61,13 @@ def supervisor_rule_counts(rules: Sequence[str]) -> dict[str, int]:
     return {name: sum(1 for r in rules if r == name) for name in SUPERVISOR_RULES}
 
 
-def max_abs_jerk_mps3(accel_mps2: Sequence[float], dt_s: float) -> float:
-    if len(accel_mps2) < 2:
-        return 0.0
-    return float(np.max(np.abs(np.diff(np.asarray(accel_mps2, dtype=float)))) / dt_s)
+def lane_change_events(plans: Sequence[PlanRecord]) -> list[LaneChangeEvent]:
+    """The lane changes the ego's controller started (their decision's time and side)."""
+    return [
+        LaneChangeEvent(p.time_s, Maneuver(p.maneuver).lane_offset)
+        for p in plans
+        if p.lane_change_started and Maneuver(p.maneuver).is_lane_change
+    ]
 
 
 def episode_record(
@@ -102,7 +101,6 @@ def episode_record(
         if distance_m > 1.0
         else 0.0,
         "max_abs_accel_mps2": float(np.max(np.abs(trace.accel_mps2))) if trace.accel_mps2 else 0.0,
-        "max_abs_jerk_mps3": max_abs_jerk_mps3(trace.accel_mps2, dt_s),
         "min_ttc_s": _finite_or_none(ttc),
         "decision_changes_per_min": decision_changes(maneuvers) / (duration / 60.0),
         "reversals": count_reversals(times, maneuvers),
@@ -110,7 +108,14 @@ def episode_record(
         / (duration / 60.0),
         "planner_reversals": count_reversals(times, planner_maneuvers),
         "supervisor": run.supervised,
-        "lane_change_aborts": run.lane_change_aborts,
+        **maneuver_metrics(
+            lane_change_events(run.plans),
+            run.lane_change_aborts,
+            maneuvers,
+            duration,
+            trace.accel_mps2,
+            dt_s,
+        ),
         "supervisor_rules": supervisor_rule_counts([p.rule for p in run.plans]),
         "aeb_interventions": run.aeb_interventions,
         "aeb_time_s": round(run.aeb_time_s, 3),
@@ -152,11 +157,9 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     ttcs = [r["min_ttc_s"] for r in records if r["min_ttc_s"] is not None]
     return {
         "max_abs_accel_mps2": max(r["max_abs_accel_mps2"] for r in records),
-        "max_abs_jerk_mps3": max(r["max_abs_jerk_mps3"] for r in records),
         "min_ttc_s": min(ttcs) if ttcs else None,
         "decision_changes_per_min": _mean(r["decision_changes_per_min"] for r in records),
         "reversals": sum(r["reversals"] for r in records),
-        "lane_change_aborts": sum(r.get("lane_change_aborts", 0) for r in records),
         "supervisor_rules": {
             name: sum(r.get("supervisor_rules", {}).get(name, 0) for r in records)
             for name in SUPERVISOR_RULES

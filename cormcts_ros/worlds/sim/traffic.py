@@ -13,10 +13,15 @@ its lane end it merges into the continuing lane as soon as it is safe, every ste
 discretionary change goes into a lane that ends within ``avoid_ending_lane_m``.
 
 Roles: the ``lead`` (the paper's interacting vehicle) keeps its set speed (IDM with
-desired speed = initial speed) and never changes lanes. Vehicles that start in the
+desired speed = initial speed) and never changes lanes; so do ``queue`` vehicles; a
+``stalled`` vehicle stands for the whole episode. Vehicles that start in the
 intersection's left-turn lane are turning: they stay in it and leave the world (turn)
 when their front reaches the stop line. Vehicles do not take exit ramps (they drive on).
 Traffic-traffic overlaps are not resolved; they are counted (``traffic_collisions``).
+
+Lateral motion: ``lateral_speed_mps`` is each vehicle's d-dot over the last step (0 while
+it keeps its lane), ``heading_rad`` its heading relative to the road, atan2(lateral
+speed, speed) as for the ego (:func:`~.controller.heading_from_speeds_rad`).
 """
 
 from __future__ import annotations
@@ -29,9 +34,14 @@ import numpy as np
 from cormcts_ros.planner.road import Road
 from cormcts_ros.worlds.scenario import VehicleSpec
 from cormcts_ros.worlds.sim.config import WorldConfig
-from cormcts_ros.worlds.sim.controller import PHASE_EPS, lateral_position_m
+from cormcts_ros.worlds.sim.controller import (
+    PHASE_EPS,
+    heading_from_speeds_rad,
+    lateral_position_m,
+)
 from cormcts_ros.worlds.sim.idm import idm_accel, idm_accel_scalar
 from cormcts_ros.worlds.sim.mobil import MobilInputs, mobil_accepts, mobil_incentive_mps2
+from cormcts_ros.worlds.traffic_mix import KEEPS_LANE_ROLES, ROLE_STALLED
 
 NO_LANE_CHANGE = -1.0  # lc_phase value of a vehicle that is not changing lanes
 
@@ -74,10 +84,19 @@ class Traffic:
         self.d_m = np.array([road.lane_center_d_m(v.lane) for v in vehicles], dtype=float)
         self.speed_mps = np.array([max(v.speed_mps, 0.0) for v in vehicles], dtype=float)
         self.accel_mps2 = np.zeros(n)
+        self.lateral_speed_mps = np.zeros(n)  # [m/s] d-dot over the last step
         self.length_m = np.array([v.length_m for v in vehicles], dtype=float)
         self.width_m = np.array([v.width_m for v in vehicles], dtype=float)
-        self.desired_mps = np.maximum(self.speed_mps, 0.1)
-        self.is_lead = np.array([v.role == "lead" for v in vehicles], dtype=bool)
+        self.desired_mps = np.maximum(
+            [
+                v.speed_mps if v.desired_speed_mps is None else v.desired_speed_mps
+                for v in vehicles
+            ],
+            0.1,
+        )
+        # the lead, queued and stalled vehicles keep their lane; stalled ones stand
+        self.is_lead = np.array([v.role in KEEPS_LANE_ROLES for v in vehicles], dtype=bool)
+        self.stalled = np.array([v.role == ROLE_STALLED for v in vehicles], dtype=bool)
         turn_lane = road.intersection.left_turn_lane if road.intersection is not None else -1
         self.turning = self.lane == turn_lane
         self.can_change = ~self.is_lead & ~self.turning
@@ -94,6 +113,11 @@ class Traffic:
 
     def __len__(self) -> int:
         return int(self.s_m.shape[0])
+
+    @property
+    def heading_rad(self) -> np.ndarray:
+        """Headings relative to the road [rad], from the lateral and longitudinal speeds."""
+        return heading_from_speeds_rad(self.lateral_speed_mps, self.speed_mps)
 
     def index_of(self, vehicle_id: int) -> int | None:
         hits = np.flatnonzero(self.ids == vehicle_id)
@@ -309,7 +333,7 @@ class Traffic:
         if len(self) == 0:
             return
         world = self._combined(ego)
-        accel = self._idm_accelerations(world)
+        accel = np.where(self.stalled, 0.0, self._idm_accelerations(world))
         for i in range(len(self)):
             target = self._consider_change(world, i, float(accel[i]), time_s)
             if target is not None:
@@ -324,9 +348,11 @@ class Traffic:
         self._count_collisions()
 
     def _step_lateral(self, time_s: float, dt_s: float) -> None:
+        self.lateral_speed_mps = np.zeros(len(self))
         changing = np.flatnonzero(self.lc_phase != NO_LANE_CHANGE)
         if changing.size == 0:
             return
+        d_before_m = self.d_m[changing]
         lat_min = self.config.controller.lateral_min_speed_mps
         duration = self.config.mobil.lane_change_duration_s
         progress = np.minimum(1.0, self.speed_mps[changing] / lat_min) * dt_s / duration
@@ -336,6 +362,7 @@ class Traffic:
             self.d_m[i] = lateral_position_m(
                 float(self.lc_from_d_m[i]), float(self.lc_to_d_m[i]), float(phase[k])
             )
+        self.lateral_speed_mps[changing] = (self.d_m[changing] - d_before_m) / dt_s
         done = phase >= 1.0
         self.lc_phase[changing] = np.where(done, NO_LANE_CHANGE, phase)
         self.last_change_end_s[changing[done]] = time_s
@@ -356,10 +383,12 @@ class Traffic:
             "d_m",
             "speed_mps",
             "accel_mps2",
+            "lateral_speed_mps",
             "length_m",
             "width_m",
             "desired_mps",
             "is_lead",
+            "stalled",
             "turning",
             "can_change",
             "lc_from_d_m",

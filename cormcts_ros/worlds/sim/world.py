@@ -72,10 +72,12 @@ class World:
         return EgoState(e.s_m, e.d_m, e.speed_mps, e.accel_mps2, e.heading_rad)
 
     def sensed_agents(self) -> list[Agent]:
-        """Vehicles within sensing range of the ego, as the planner's Agents (exact states)."""
+        """Vehicles within sensing range of the ego, as the planner's Agents (exact states,
+        with the heading and lateral speed of a lane change in progress)."""
         t, c = self.traffic, self.config
         ds = t.s_m - self.ego.s_m
         keep = np.flatnonzero((ds <= c.sensing_ahead_m) & (ds >= -c.sensing_behind_m))
+        heading_rad = t.heading_rad
         return [
             Agent(
                 int(t.ids[i]),
@@ -84,6 +86,8 @@ class World:
                 float(t.speed_mps[i]),
                 float(t.length_m[i]),
                 float(t.width_m[i]),
+                float(heading_rad[i]),
+                float(t.lateral_speed_mps[i]),
             )
             for i in keep
         ]

@@ -33,6 +33,8 @@ from cormcts_ros.worlds.sumo.scenarios import (
 
 EGO_ID = EGO_PLACEMENT_ID
 LEAD_ID = "lead"
+MIN_TYPE_SPEED_MPS = 0.1  # [m/s] SUMO needs a positive top speed (stalled vehicles: a stop)
+STALLED_STOP_S = 1.0e6  # [s] a stalled vehicle's stop outlasts every episode
 
 
 @dataclass(frozen=True)
@@ -157,10 +159,49 @@ def _route_from(sim: Any, network: SumoNetwork, edge_id: str, route_id: str, nam
     return name
 
 
+def _own_type(sim: Any, vehicle: VehiclePlacement, base_type: str) -> str:
+    """``base_type``, or a copy with the vehicle's length, width and top speed when they
+    differ from it (the generated families' trucks and queues)."""
+    if (
+        vehicle.length_m == VEHICLE_LENGTH_M
+        and vehicle.width_m == VEHICLE_WIDTH_M
+        and vehicle.max_speed_mps is None
+    ):
+        return base_type
+    type_id = f"{base_type}_{vehicle.vehicle_id}"
+    vt = sim.vehicletype
+    vt.copy(base_type, type_id)
+    vt.setLength(type_id, vehicle.length_m)
+    vt.setWidth(type_id, vehicle.width_m)
+    if vehicle.max_speed_mps is not None:
+        vt.setMaxSpeed(type_id, max(vehicle.max_speed_mps, MIN_TYPE_SPEED_MPS))
+    return type_id
+
+
+def hold_fixed_vehicles(sim: Any, spec: EpisodeSpec) -> None:
+    """After insertion: vehicles that keep their lane get lane-change mode 0, stalled ones
+    a stop where they stand (a stop, not speed 0, so SUMO does not teleport them)."""
+    present = set(sim.vehicle.getIDList())
+    for vehicle in spec.background:
+        if vehicle.vehicle_id not in present:
+            continue
+        if vehicle.keeps_lane:
+            sim.vehicle.setLaneChangeMode(vehicle.vehicle_id, 0)
+        if vehicle.stalled:
+            sim.vehicle.setStop(
+                vehicle.vehicle_id,
+                sim.vehicle.getRoadID(vehicle.vehicle_id),
+                pos=sim.vehicle.getLanePosition(vehicle.vehicle_id),
+                laneIndex=sim.vehicle.getLaneIndex(vehicle.vehicle_id),
+                duration=STALLED_STOP_S,
+            )
+
+
 def _add_placed(
     sim: Any, network: SumoNetwork, vehicle: VehiclePlacement, route_id: str, type_id: str
 ) -> None:
     """Insert a vehicle present at t = 0 at its station and band (front bumper = departPos)."""
+    type_id = _own_type(sim, vehicle, type_id)
     piece = network.route_road.locate(vehicle.lane, vehicle.s_m)
     if piece is None:
         raise RuntimeError(
@@ -173,7 +214,7 @@ def _add_placed(
         typeID=type_id,
         depart="0",
         departLane=str(piece.lane_index),
-        departPos=f"{piece.lane_position_m(vehicle.s_m + 0.5 * VEHICLE_LENGTH_M):.2f}",
+        departPos=f"{piece.lane_position_m(vehicle.s_m + 0.5 * vehicle.length_m):.2f}",
         departSpeed=f"{vehicle.speed_mps:.3f}",
     )
 

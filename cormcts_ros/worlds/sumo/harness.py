@@ -24,8 +24,8 @@ from cormcts_ros.planner import Maneuver
 from cormcts_ros.planner.registry import Planner
 from cormcts_ros.planner.road import Road
 from cormcts_ros.planner.scene import Scene
-from cormcts_ros.planner.supervisor import TacticalSupervisor
 from cormcts_ros.worlds.episode import PlanRecord, decision_digest, drive
+from cormcts_ros.worlds.maneuver_metrics import LaneChangeEvent, maneuver_metrics
 from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.sumo.actuation import ManeuverActuator
 from cormcts_ros.worlds.sumo.episode_setup import (
@@ -34,6 +34,7 @@ from cormcts_ros.worlds.sumo.episode_setup import (
     HarnessConfig,
     define_routes,
     define_types,
+    hold_fixed_vehicles,
     insert_vehicles,
     remove_uninserted,
     sumo_command,
@@ -65,6 +66,8 @@ class _Trace:
     lane_changes: int = 0
     min_accel_mps2: float = 0.0
     maneuvers: dict = field(default_factory=dict)
+    accel_mps2: list = field(default_factory=list)  # per step, from speed differences
+    lane_change_events: list = field(default_factory=list)  # LaneChangeEvent per lane crossing
 
 
 def decision_over(
@@ -125,6 +128,7 @@ class SumoEpisode:
         )
         sim.simulationStep()
         self.insertion_failures = remove_uninserted(sim, spec)
+        hold_fixed_vehicles(sim, spec)
         if spec.lead is not None:
             sim.vehicle.setLaneChangeMode(LEAD_ID, 0)  # the paper's slow vehicle keeps its lane
         self.perception = SumoPerception(sim, network, EGO_ID, config.perception)
@@ -207,7 +211,12 @@ class SumoEpisode:
             self.reading = reading = self.perception.ego_reading()
             self._update_road(reading)
             _update_trace(
-                self.trace, self.road, reading, previous_speed, self.config.step_length_s
+                self.trace,
+                self.road,
+                reading,
+                previous_speed,
+                self.config.step_length_s,
+                self.time_s,
             )
             if self.accepts_decisions and decision_over(network, self.perception, reading):
                 self.actuator.release()  # SUMO drives the last metres through the junction
@@ -277,6 +286,14 @@ class SumoEpisode:
             maneuvers=dict(trace.maneuvers),
             lane_change_requests=self.actuator.lane_change_requests,
             decision_digest=decision_digest(plans or []),
+            **maneuver_metrics(
+                trace.lane_change_events,
+                0,  # SUMO completes every lane change it starts
+                [p.maneuver for p in plans] if plans else [],
+                sim_time_s,
+                trace.accel_mps2,
+                self.config.step_length_s,
+            ),
         )
 
     def close(self) -> None:
@@ -309,29 +326,32 @@ def _update_trace(
     reading: VehicleReading,
     previous_speed_mps: float,
     dt_s: float,
+    time_s: float,
 ) -> None:
     lane = road.lane_at_d(reading.d_m)
     if lane != trace.lane:
         trace.lane_changes += 1
+        trace.lane_change_events.append(LaneChangeEvent(time_s, 1 if lane > trace.lane else -1))
         trace.lane = lane
     # from speed differences: SUMO's getAcceleration does not show emergency stops at lane ends
-    trace.min_accel_mps2 = min(
-        trace.min_accel_mps2, (reading.raw_speed_mps - previous_speed_mps) / dt_s
-    )
+    accel = (reading.raw_speed_mps - previous_speed_mps) / dt_s
+    trace.accel_mps2.append(accel)
+    trace.min_accel_mps2 = min(trace.min_accel_mps2, accel)
 
 
 def run_episode(
     spec: EpisodeSpec,
     planner: Planner | None,
     config: HarnessConfig | None = None,
-    supervisor: TacticalSupervisor | None = None,
     name: str | None = None,
 ) -> EpisodeResult:
     """Run one episode in this process with libsumo and return its judged result.
 
-    ``planner`` None: SUMO's own model drives the ego (``sumo_driver``).
+    ``planner`` None: SUMO's own model drives the ego (``sumo_driver``); a supervised
+    planner (:func:`~cormcts_ros.planner.supervised.make_decision_pipeline`) brings its
+    supervisor.
     """
     config = config or HarnessConfig()
     with SumoEpisode(spec, config, planner is not None) as episode:
-        _, plans = drive(episode, planner, episode.decision_every_steps, supervisor)
+        _, plans = drive(episode, planner, episode.decision_every_steps)
         return episode.result(name or getattr(planner, "name", "sumo_driver"), plans)

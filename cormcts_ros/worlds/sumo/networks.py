@@ -88,22 +88,46 @@ NETCONVERT_TIMEOUT_S = 60.0  # [s]
 CACHE_ENV = "CORMCTS_SUMO_CACHE"
 
 
+# Layouts of the generated families (worlds/road_layout.py): NetworkParams.layout
+LAYOUTS: tuple[str, ...] = ("open_road", "lane_drop", "exit_right", "exit_left")
+MAX_LAYOUT_LANES = 6  # [-]
+
+
 @dataclass(frozen=True)
 class NetworkParams:
     """What a network is generated from: the scenario kind and where its feature is.
 
     ``feature_s_m`` is the requested station of the lane end (lane_end, lane_end_3to2),
     of the diverge start (exit) or of the stop line (intersection_left_turn); unused on
-    the open roads.
+    the open roads. A generated family's network (``layout`` set: one of
+    :data:`LAYOUTS`, with ``lanes``) is named by its family (``scenario``) and built from
+    the instance's road: ``lanes`` lanes, the leftmost ending at ``feature_s_m``
+    (``lane_drop``) or an exit ramp off the rightmost / leftmost lane whose diverge window
+    starts there (``exit_right`` / ``exit_left``).
     """
 
     scenario: str
     feature_s_m: float = 160.0  # [m]
     lane_width_m: float = LANE_WIDTH_M  # [m]
     speed_limit_mps: float = SPEED_LIMIT_MPS  # [m/s]
+    layout: str = ""  # "": the scenario's own network (PLAIN_BUILDERS)
+    lanes: int = 0  # with a layout: the number of lanes
 
     def __post_init__(self) -> None:
-        if self.scenario not in SUMO_SCENARIO_NAMES + SUMO_CURVED_SCENARIO_NAMES:
+        if self.layout:
+            if self.layout not in LAYOUTS:
+                raise ConfigError(
+                    f"layout: unknown layout {self.layout!r} (known: {', '.join(LAYOUTS)})"
+                )
+            low = 2 if self.layout == "lane_drop" else 1
+            if not (isinstance(self.lanes, int) and low <= self.lanes <= MAX_LAYOUT_LANES):
+                raise ConfigError(
+                    f"lanes: must be an integer in [{low}, {MAX_LAYOUT_LANES}] for layout "
+                    f"{self.layout}, got {self.lanes!r}"
+                )
+            if not self.scenario or "/" in self.scenario:
+                raise ConfigError(f"scenario: a family name is required, got {self.scenario!r}")
+        elif self.scenario not in SUMO_SCENARIO_NAMES + SUMO_CURVED_SCENARIO_NAMES:
             raise ConfigError(
                 f"scenario: unknown SUMO scenario {self.scenario!r} "
                 f"(known: {', '.join(SUMO_SCENARIO_NAMES)}, each also as <name>{CURVED_SUFFIX})"
@@ -124,7 +148,7 @@ class NetworkParams:
 
     @property
     def curved(self) -> bool:
-        return self.scenario.endswith(CURVED_SUFFIX)
+        return not self.layout and self.scenario.endswith(CURVED_SUFFIX)
 
 
 def base_scenario(name: str) -> str:
@@ -266,39 +290,45 @@ def plain_lane_drop(p: NetworkParams, lanes: int) -> PlainNetwork:
     )
 
 
-def plain_exit(p: NetworkParams) -> PlainNetwork:
-    """Two lanes; an exit ramp leaves lane 0 to the right at the split node.
+def plain_exit(p: NetworkParams, lanes: int = 2, side: str = "right") -> PlainNetwork:
+    """``lanes`` lanes; an exit ramp leaves the rightmost lane to the right (``side``
+    right) or the leftmost lane to the left (``left``) at the split node.
 
     The split is at the end of the diverge window (``feature_s_m + EXIT_WINDOW_M``):
-    lane 0 connects to the ramp and to the main road, lane 1 to the main road only.
+    the exit lane connects to the ramp and to the main road, the others to the main road.
     """
     w = p.lane_width_m
     x0, xs = -UPSTREAM_M, p.feature_s_m + EXIT_WINDOW_M
     x1 = xs + DOWNSTREAM_M
-    ramp_end = (xs + RAMP_LENGTH_M, -RAMP_DROP_M)
+    sign = -1.0 if side == "right" else 1.0  # the ramp moves away from the road
+    exit_lane = 0 if side == "right" else lanes - 1
+    lane_y = exit_lane * w  # centre of the exit lane
+    ramp_end = (xs + RAMP_LENGTH_M, lane_y + sign * RAMP_DROP_M)
     nodes = [
         _node("start", x0, 0.0),
         _node("split", xs, 0.0),
         _node("end", x1, 0.0),
         _node("ramp_end", ramp_end[0], ramp_end[1]),
     ]
-    ramp_y = _left_border_y(1, w)
+    ramp_y = lane_y + _left_border_y(1, w)  # left border of a one-lane ramp on that lane
     edges = [
-        _straight_edge("approach", "start", "split", 2, x0, xs, p),
-        _straight_edge("main", "split", "end", 2, xs, x1, p),
+        _straight_edge("approach", "start", "split", lanes, x0, xs, p),
+        _straight_edge("main", "split", "end", lanes, xs, x1, p),
         _edge(
             "ramp",
             "split",
             "ramp_end",
             1,
             p,
-            [(xs, ramp_y), (xs + 20.0, ramp_y - 8.0), (ramp_end[0], ramp_end[1] + ramp_y)],
+            [
+                (xs, ramp_y),
+                (xs + 20.0, ramp_y + sign * 8.0),
+                (ramp_end[0], ramp_end[1] + _left_border_y(1, w)),
+            ],
         ),
     ]
-    conns = [
-        _conn("approach", "ramp", 0, 0),
-        _conn("approach", "main", 0, 0),
-        _conn("approach", "main", 1, 1),
+    conns = [_conn("approach", "ramp", exit_lane, 0)] + [
+        _conn("approach", "main", i, i) for i in range(lanes)
     ]
     return PlainNetwork(
         _wrap("nodes", nodes),
@@ -339,6 +369,12 @@ def plain_intersection(p: NetworkParams) -> PlainNetwork:
     )
 
 
+LAYOUT_BUILDERS: dict[str, Callable[[NetworkParams], PlainNetwork]] = {
+    "open_road": lambda p: plain_open_road(p, p.lanes),
+    "lane_drop": lambda p: plain_lane_drop(p, p.lanes),
+    "exit_right": lambda p: plain_exit(p, p.lanes, "right"),
+    "exit_left": lambda p: plain_exit(p, p.lanes, "left"),
+}
 PLAIN_BUILDERS: dict[str, Callable[[NetworkParams], PlainNetwork]] = {
     "lane_end": lambda p: plain_lane_drop(p, 2),
     "lane_end_3to2": lambda p: plain_lane_drop(p, 3),
@@ -419,6 +455,8 @@ def bend_plain(plain: PlainNetwork, line: ReferenceLine) -> PlainNetwork:
 
 def plain_network(params: NetworkParams) -> PlainNetwork:
     """The plain XML of a scenario network (bent along its curve for ``*_curved``)."""
+    if params.layout:
+        return LAYOUT_BUILDERS[params.layout](params)
     plain = PLAIN_BUILDERS[params.kind](params)
     return bend_plain(plain, CURVES[params.kind]()) if params.curved else plain
 
@@ -517,7 +555,7 @@ OPEN_ROAD_GOAL_M = 500.0
 def _generated_goal_s_m(kind: str, road_of_route: RouteRoad) -> float:
     """The scenario's goal: 50 m past the lane end; 500 m on open roads; else the split."""
     road = road_of_route.road
-    if kind in ("lane_end", "lane_end_3to2"):
+    if kind in ("lane_end", "lane_end_3to2", "lane_drop"):
         return road.lane_end_s_m(road.lane_count - 1) + GOAL_PAST_LANE_END_M
     if kind.startswith("open_road"):
         return OPEN_ROAD_GOAL_M
@@ -538,7 +576,7 @@ def build_network(params: NetworkParams, directory: Path | None = None) -> SumoN
             f"network {params.scenario}: a lane lies {road_of_route.lane_offset_error_m:.3f} m "
             "off its band centre"
         )
-    goal = _generated_goal_s_m(params.kind, road_of_route)
+    goal = _generated_goal_s_m(params.layout or params.kind, road_of_route)
     return SumoNetwork(params.scenario, net_file, road_of_route, goal, params, plain)
 
 

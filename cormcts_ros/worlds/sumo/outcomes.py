@@ -67,6 +67,12 @@ class EpisodeResult:
     decision_digest: str = ""
     # changeLane requests sent; more than lane_changes = SUMO waited for gaps
     lane_change_requests: int = 0
+    # cormcts_ros.worlds.maneuver_metrics (lane changes = the ego crossing into another lane)
+    lane_change_starts: int = 0
+    lane_change_aborts: int = 0
+    lane_change_reversals: int = 0
+    speed_command_changes_per_min: float | None = None  # None: SUMO's own driver (no commands)
+    max_abs_jerk_mps3: float = 0.0
 
     @property
     def success(self) -> bool:

@@ -8,7 +8,12 @@ centre of band 0 on curved ones. All vehicles of a step are projected in one cal
 vehicle *centre*, so the position is moved back by half the length along the vehicle's
 heading. SUMO angles are degrees clockwise from north; the core's headings are radians
 counter-clockwise from the road direction at the vehicle's station, and speeds are the
-component along the road there.
+component along the road there. A neighbour's lateral speed is SUMO's own
+(``VAR_SPEED_LAT``, one more variable of the context subscription): the lane-change
+model's lateral speed relative to the lane, positive to the left, non-zero exactly while
+a continuous lane change (``--lanechange.duration``) runs; the lanes are parallel to the
+road frame's reference line, so it is the road-frame d-dot. (The centre's d-dot that the
+angle implies lags it: SUMO turns the body gradually and back after the change.)
 
 What the planner gets:
 - the ego (:class:`EgoState`: s, d, speed along the road, acceleration, heading);
@@ -68,6 +73,7 @@ class VehicleReading:
     edge_id: str
     lane_index: int
     raw_speed_mps: float = 0.0  # [m/s] SUMO's speed along the vehicle's own heading
+    lateral_speed_mps: float = 0.0  # [m/s] SUMO's lateral speed (d-dot), positive to the left
 
 
 def sumo_angle_to_yaw_rad(angle_deg: float) -> float:
@@ -86,8 +92,10 @@ def readings_from_arrays(
     width_m: np.ndarray,
     edge_ids: Sequence[str],
     lane_indices: Sequence[int],
+    lateral_speed_mps: np.ndarray | None = None,
 ) -> list[VehicleReading]:
-    """Project vehicles' SUMO values into road coordinates in one call (bumper -> centre)."""
+    """Project vehicles' SUMO values into road coordinates in one call (bumper -> centre);
+    ``lateral_speed_mps`` (SUMO's, optional: 0 without it) is carried as it is."""
     yaw = np.radians(90.0 - np.asarray(angle_deg, dtype=float))
     half = 0.5 * np.asarray(length_m, dtype=float)
     cx = np.asarray(x_m, dtype=float) - half * np.cos(yaw)
@@ -97,6 +105,11 @@ def readings_from_arrays(
     heading = np.arctan2(np.sin(relative), np.cos(relative))
     speed = np.asarray(speed_mps, dtype=float)
     along = speed * np.cos(heading)
+    lateral = (
+        np.zeros(len(sumo_ids))
+        if lateral_speed_mps is None
+        else np.asarray(lateral_speed_mps, dtype=float)
+    )
     return [
         VehicleReading(
             sumo_ids[i],
@@ -109,6 +122,7 @@ def readings_from_arrays(
             edge_ids[i],
             int(lane_indices[i]),
             float(speed[i]),
+            float(lateral[i]),
         )
         for i in range(len(sumo_ids))
     ]
@@ -168,6 +182,7 @@ class SumoPerception:
             c.VAR_WIDTH,
             c.VAR_ROAD_ID,
             c.VAR_LANE_INDEX,
+            c.VAR_SPEED_LAT,
         )
 
     def subscribe(self) -> None:
@@ -222,8 +237,14 @@ class SumoPerception:
             np.array([values[c.VAR_WIDTH] for _, values in rows], dtype=float),
             [str(values[c.VAR_ROAD_ID]) for _, values in rows],
             [int(values[c.VAR_LANE_INDEX]) for _, values in rows],
+            self._lateral_speeds_mps([values[c.VAR_SPEED_LAT] for _, values in rows]),
         )
         return [r for r in readings if self._on_main_road(r)]
+
+    def _lateral_speeds_mps(self, values: list[float]) -> np.ndarray:
+        """SUMO's lateral speeds; 0 where SUMO has none (its invalid value: not on a lane)."""
+        lateral = np.array(values, dtype=float)
+        return np.where(lateral == self.sim.constants.INVALID_DOUBLE_VALUE, 0.0, lateral)
 
     def _on_main_road(self, reading: VehicleReading) -> bool:
         """On a modelled edge or a junction, and within the road's edges laterally."""
@@ -247,6 +268,8 @@ class SumoPerception:
                 max(r.speed_mps, 0.0),
                 r.length_m,
                 r.width_m,
+                r.heading_rad,
+                r.lateral_speed_mps,
             )
             for r in self.neighbour_readings()
         ]

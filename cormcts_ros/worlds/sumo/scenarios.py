@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.worlds.scenario import FAMILY_SCENARIO_NAMES
 from cormcts_ros.worlds.sumo.networks import (
     CURVED_SUFFIX,
     EXIT_WINDOW_M,
@@ -194,6 +195,13 @@ class VehiclePlacement:
     speed_mps: float
     # route onto the mission edge (ramp / left turn) instead of the main road
     to_mission: bool = False
+    length_m: float = VEHICLE_LENGTH_M  # [m] (trucks of the generated families: 12-18 m)
+    width_m: float = VEHICLE_WIDTH_M  # [m]
+    # [m/s] its own type's top speed (None: the background type's, the lane limit):
+    # trucks, queued vehicles
+    max_speed_mps: float | None = None
+    keeps_lane: bool = False  # no lane changes of its own (queued, stalled vehicles)
+    stalled: bool = False  # stands for the whole episode (a SUMO stop)
 
 
 @dataclass(frozen=True)
@@ -230,9 +238,16 @@ def get_scenario(name: str) -> SumoScenario:
     """The SUMO scenario called ``name`` (a ConfigError lists the known ones)."""
     if name not in SCENARIOS:
         raise ConfigError(
-            f"scenario: unknown SUMO scenario {name!r} (known: {', '.join(SCENARIOS)})"
+            f"scenario: unknown SUMO scenario {name!r} (known: {', '.join(SCENARIOS)}; "
+            f"generated families: {', '.join(FAMILY_SCENARIO_NAMES)})"
         )
     return SCENARIOS[name]
+
+
+def check_scenario(name: str) -> None:
+    """ConfigError unless ``name`` is a SUMO scenario or a generated family."""
+    if name not in FAMILY_SCENARIO_NAMES:
+        get_scenario(name)
 
 
 def goal_distance_estimate_m(scenario: SumoScenario, feature_s_m: float) -> float:
@@ -341,7 +356,7 @@ def cap_speeds(vehicles: list[VehiclePlacement]) -> list[VehiclePlacement]:
         speed = vehicle.speed_mps
         if ahead:
             leader = min(ahead, key=lambda v: v.s_m)
-            gap = leader.s_m - vehicle.s_m - VEHICLE_LENGTH_M
+            gap = leader.s_m - vehicle.s_m - 0.5 * (leader.length_m + vehicle.length_m)
             speed = min(
                 speed, INSERTION_SPEED_MARGIN * safe_follow_speed_mps(gap, leader.speed_mps)
             )
@@ -350,7 +365,15 @@ def cap_speeds(vehicles: list[VehiclePlacement]) -> list[VehiclePlacement]:
 
 
 def episode_spec(name: str, seed: int, nominal: bool = False) -> EpisodeSpec:
-    """The episode of scenario ``name`` for ``seed`` (nominal: the paper's case, no traffic)."""
+    """The episode of scenario ``name`` for ``seed`` (nominal: the paper's case, no traffic).
+
+    A generated family (``FAMILY_SCENARIO_NAMES``) is the own world's instance of the same
+    seed (:mod:`.family_episodes`).
+    """
+    if name in FAMILY_SCENARIO_NAMES:
+        from cormcts_ros.worlds.sumo.family_episodes import family_episode_spec
+
+        return family_episode_spec(name, seed, nominal)
     scenario = get_scenario(name)
     if nominal:
         feature = scenario.nominal_feature_s_m

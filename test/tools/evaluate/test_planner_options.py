@@ -10,6 +10,7 @@ import yaml
 
 from cormcts_ros.planner import PlannerConfig
 from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.profiles import paper_config, vehicle_config
 from cormcts_ros.ros.params import core_config_from_values
 from cormcts_ros.tools.evaluate.planner_options import (
     add_planner_arguments,
@@ -28,7 +29,7 @@ def test_no_options_give_the_core_defaults() -> None:
     assert planner_config_from_args(parse()) == PlannerConfig()
 
 
-@pytest.mark.parametrize("name", ["planner.yaml", "planner_vehicle.yaml"])
+@pytest.mark.parametrize("name", ["planner.yaml", "planner_paper.yaml"])
 def test_a_node_parameter_file_gives_the_core_settings_the_node_runs(name: str) -> None:
     path = ROOT / "config" / name
     values = yaml.safe_load(path.read_text(encoding="utf-8"))["/**"]["ros__parameters"]
@@ -37,9 +38,16 @@ def test_a_node_parameter_file_gives_the_core_settings_the_node_runs(name: str) 
     assert config.search.node_budget == values["core.search.node_budget"]
 
 
+def test_the_paper_file_gives_the_papers_planner_and_the_default_file_the_vehicle_profile():
+    paper = parse("--planner-config", str(ROOT / "config" / "planner_paper.yaml"))
+    assert planner_config_from_args(paper) == paper_config() == PlannerConfig()
+    default = parse("--planner-config", str(ROOT / "config" / "planner.yaml"))
+    assert planner_config_from_args(default) == vehicle_config()
+
+
 def test_the_vehicle_profile_is_the_deep_mixed_return_search() -> None:
     config = planner_config_from_args(
-        parse("--planner-config", str(ROOT / "config" / "planner_vehicle.yaml"))
+        parse("--planner-config", str(ROOT / "config" / "planner.yaml"))
     )
     search = config.search
     assert (search.node_budget, search.backup, search.mixed_max_weight, search.time_budget_s) == (

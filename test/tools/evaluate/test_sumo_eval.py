@@ -12,10 +12,19 @@ from support.sumo import require_sumo
 require_sumo()
 pytestmark = pytest.mark.sumo
 
-from cormcts_ros.planner import Agent, EgoState, Lane, Maneuver, Road, Scene  # noqa: E402
+from cormcts_ros.planner import (  # noqa: E402
+    Agent,
+    EgoState,
+    Lane,
+    Maneuver,
+    PlannerConfig,
+    Road,
+    Scene,
+)
 from cormcts_ros.planner.decision import Decision, ManeuverValue  # noqa: E402
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS  # noqa: E402
-from cormcts_ros.planner.supervisor import TacticalSupervisor  # noqa: E402
+from cormcts_ros.planner.supervised import make_decision_pipeline  # noqa: E402
+from cormcts_ros.planner.supervisor import SupervisorConfig  # noqa: E402
 from cormcts_ros.tools.evaluate.cli import plan_tasks, sumo_main  # noqa: E402
 from cormcts_ros.tools.evaluate.tasks import episode_seed  # noqa: E402
 from cormcts_ros.worlds.episode import plan_once  # noqa: E402
@@ -219,8 +228,10 @@ def test_the_supervisor_refuses_a_lane_change_into_a_vehicle_alongside() -> None
         EgoState(0.0, 0.0, 8.0), [Agent(3, -6.0, road.lane_center_d_m(1), 12.0)], road
     )
     plain, supervised = StillWorld(scene), StillWorld(scene)
-    assert plan_once(plain, AlwaysLeft(), None).maneuver == Maneuver.CHANGE_LANE_LEFT
-    record = plan_once(supervised, AlwaysLeft(), TacticalSupervisor())
+    assert plan_once(plain, AlwaysLeft()).maneuver == Maneuver.CHANGE_LANE_LEFT
+    record = plan_once(
+        supervised, make_decision_pipeline(AlwaysLeft(), SupervisorConfig(), PlannerConfig())
+    )
     assert record.maneuver != Maneuver.CHANGE_LANE_LEFT and record.rule == "gate"
     assert (
         plain.commanded == [Maneuver.CHANGE_LANE_LEFT]

@@ -50,13 +50,13 @@ COR_MP_NOT_REPRODUCED = (
 PROFILES = (
     "paper",
     "vehicle",
-)  # the core settings of config/planner.yaml (the defaults) and planner_vehicle.yaml
+)  # the core settings of config/planner_paper.yaml and planner.yaml (the node's defaults)
 
 
 def profile_config(profile: str) -> PlannerConfig:
     """The core configuration a shipped node profile runs, with a 1 s deadline so that the
     node budget binds (deterministic on a loaded machine)."""
-    name = "planner.yaml" if profile == "paper" else f"planner_{profile}.yaml"
+    name = "planner_paper.yaml" if profile == "paper" else "planner.yaml"
     values = yaml.safe_load((ROOT / "config" / name).read_text(encoding="utf-8"))["/**"][
         "ros__parameters"
     ]

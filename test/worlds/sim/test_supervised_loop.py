@@ -1,10 +1,10 @@
-"""The TacticalSupervisor in the closed loop: fewer decision changes, and aborts that work."""
+"""The supervised planner in the closed loop: fewer decision changes, and aborts that work."""
 
 from __future__ import annotations
 
 import pytest
 
-from cormcts_ros.planner import Maneuver
+from cormcts_ros.planner import Maneuver, PlannerConfig, SupervisorConfig, make_decision_pipeline
 from cormcts_ros.tools.evaluate.planners import make_eval_planner
 from cormcts_ros.worlds.scenario import VehicleSpec, load_scenario
 from cormcts_ros.worlds.sim import (
@@ -28,8 +28,8 @@ def test_supervisor_reduces_decision_changes_on_a_nominal_scenario(scenario: str
     for supervised in (False, True):
         run = run_episode(
             load_scenario(scenario).nominal(),
-            make_eval_planner("cor_mcts"),
-            EpisodeConfig(supervisor=supervised),
+            make_eval_planner("cor_mcts", supervisor=SupervisorConfig() if supervised else None),
+            EpisodeConfig(),
         )
         assert run.outcome.success, (scenario, supervised, run.outcome)
         records[supervised] = episode_record(run, 0.1, nominal=True)
@@ -45,13 +45,15 @@ def test_supervisor_reduces_decision_changes_on_a_nominal_scenario(scenario: str
 
 def test_supervisor_aborts_a_lane_change_when_a_fast_vehicle_appears_behind() -> None:
     # The follower in the target lane starts beyond the sensing range (36 m behind, range 30 m),
-    # so the gate lets the change start; it comes into view while the ego is still in its lane.
-    follower = VehicleSpec(1, -36.0, 1, 15.0)
-    inst = instance(road(lanes=2), [follower], ego_speed_mps=8.0, duration_s=5.0)
+    # so the gate lets the change start; it comes into view while the ego is still in its lane,
+    # closing at 22 m/s: too fast to brake for the ego at gap.follower_decel_mps2 (abort);
+    follower = VehicleSpec(1, -36.0, 1, 30.0)
+    # the episode ends in the post-abort hold
+    inst = instance(road(lanes=2), [follower], ego_speed_mps=8.0, duration_s=3.0)
     world = WorldConfig(sensing_behind_m=30.0)
-    run = run_episode(
-        inst, constant_policy(Maneuver.CHANGE_LANE_LEFT), EpisodeConfig(supervisor=True), world
-    )
+    always_left = constant_policy(Maneuver.CHANGE_LANE_LEFT)
+    supervised = make_decision_pipeline(always_left, SupervisorConfig(), PlannerConfig())
+    run = run_episode(inst, supervised, EpisodeConfig(), world)
     rules = [p.rule for p in run.plans]
     assert rules[0] == "planner" and "commit" in rules and "abort" in rules, rules
     assert (
@@ -64,9 +66,7 @@ def test_supervisor_aborts_a_lane_change_when_a_fast_vehicle_appears_behind() ->
     assert d[-1] == 0.0 and all(
         b <= a + 1e-12 for a, b in zip(d[peak:], d[peak + 1 :])
     )  # straight back
-    unsupervised = run_episode(
-        inst, constant_policy(Maneuver.CHANGE_LANE_LEFT), EpisodeConfig(), world
-    )
+    unsupervised = run_episode(inst, always_left, EpisodeConfig(), world)
     assert (
         unsupervised.lane_change_aborts == 0 and max(unsupervised.trace.d_m) >= 3.5
     )  # no abort without it

@@ -175,3 +175,33 @@ def test_min_ttc_is_finite_only_when_closing_in() -> None:
     assert world.min_ttc_s() == pytest.approx((30.0 - 4.5) / 5.0)
     world = World(instance(road(), [VehicleSpec(1, 30.0, 0, 12.0)], ego_speed_mps=10.0))
     assert math.isinf(world.min_ttc_s())
+
+
+def test_a_mobil_lane_change_is_sensed_with_its_lateral_speed_and_heading() -> None:
+    """A car overtaking a slow lead moves left: the planner's agent reports that motion
+    (d-dot = the change of d per step, heading = atan2(d-dot, speed)), and 0 in its lane."""
+    vehicles = [VehicleSpec(1, 10.0, 0, 13.0), VehicleSpec(2, 40.0, 0, 5.0, role="lead")]
+    world = World(instance(road(lanes=3), vehicles, ego_lane=2, ego_speed_mps=13.0))
+    world.command(M.KEEP_LANE_SAME_SPEED)
+    dt_s = world.config.dt_s
+    previous = {a.agent_id: a for a in world.scene().agents.to_agents()}
+    moving_left = keeping = 0
+    for _ in range(int(15.0 / dt_s)):  # the slow lead stays within sensing range behind
+        world.step()
+        agents = {a.agent_id: a for a in world.scene().agents.to_agents()}
+        car, lead = agents[1], agents[2]
+        assert (lead.lateral_speed_mps, lead.heading_rad) == (0.0, 0.0)
+        d_rate_mps = (car.d_m - previous[1].d_m) / dt_s
+        assert car.lateral_speed_mps == pytest.approx(d_rate_mps, abs=1e-9)
+        assert car.heading_rad == pytest.approx(
+            math.atan2(car.lateral_speed_mps, car.speed_mps), abs=1e-12
+        )
+        if car.lateral_speed_mps > 0.1:
+            moving_left += 1
+            assert car.heading_rad > 0.0
+        elif car.d_m == previous[1].d_m:  # on a lane centre, before and after the change
+            keeping += 1
+            assert (car.lateral_speed_mps, car.heading_rad) == (0.0, 0.0)
+        previous = agents
+    assert world.traffic.lane_changes == 1 and world.traffic.lane[0] == 1
+    assert moving_left > 10 and keeping > 10

@@ -108,3 +108,25 @@ def test_one_projection_call_for_all_vehicles_matches_one_by_one() -> None:
         assert (one.s_m, one.d_m, one.speed_mps) == pytest.approx(
             (reading.s_m, reading.d_m, reading.speed_mps)
         )
+
+
+def test_a_neighbour_changing_lanes_is_perceived_with_its_lateral_speed_and_heading() -> None:
+    """SUMO's continuous lane change (``--lanechange.duration``) of the lead to the left:
+    the agent moves left at SUMO's lateral speed, heading left; before it, both are 0."""
+    spec = episode_spec("open_road", seed=0, nominal=True)
+    with SumoEpisode(spec) as episode:
+        episode.step()
+        (lead,) = episode.scene().agents.to_agents()
+        assert (lead.lateral_speed_mps, lead.heading_rad) == (0.0, pytest.approx(0.0, abs=1e-9))
+        episode.sim.vehicle.setLaneChangeMode("lead", 512)  # let it follow the request
+        episode.sim.vehicle.changeLane("lead", 1, 10.0)
+        lateral_mps, headings_rad = [], []
+        for _ in range(20):  # 2 s of the 3 s change
+            episode.step()
+            (lead,) = episode.scene().agents.to_agents()
+            lateral_mps.append(lead.lateral_speed_mps)
+            headings_rad.append(lead.heading_rad)
+        duration_s = episode.config.planner.maneuver.lane_change_duration_s
+        lane_width_m = episode.network.road.lanes[0].width_m
+        assert lateral_mps == pytest.approx([lane_width_m / duration_s] * 20, rel=0.05)
+        assert min(headings_rad) > 0.0 and lead.d_m > 1.0

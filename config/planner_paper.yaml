@@ -1,27 +1,23 @@
-# Parameters of the cormcts_ros planner node: the VEHICLE profile.
-# COR-MCTS planning at 10 Hz with a 50 ms deadline, so decisions follow the traffic closely,
-# and a deeper search than the paper's: 3000 nodes (the paper: 50) with the mixed-return
-# backup (a node's value is half the mean of the paths tried below it, half its best
-# path's; docs/planner.md), and vehicles already moving into the ego's lane are predicted
-# in it. With the compiled search a 3000-node plan takes about 5 ms,
-# well inside the deadline (README, benchmark); in the closed-loop sweeps it fails far
-# less often than the 50-node search (README, "Evaluation results"). Stale inputs are
-# detected sooner.
+# Parameters of the cormcts_ros planner node: the PAPER profile, for reproducing the paper.
+# COR-MCTS with pruning, at most 50 nodes and a 1 s deadline per plan (the paper's settings),
+# planning at 0.9 Hz (the period must exceed the deadline), the paper's horizon-return
+# backup and prediction (agents keep their lane), no gap model in the search (the
+# supervisor's gate still applies it). Its core values are the core's own defaults
+# (PlannerConfig(), what `python -m cormcts_ros.eval` runs without --planner-config).
+# The node's defaults are the vehicle profile: config/planner.yaml.
 #
-#   evaluate exactly this profile's core settings:
-#   python -m cormcts_ros.eval --planner-config config/planner_vehicle.yaml
-#   python -m cormcts_ros.sumo_eval --planner-config config/planner_vehicle.yaml
-#
-#   planner_node --ros-args --params-file config/planner_vehicle.yaml
+#   planner_node --ros-args --params-file config/planner_paper.yaml
+#   ros2 run cormcts_ros planner_node --ros-args --params-file \
+#       $(ros2 pkg prefix cormcts_ros)/share/cormcts_ros/config/planner_paper.yaml
 /**:
   ros__parameters:
     # --- node ---
     # Planner: one of cor_mcts, cor_mcts_no_pruning, cor_mp.
     planner_name: "cor_mcts"
     # [Hz] Planning timer rate; the period must exceed core.search.time_budget_s.
-    planning_rate_hz: 10.0
+    planning_rate_hz: 0.9
     # [s] An input received longer ago than this is stale: fallback and diagnostics ERROR.
-    stale_timeout_s: 0.3
+    stale_timeout_s: 0.5
     # Maneuver published when inputs are missing, stale or invalid: one of KEEP_LANE_DECELERATE, STOP, KEEP_LANE_SAME_SPEED.
     fallback_maneuver: "KEEP_LANE_DECELERATE"
     # Marker namespace of the tracked objects in perception/objects ('' = every namespace).
@@ -76,20 +72,17 @@
     # [m] turn_left: be in the turn lane this long before the stop line.
     # mission.window_m: 5.0
     # --- planner core: core.<section>.<field>, every field of the core's PlannerConfig; the
-    # rest keep the core's defaults (list: docs/ros_interface.md) ---
+    # rest keep the node's defaults (list: docs/ros_interface.md) ---
     # [-] nodes in the tree, root included (paper: 50) (core search.node_budget; validated by the planner core)
-    core.search.node_budget: 3000
+    core.search.node_budget: 50
     # [s] wall-clock deadline per plan (paper: 1 s) (core search.time_budget_s; validated by the planner core)
-    core.search.time_budget_s: 0.05
-    # "mixed_return": U/m = (1 - w) mean path return + w best path return (docs/planner.md);
-    # the paper profile keeps "horizon_return"
-    core.search.backup: "mixed_return"
-    # [-] w of the mixed-return backup
-    core.search.mixed_max_weight: 0.5
-    # [m] a vehicle next to the ego's lane this far off its lane centre toward it is
-    # predicted in the ego's lane too: a cut-in under way (docs/planner.md, "Prediction";
-    # the paper profile: 0, off)
-    core.prediction.cut_in_offset_m: 0.5
+    core.search.time_budget_s: 1.0
+    # the paper's backup: a node's value is the return along its best path's horizon
+    core.search.backup: "horizon_return"
+    # agents keep their lane: no cut-in or merge prediction (the paper's reading)
+    core.prediction.cut_in_lateral_speed_mps: 0.0
+    # the search has no lane-change gap rule (the supervisor's gate uses core.gap.* still)
+    core.gap.in_search: false
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)
