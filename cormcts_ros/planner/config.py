@@ -57,6 +57,10 @@ class VehicleConfig:
         _positive(self.width_m, "vehicle.width_m")
 
 
+# the executor's lateral profile of a lane change (maneuvers.lateral_progress; index = code)
+LATERAL_PROFILES = ("cosine", "minimum_jerk")
+
+
 @dataclass(frozen=True)
 class ManeuverConfig:
     """Kinematics of the six maneuvers (see docs/planner.md, "Maneuvers")."""
@@ -64,6 +68,9 @@ class ManeuverConfig:
     # [s] one tree level = one maneuver (= the COR-MP horizon, so level 1 sees what COR-MP sees)
     step_duration_s: float = 5.0
     lane_change_duration_s: float = 3.0  # [s] lateral move from lane centre to lane centre
+    # shape of that move, as the executor drives it: "cosine" (1 - cos(pi t/T)) / 2 or
+    # "minimum_jerk" 10 u^3 - 15 u^4 + 6 u^5, u = t/T (maneuvers.lateral_progress)
+    lane_change_profile: str = "cosine"
     sample_dt_s: float = 0.25  # [s] time step at which trajectories are checked
     accel_mps2: float = 1.0  # [m/s^2] KEEP_LANE_ACCELERATE, until the speed limit
     decel_mps2: float = 1.5  # [m/s^2] KEEP_LANE_DECELERATE, until standstill
@@ -84,6 +91,11 @@ class ManeuverConfig:
         ):
             _positive(getattr(self, name), f"maneuver.{name}")
         _non_negative(self.lane_change_accel_mps2, "maneuver.lane_change_accel_mps2")
+        _require(
+            self.lane_change_profile in LATERAL_PROFILES,
+            "maneuver.lane_change_profile",
+            f"must be one of {LATERAL_PROFILES}, got {self.lane_change_profile!r}",
+        )
         _require(
             self.lane_change_duration_s <= self.step_duration_s,
             "maneuver.lane_change_duration_s",

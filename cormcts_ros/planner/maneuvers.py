@@ -6,9 +6,10 @@ Kinematics (all values from :class:`ManeuverConfig`):
 - KEEP_LANE_SAME_SPEED: a = 0.
 - KEEP_LANE_DECELERATE: a = -decel_mps2 until standstill.
 - STOP: a = -stop_decel_mps2 until standstill, then stand.
-- CHANGE_LANE_LEFT / RIGHT: lateral move to the neighbouring lane's centre with a
-  cosine profile over lane_change_duration_s (peak lateral acceleration
-  pi^2/2 * W / T^2); longitudinally toward the target lane's speed (its limit, capped by
+- CHANGE_LANE_LEFT / RIGHT: lateral move to the neighbouring lane's centre over
+  lane_change_duration_s T with the executor's profile (``lane_change_profile``: cosine,
+  peak lateral acceleration pi^2/2 * W / T^2, or minimum jerk, 10/sqrt(3) * W / T^2);
+  longitudinally toward the target lane's speed (its limit, capped by
   the slowest vehicle ahead in it: ``StepModel.merge_speed_mps``), at
   +lane_change_accel_mps2 up to it or -decel_mps2 down to it.
 
@@ -23,6 +24,14 @@ import enum
 import math
 
 from cormcts_ros.planner.backends.shared import jitable
+from cormcts_ros.planner.config import LATERAL_PROFILES
+
+COSINE_PROFILE = LATERAL_PROFILES.index("cosine")  # codes of the lateral profiles
+MINIMUM_JERK_PROFILE = LATERAL_PROFILES.index("minimum_jerk")
+# peak |d''| T^2 / |d1 - d0| of each profile
+COSINE_PEAK_FACTOR = 0.5 * math.pi * math.pi
+MINIMUM_JERK_PEAK_FACTOR = 10.0 / math.sqrt(3.0)
+PHASE_BISECTION_STEPS = 60  # [-] halvings when inverting a profile (1e-18 of the phase)
 
 
 class Maneuver(enum.IntEnum):
@@ -83,17 +92,48 @@ def bounded_motion_at(
 
 
 @jitable
-def lateral_offset_m(d0_m: float, d1_m: float, duration_s: float, time_s: float) -> float:
-    """Lateral position at ``time_s`` of the cosine move from d0 to d1 over ``duration_s``."""
-    if d0_m == d1_m:
-        return d0_m
-    phase = time_s / duration_s
-    return d0_m + (d1_m - d0_m) * 0.5 * (1.0 - math.cos(math.pi * (phase if phase < 1.0 else 1.0)))
+def lateral_progress(phase: float, profile: int) -> float:
+    """Fraction of a lane change's lateral move done at ``phase`` = t / T (clamped to [0, 1]):
+    the one definition of the lateral profile, for the planner and for the worlds' executors."""
+    u = min(max(phase, 0.0), 1.0)
+    if profile == MINIMUM_JERK_PROFILE:
+        return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+    return 0.5 * (1.0 - math.cos(math.pi * u))
 
 
 @jitable
-def lateral_peak_mps2(d0_m: float, d1_m: float, duration_s: float) -> float:
-    """Peak |lateral acceleration| of :func:`lateral_offset_m`: pi^2/2 |d1 - d0| / T^2."""
+def lateral_offset_m(
+    d0_m: float, d1_m: float, duration_s: float, time_s: float, profile: int
+) -> float:
+    """Lateral position at ``time_s`` of the move from d0 to d1 over ``duration_s``."""
+    if d0_m == d1_m:
+        return d0_m
+    return d0_m + (d1_m - d0_m) * lateral_progress(time_s / duration_s, profile)
+
+
+@jitable
+def lateral_peak_mps2(d0_m: float, d1_m: float, duration_s: float, profile: int) -> float:
+    """Peak |lateral acceleration| of :func:`lateral_offset_m`: factor |d1 - d0| / T^2."""
     if d0_m == d1_m:
         return 0.0
-    return 0.5 * math.pi * math.pi * abs(d1_m - d0_m) / (duration_s * duration_s)
+    factor = MINIMUM_JERK_PEAK_FACTOR if profile == MINIMUM_JERK_PROFILE else COSINE_PEAK_FACTOR
+    return factor * abs(d1_m - d0_m) / (duration_s * duration_s)
+
+
+def phase_at_progress(progress: float, profile: int) -> float:
+    """The phase t / T at which :func:`lateral_progress` reaches ``progress`` (both rise
+    monotonically from 0 to 1)."""
+    target = min(max(progress, 0.0), 1.0)
+    low, high = 0.0, 1.0
+    for _ in range(PHASE_BISECTION_STEPS):
+        middle = 0.5 * (low + high)
+        if lateral_progress(middle, profile) < target:
+            low = middle
+        else:
+            high = middle
+    return high
+
+
+def profile_code(name: str) -> int:
+    """The code of a lateral profile named in :data:`LATERAL_PROFILES`."""
+    return LATERAL_PROFILES.index(name)

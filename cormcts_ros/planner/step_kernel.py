@@ -519,7 +519,7 @@ def simulate_step(
     for k in range(samples):
         t = dt * (k + 1.0)
         s_e[k], v_e[k], _ = bounded_motion_at(s0_m, v0_mps, accel, bound, t)
-        d_e[k] = lateral_offset_m(d0_m, d_target, lane_change_s, t)
+        d_e[k] = lateral_offset_m(d0_m, d_target, lane_change_s, t, p["lane_change_profile"])
     code, index = road_outcome(p, command, s_e, samples)
     used = index + 1 if code == STEP_MISSION_DONE else samples
     last = used - 1

@@ -26,6 +26,8 @@ from cormcts_ros.planner.maneuvers import (
     bounded_motion_at,
     lateral_offset_m,
     lateral_peak_mps2,
+    phase_at_progress,
+    profile_code,
 )
 from cormcts_ros.planner.prediction import (
     AgentForecast,
@@ -162,17 +164,19 @@ def lane_change_indices(road: Road, config: PlannerConfig) -> tuple[int, int]:
     """Sample indices at which, during a lane change, the ego's body starts to enter the
     target lane and at which it has fully left the origin lane.
 
-    With the cosine profile the lateral progress is p(t) = (1 - cos(pi t / T)) / 2; the
-    body touches the boundary at p = (W - w) / 2W and clears it at p = 1 - (W - w) / 2W
-    (W lane width, w ego width; lane 0's width is used for every lane).
+    With the lateral progress p(t) of the executor's profile
+    (:func:`.maneuvers.lateral_progress`), the body touches the boundary at p = (W - w) / 2W
+    and clears it at p = 1 - (W - w) / 2W (W lane width, w ego width; lane 0's width is used
+    for every lane).
     """
     duration = config.maneuver.lane_change_duration_s
+    profile = profile_code(config.maneuver.lane_change_profile)
     dt_s = config.maneuver.sample_dt_s
     lane_width = road.lanes[0].width_m
     margin = max(0.0, min(0.5, (lane_width - config.vehicle.width_m) / (2.0 * lane_width)))
 
     def index_at(progress: float) -> int:
-        time_s = duration * math.acos(1.0 - 2.0 * progress) / math.pi
+        time_s = duration * phase_at_progress(progress, profile)
         return max(0, int(math.ceil(time_s / dt_s - 1e-9)) - 1)  # sample k is at (k + 1) dt
 
     return index_at(margin), index_at(1.0 - margin)
@@ -442,7 +446,10 @@ class StepModel:
                 for t in times_s
             ]
         )
-        d = np.array([lateral_offset_m(state.d_m, d_target, duration, float(t)) for t in times_s])
+        profile = profile_code(self.config.maneuver.lane_change_profile)
+        d = np.array(
+            [lateral_offset_m(state.d_m, d_target, duration, float(t), profile) for t in times_s]
+        )
         return EgoMotion(
             target,
             accel,
@@ -452,7 +459,7 @@ class StepModel:
             motion[:, 1],
             motion[:, 2],
             d,
-            lateral_peak_mps2(state.d_m, d_target, duration),
+            lateral_peak_mps2(state.d_m, d_target, duration, profile),
         )
 
     # --- the step ---------------------------------------------------------------------------

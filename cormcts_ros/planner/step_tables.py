@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, lateral_peak_mps2
+from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, lateral_peak_mps2, profile_code
 from cormcts_ros.planner.profit import GRAVITY_MPS2, comfort_level
 from cormcts_ros.planner.scene import MissionKind
 
@@ -36,6 +36,7 @@ PARAMS = np.dtype(
         ("dt_s", F8),
         ("samples_per_step", I8),
         ("lane_change_s", F8),
+        ("lane_change_profile", I8),  # maneuvers.lateral_progress code
         ("ego_half_length_m", F8),
         ("enter_index", I8),
         ("leave_index", I8),  # lane-change samples at which the body enters / has left
@@ -165,6 +166,7 @@ def params_record(config, road, mission, enter_index: int, leave_index: int) -> 
         "dt_s": m.sample_dt_s,
         "samples_per_step": m.samples_per_step,
         "lane_change_s": m.lane_change_duration_s,
+        "lane_change_profile": profile_code(m.lane_change_profile),
         "ego_half_length_m": 0.5 * config.vehicle.length_m,
         "enter_index": enter_index,
         "leave_index": leave_index,
@@ -288,7 +290,10 @@ def comfort_rows(commands: np.ndarray, origins: list[tuple[int, float]], config)
         for maneuver in range(MANEUVER_COUNT):
             command = commands[lane, maneuver]
             peak_lat = lateral_peak_mps2(
-                d0_m, float(command["target_d_m"]), m.lane_change_duration_s
+                d0_m,
+                float(command["target_d_m"]),
+                m.lane_change_duration_s,
+                profile_code(m.lane_change_profile),
             )
             peaks_long = (0.0, abs(float(command["accel_mps2"])), abs(-m.decel_mps2))
             for kind, peak_long in enumerate(peaks_long):

@@ -8,7 +8,9 @@ subscribes to ``planner/maneuver`` and moves the ego with the simple kinematics 
 :mod:`cormcts_ros.worlds.fake_world`. The episode's outcome (running, success,
 failure, timeout, with a message such as "ego passed the lane end in lane 0, not
 stuck") is logged and published as JSON on ``fake_perception/outcome`` (transient local).
-When the episode ends the world holds its final state (``on_finish: hold``) or restarts
+Until the first maneuver arrives the world holds its first state (``wait_for_planner``), so
+the planner drives the whole episode however long it takes to start. When the episode ends
+the world holds its final state (``on_finish: hold``) or restarts
 (``loop``); publishing goes on until the node is stopped.
 
 Run: ``fake_perception`` (console script) or ``python -m cormcts_ros.ros.fake_perception``;
@@ -21,6 +23,7 @@ import sys
 from typing import Any
 
 from cormcts_ros.planner import ConfigError, Maneuver
+from cormcts_ros.planner.config import LATERAL_PROFILES
 from cormcts_ros.ros import topics
 from cormcts_ros.ros.node_main import run_node
 from cormcts_ros.ros.params import (
@@ -69,6 +72,13 @@ def fake_perception_specs() -> list[ParamSpec]:
             **ro,
         ),
         ParamSpec(
+            "wait_for_planner",
+            True,
+            "Hold the world (publishing its first state) until the first maneuver arrives, so "
+            "a planner that starts late (first run: kernels compile) drives the whole episode.",
+            **ro,
+        ),
+        ParamSpec(
             "on_finish",
             "hold",
             "After the outcome: 'hold' the final state or 'loop' (restart the scenario).",
@@ -97,6 +107,13 @@ def fake_perception_specs() -> list[ParamSpec]:
             "[s] Duration of the ego's lane change.",
             min_value=0.5,
             max_value=20.0,
+            **ro,
+        ),
+        ParamSpec(
+            "lane_change_profile",
+            d.lane_change_profile,
+            f"Lateral profile of the ego's lane change: one of {', '.join(LATERAL_PROFILES)}.",
+            choices=LATERAL_PROFILES,
             **ro,
         ),
         ParamSpec(
@@ -169,6 +186,7 @@ class FakePerceptionNode(WorldBridgeNode):
                 dt_s=1.0 / rate_hz,
                 traffic_model=str(values["traffic_model"]),
                 lane_change_duration_s=float(values["lane_change_duration_s"]),
+                lane_change_profile=str(values["lane_change_profile"]),
                 accel_mps2=float(values["accel_mps2"]),
                 decel_mps2=float(values["decel_mps2"]),
                 stop_decel_mps2=float(values["stop_decel_mps2"]),
@@ -180,6 +198,7 @@ class FakePerceptionNode(WorldBridgeNode):
         self._frame = road_frame_from_values(values, instance.frame)  # the planner's frame
         self._world = FakeWorld(instance, config)
         self._loop = values["on_finish"] == "loop"
+        self._waiting_for_planner = bool(values["wait_for_planner"])
         self._episode = 1
         self.publish_road(
             self._frame,
@@ -195,11 +214,15 @@ class FakePerceptionNode(WorldBridgeNode):
         )
 
     def on_maneuver(self, maneuver: Maneuver) -> None:
+        if self._waiting_for_planner:
+            self._waiting_for_planner = False
+            self.get_logger().info("first maneuver received: the episode starts")
         self._world.command(maneuver)
 
     def _on_tick(self) -> None:
         was_finished = self._world.outcome.finished
-        self._world.step()
+        if not self._waiting_for_planner:
+            self._world.step()
         self.publish_perception(
             self._world.ego_state(), self._world.agents(), self._frame, self._world.ego_lateral_mps
         )

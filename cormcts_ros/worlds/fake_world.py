@@ -5,7 +5,7 @@ It runs a scenario instance (:mod:`cormcts_ros.worlds.scenario`) at a fixed step
 - the ego executes the newest maneuver: keep-lane maneuvers set the longitudinal
   acceleration (accelerate up to the lane's limit, decelerate / stop down to 0), also
   while a lane change runs; a lane change moves the ego to the neighbouring lane's centre
-  along a cosine profile over ``lane_change_duration_s`` (accelerating toward the target
+  along the ``lane_change_profile`` over ``lane_change_duration_s`` (accelerating toward the target
   lane's limit while it is the newest maneuver) and is always completed once started; a
   lane change into a lane that does not exist at the ego's station is refused (counted);
 - the other vehicles keep their lane and follow the vehicle (or ego) ahead with IDM
@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass, field
 
 from cormcts_ros.planner import Agent, EgoState, Maneuver, ManeuverConfig, MissionKind, Scene
+from cormcts_ros.planner.maneuvers import lateral_progress, profile_code
 from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.scenario import ScenarioInstance, VehicleSpec
 from cormcts_ros.worlds.sim.config import IdmParams
@@ -60,6 +61,7 @@ class FakeWorldConfig:
 
     dt_s: float = 0.1  # [s] world step
     lane_change_duration_s: float = _M.lane_change_duration_s  # [s]
+    lane_change_profile: str = _M.lane_change_profile  # maneuvers.lateral_progress
     accel_mps2: float = _M.accel_mps2  # [m/s^2]
     decel_mps2: float = _M.decel_mps2  # [m/s^2]
     stop_decel_mps2: float = _M.stop_decel_mps2  # [m/s^2]
@@ -274,8 +276,8 @@ class FakeWorld:
         lc.elapsed_s += dt
         duration = self.config.lane_change_duration_s
         phase = min(lc.elapsed_s / duration, 1.0)
-        new_d = lc.start_d_m + (lc.target_d_m - lc.start_d_m) * 0.5 * (
-            1.0 - math.cos(math.pi * phase)
+        new_d = lc.start_d_m + (lc.target_d_m - lc.start_d_m) * lateral_progress(
+            phase, profile_code(self.config.lane_change_profile)
         )
         self.ego_lateral_mps = (new_d - self.ego_d_m) / dt
         self.ego_d_m = new_d

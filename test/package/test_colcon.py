@@ -108,7 +108,8 @@ def test_colcon_build_and_run_installed_planner(tmp_path: Path, ros_domain: int)
     executor.add_node(recorder)
     try:
         planned = lambda: [v for _, v in recorder.values if not v["fallback"]]  # noqa: E731
-        assert spin_until(executor, lambda: len(planned()) >= 5, DISCOVERY_DEADLINE_S + 20.0), (
+        # a fresh install compiles the kernels at startup (no numba cache yet): allow for it
+        assert spin_until(executor, lambda: len(planned()) >= 5, DISCOVERY_DEADLINE_S + 90.0), (
             planner.output()[-3000:] + perception.output()[-3000:]
         )
         assert all(

@@ -162,3 +162,42 @@ def test_a_running_change_is_aborted_only_when_the_committed_model_fails() -> No
     assert supervisor.step(alongside, decision_of(Maneuver.KEEP_LANE_SAME_SPEED), 0.2).rule == (
         "abort"
     )
+
+
+def lane_change_outcome(scene: Scene, duration_s: float, profile: str) -> Outcome:
+    maneuver = dataclasses.replace(
+        PlannerConfig().maneuver, lane_change_duration_s=duration_s, lane_change_profile=profile
+    )
+    return lane_change_step(scene, dataclasses.replace(PlannerConfig(), maneuver=maneuver))
+
+
+def test_the_sweep_is_checked_at_the_executors_timing() -> None:
+    """A faster car 1 m ahead in the target lane pulls away at 5 m/s. The 3 s cosine change
+    reaches its lane when it is well ahead; a 1 s change (the executor's, configured) reaches
+    it while the car is still beside the ego: a collision, found without the gap model."""
+    scene = highway_scene([(2, 1.0, LEFT_D_M, 20.0)], ego_speed_mps=15.0)
+    assert lane_change_outcome(scene, 3.0, "cosine") is Outcome.RUNNING
+    assert lane_change_outcome(scene, 1.0, "cosine") is Outcome.COLLISION
+    assert lane_change_outcome(scene, 1.0, "minimum_jerk") is Outcome.COLLISION
+
+
+def test_the_executors_profile_sets_when_the_body_enters_the_target_lane() -> None:
+    from cormcts_ros.planner.step_model import lane_change_indices
+
+    def indices(duration_s: float, profile: str) -> tuple[int, int]:
+        maneuver = dataclasses.replace(
+            PlannerConfig().maneuver,
+            lane_change_duration_s=duration_s,
+            lane_change_profile=profile,
+        )
+        return lane_change_indices(ROAD, dataclasses.replace(PlannerConfig(), maneuver=maneuver))
+
+    cosine, jerk, fast = (
+        indices(3.0, "cosine"),
+        indices(3.0, "minimum_jerk"),
+        indices(1.0, "cosine"),
+    )
+    assert jerk[0] > cosine[0] and jerk[1] < cosine[1]  # enters later, has left sooner
+    assert fast[0] < cosine[0] and fast[1] < cosine[1]
+    with pytest.raises(ConfigError, match="maneuver.lane_change_profile"):
+        dataclasses.replace(PlannerConfig().maneuver, lane_change_profile="linear")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.planner.config import LATERAL_PROFILES, ConfigError
 
 
 def _check(condition: bool, key: str, message: str) -> None:
@@ -111,7 +111,9 @@ class ControllerConfig:
     stop_decel_mps2: float = 3.0  # [m/s^2] STOP
     # [m/s^2] speed adaptation toward the limit during a lane change
     lane_change_accel_mps2: float = 0.5
-    lane_change_duration_s: float = 3.0  # [s] cosine lateral profile, centre to centre
+    lane_change_duration_s: float = 3.0  # [s] lateral move, centre to centre
+    # its shape: one of the planner's LATERAL_PROFILES (maneuvers.lateral_progress)
+    lane_change_profile: str = "cosine"
     speed_gain_per_s: float = 1.0  # [1/s] proportional gain of the speed loop (a = k (v_ref - v))
     max_accel_mps2: float = 3.0  # [m/s^2] bound on |a| outside emergency braking
     max_jerk_mps3: float = 5.0  # [m/s^3] bound on |da/dt| outside emergency braking
@@ -146,6 +148,11 @@ class ControllerConfig:
             _non_negative(getattr(self, name), f"world.controller.{name}")
         _check(
             isinstance(self.aeb_enabled, bool), "world.controller.aeb_enabled", "must be a boolean"
+        )
+        _check(
+            self.lane_change_profile in LATERAL_PROFILES,
+            "world.controller.lane_change_profile",
+            f"must be one of {LATERAL_PROFILES}, got {self.lane_change_profile!r}",
         )
         _check(
             self.aeb_release_decel_mps2 < self.aeb_trigger_decel_mps2,

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from cormcts_ros.planner.maneuvers import Maneuver
+from cormcts_ros.planner.maneuvers import Maneuver, lateral_progress, profile_code
 from cormcts_ros.planner.road import Road
 from cormcts_ros.worlds.sim.config import ControllerConfig
 
@@ -64,10 +64,12 @@ class PathObstacle:
     kind: str = "vehicle"  # "vehicle" or "lane_end"
 
 
-def lateral_position_m(d_from_m: float, d_to_m: float, phase: float) -> float:
-    """Cosine lateral profile: d(phase) from d_from to d_to, phase in [0, 1]."""
-    phase = min(max(phase, 0.0), 1.0)
-    return d_from_m + (d_to_m - d_from_m) * 0.5 * (1.0 - math.cos(math.pi * phase))
+def lateral_position_m(
+    d_from_m: float, d_to_m: float, phase: float, profile: str = "cosine"
+) -> float:
+    """d(phase) from d_from to d_to along the lateral ``profile`` (the planner's one
+    definition, :func:`~cormcts_ros.planner.maneuvers.lateral_progress`), phase in [0, 1]."""
+    return d_from_m + (d_to_m - d_from_m) * lateral_progress(phase, profile_code(profile))
 
 
 def heading_from_speeds_rad(lateral_speed_mps: Any, speed_mps: Any) -> Any:
@@ -256,7 +258,9 @@ class EgoController:
         self.lc_phase = min(1.0, self.lc_phase + progress * dt_s / self.lc_duration_s)
         if self.lc_phase > 1.0 - PHASE_EPS:
             self.lc_phase = 1.0
-        d_next = lateral_position_m(self.lc_from_d_m, self.lc_to_d_m, self.lc_phase)
+        d_next = lateral_position_m(
+            self.lc_from_d_m, self.lc_to_d_m, self.lc_phase, c.lane_change_profile
+        )
         self.lateral_speed_mps = (d_next - self.d_m) / dt_s
         self.d_m = d_next
         if self.lc_phase >= 1.0:

@@ -31,6 +31,7 @@ from support.strategies import scenes
 
 VALUE_TOLERANCE = 1e-9  # the loops share their arithmetic; this only makes a failure readable
 TIME_BUDGET_S = 1.0  # [s] generous: the node budget stops both loops
+REFERENCE_CLOCK_SLOWDOWN = 10.0  # [-] the Python reference loop's clock runs this much slower
 NODE_BUDGETS = (50, 400, 2000)
 COMPILED_BACKUPS = ("horizon_return", "max_return", "mixed_return")
 
@@ -55,10 +56,17 @@ def python_clock() -> float:
     return time.perf_counter()
 
 
+def slowed_clock() -> float:
+    """The real clock at a tenth of its rate (the deadline of the Python reference loop)."""
+    return time.perf_counter() / REFERENCE_CLOCK_SLOWDOWN
+
+
 def both_plans(config: PlannerConfig, scene: Scene) -> tuple[tuple[Decision, CorMctsPlanner], ...]:
     """(decision, planner) of the compiled loop and of the Python loop."""
     compiled = CorMctsPlanner(config)
-    reference = CorMctsPlanner(config, compiled_loop=False)
+    # the Python loop runs 2000 nodes in ~0.8 s unloaded: on a slowed clock the node budget,
+    # not the deadline, stops it on a loaded machine too
+    reference = CorMctsPlanner(config, slowed_clock, compiled_loop=False)
     assert compiled.uses_compiled_loop and not reference.uses_compiled_loop
     return (compiled.plan(scene), compiled), (reference.plan(scene), reference)
 

@@ -79,6 +79,21 @@ def test_lane_change_follows_a_cosine_profile_over_its_duration() -> None:
     assert ego.lane_changes_started == 1 and not ego.changing_lane
 
 
+def test_lane_change_follows_the_configured_minimum_jerk_profile() -> None:
+    """The executor's profile is the planner's (maneuvers.lateral_progress): 1 s, minimum jerk."""
+    ego = make(8.0, lane_change_duration_s=1.0, lane_change_profile="minimum_jerk")
+    assert ego.command(Maneuver.CHANGE_LANE_LEFT)
+    d = [ego.d_m]
+    for _ in range(12):
+        ego.step(DT, None)
+        d.append(ego.d_m)
+    steps = int(round(1.0 / DT))
+    assert abs(d[steps] - 7.0) < 1e-9 and ego.lane == 2 and not ego.changing_lane
+    u = 0.2  # after two 0.1 s steps of a 1 s change
+    assert abs(d[2] - (3.5 + 3.5 * (10 * u**3 - 15 * u**4 + 6 * u**5))) < 1e-9
+    assert d[2] < 3.5 + 3.5 * 0.5 * (1 - math.cos(math.pi * u))  # slower off the mark
+
+
 def test_lane_change_needs_forward_speed() -> None:
     ego = make(0.0)
     ego.command(Maneuver.CHANGE_LANE_RIGHT)

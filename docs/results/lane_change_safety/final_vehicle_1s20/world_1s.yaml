@@ -1,0 +1,2 @@
+controller:
+  lane_change_duration_s: 1.0
