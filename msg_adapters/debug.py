@@ -4,7 +4,7 @@ Schema :data:`DEBUG_SCHEMA`. Keys: ``chosen`` (the supervised maneuver that was 
 ``planner_maneuver`` (the planner's own choice), ``rule`` and ``rule_reason`` (the
 supervisor rule that decided, e.g. ``planner``, ``gate``, ``commit``, ``abort``, ``hold``,
 ``hysteresis``, ``recovery``, ``fallback``, ``disabled``), ``decided_by`` (the planner's
-``Decision.reason``: which resource decided), ``gate`` (RSS gap check: target lane,
+``Decision.reason``: which resource decided), ``gate`` (the gap model's check: target lane,
 leader / follower gap and required gap [m], or null), ``lane_change_active``, ``stuck``,
 ``maneuvers`` (per maneuver: value, U, U/m, visits, feasible), ``nodes``, ``depth``,
 ``iterations``, ``stop_reason``, plus the node's cycle fields and, when enabled, ``tree``.
@@ -27,7 +27,7 @@ DEBUG_SCHEMA = "cormcts_ros/debug/1"
 
 
 def gate_dict(gate: GateResult | None) -> dict[str, Any] | None:
-    """The RSS gate result as plain data (inf gaps = no vehicle there = null)."""
+    """The safety gate's result as plain data (inf gaps = no vehicle there = null)."""
     if gate is None:
         return None
     return {

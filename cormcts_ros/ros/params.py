@@ -18,7 +18,8 @@ Parameter groups (docs/ros_interface.md lists them all):
   (``core.search.node_budget``, ``core.profit.weights.safety``...), validated by the core;
 - supervisor (runtime-changeable): ``supervisor.enabled`` and ``supervisor.<field>`` /
   ``supervisor.gate.<field>``, generated from the core's ``SupervisorConfig`` and
-  ``SafetyGateConfig`` (commitment, hold time, hysteresis, stuck recovery, RSS gate);
+  ``SafetyGateConfig`` (commitment, gap-model gate, margin, hold time, hysteresis, stuck
+  recovery);
 - debug (runtime-changeable): ``debug.dump_tree``, ``debug.tree_max_depth``.
 """
 
@@ -488,8 +489,8 @@ def supervisor_specs() -> list[ParamSpec]:
         ParamSpec(
             SUPERVISOR_ENABLED,
             True,
-            "Run every decision through the tactical supervisor (lane-change commitment, RSS "
-            "safety gate, "
+            "Run every decision through the tactical supervisor (lane-change commitment, "
+            "gap-model safety gate, lane-change margin, "
             "hold time, hysteresis, stuck recovery); false = publish the planner's choice as is.",
         )
     ] + specs
