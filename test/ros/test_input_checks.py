@@ -95,8 +95,12 @@ def test_one_bad_object_is_dropped_and_the_rest_planned_around(
     assert f"1 of 3 objects dropped ({fault}: 1)" in _problems(last)
     status = harness.last_status()
     assert status_level(status) is Level.WARN and fault in status.message
-    diag = status_values(status)
-    assert int(diag[f"dropped_{fault}"]) == 1 and int(diag["objects_dropped_total"]) >= 2
+    assert int(status_values(status)[f"dropped_{fault}"]) == 1  # per message
+
+    def dropped_total() -> int:
+        return int(status_values(harness.last_status())["objects_dropped_total"])
+
+    assert harness.wait_for(lambda: dropped_total() >= 2), dropped_total()  # summed over messages
     harness.corrupt_objects = None  # the object is good again: OK
     assert harness.wait_level(Level.OK)[-1]["objects"] == 3
 
