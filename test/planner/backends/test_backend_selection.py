@@ -19,8 +19,9 @@ PROBE = """
 import json, os, sys
 import cormcts_ros.planner as planner
 imported = "numba" in sys.modules
-from cormcts_ros.planner import PlannerConfig, make_planner
+from cormcts_ros.planner import PlannerConfig, make_planner, warm_up
 from support.scenes import nominal_scene
+warm_up()  # as the nodes do at startup: loading the compiled kernels is not the plan's time
 p = make_planner("cor_mcts", PlannerConfig())
 decision = p.plan(nominal_scene("lane_end"))
 print(json.dumps({"numba_at_import": imported, "kernels": p.kernels.name,
