@@ -5,7 +5,7 @@
 :func:`supervise` reads what one planning cycle commands:
 
 - planned normally and ``supervisor.enabled``: the supervisor's choice
-  (commit / abort / gate / hold / hysteresis / recovery / planner), from the executed
+  (commit / abort / gate / margin / hold / hysteresis / recovery / planner), from the executed
   decision's supervision record;
 - ``supervisor.enabled`` false: the planner's choice as is (rule ``disabled``);
 - input fallback or planner error (no scene): the fallback decision (rule ``fallback``); the
