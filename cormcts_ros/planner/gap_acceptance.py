@@ -32,38 +32,20 @@ from cormcts_ros.planner.config import GapAcceptanceConfig
 
 
 @jitable
-def follower_gap_needed_m(
-    follower_speed_mps: float,
-    ego_speed_mps: float,
+def needed_gap_m(
+    rear_speed_mps: float,
+    front_speed_mps: float,
     reaction_s: float,
     decel_mps2: float,
     time_gap_s: float,
     min_gap_m: float,
 ) -> float:
-    """Gap a new follower needs behind the ego (module docstring, g_f)."""
-    closing = max(follower_speed_mps - ego_speed_mps, 0.0)
+    """Gap the rear vehicle needs behind the front one (module docstring: g_f with the new
+    follower as the rear vehicle, g_l with the ego as the rear vehicle)."""
+    closing = max(rear_speed_mps - front_speed_mps, 0.0)
     return (
         min_gap_m
-        + max(follower_speed_mps, 0.0) * time_gap_s
-        + closing * reaction_s
-        + closing * closing / (2.0 * decel_mps2)
-    )
-
-
-@jitable
-def leader_gap_needed_m(
-    ego_speed_mps: float,
-    leader_speed_mps: float,
-    reaction_s: float,
-    decel_mps2: float,
-    time_gap_s: float,
-    min_gap_m: float,
-) -> float:
-    """Gap the ego needs behind a new leader (module docstring, g_l)."""
-    closing = max(ego_speed_mps - leader_speed_mps, 0.0)
-    return (
-        min_gap_m
-        + max(ego_speed_mps, 0.0) * time_gap_s
+        + max(rear_speed_mps, 0.0) * time_gap_s
         + closing * reaction_s
         + closing * closing / (2.0 * decel_mps2)
     )
@@ -109,7 +91,7 @@ def target_lane_gaps(
         ds = agent_s_m[j] - ego_s_m
         gap = abs(ds) - agents[j]["half_length_sum_m"]
         if ds >= 0.0:
-            need = leader_gap_needed_m(
+            need = needed_gap_m(
                 ego_speed_mps,
                 agent_speed_mps[j],
                 ego_reaction_s,
@@ -120,7 +102,7 @@ def target_lane_gaps(
             if gap - need < leader_margin:
                 leader, leader_gap, leader_need, leader_margin = j, gap, need, gap - need
         else:
-            need = follower_gap_needed_m(
+            need = needed_gap_m(
                 agent_speed_mps[j],
                 ego_speed_mps,
                 follower_reaction_s,

@@ -22,7 +22,7 @@ from cormcts_ros.planner import (
 )
 from cormcts_ros.planner.config import ConfigError, GapAcceptanceConfig
 from cormcts_ros.planner.decision import Decision, ManeuverValue
-from cormcts_ros.planner.gap_acceptance import follower_gap_needed_m, leader_gap_needed_m
+from cormcts_ros.planner.gap_acceptance import needed_gap_m
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
 from cormcts_ros.planner.safety_gate import check_lane_change, committed_gap_config
 from cormcts_ros.planner.supervisor import TacticalSupervisor
@@ -57,14 +57,14 @@ def lane_change_step(scene: Scene, config: PlannerConfig = SEARCHING) -> Outcome
 
 def test_needed_gaps_follow_the_formulas() -> None:
     # follower 30 m/s behind an ego at 25: 2 + 30*0.8 + 5*1.0 + 25/(2*2)
-    assert follower_gap_needed_m(30.0, 25.0, 1.0, 2.0, 0.8, 2.0) == pytest.approx(37.25)
+    assert needed_gap_m(30.0, 25.0, 1.0, 2.0, 0.8, 2.0) == pytest.approx(37.25)
     # a slower follower only needs the time gap
-    assert follower_gap_needed_m(20.0, 25.0, 1.0, 2.0, 0.8, 2.0) == pytest.approx(18.0)
+    assert needed_gap_m(20.0, 25.0, 1.0, 2.0, 0.8, 2.0) == pytest.approx(18.0)
     # ego 25 m/s behind a leader at 20: 2 + 25*0.8 + 5*0.3 + 25/(2*3)
-    assert leader_gap_needed_m(25.0, 20.0, 0.3, 3.0, 0.8, 2.0) == pytest.approx(
+    assert needed_gap_m(25.0, 20.0, 0.3, 3.0, 0.8, 2.0) == pytest.approx(
         2.0 + 20.0 + 1.5 + 25.0 / 6.0
     )
-    assert math.isinf(follower_gap_needed_m(1e200, 0.0, 1.0, 2.0, 0.8, 2.0))  # refused, not NaN
+    assert math.isinf(needed_gap_m(1e200, 0.0, 1.0, 2.0, 0.8, 2.0))  # refused, not NaN
 
 
 def test_gap_config_is_validated_by_name() -> None:

@@ -44,6 +44,18 @@ class EpisodeTask:
     keep_trace: bool = False  # return the episode's trace (the own world's path plots)
     world_options: dict[str, Any] = field(default_factory=dict)  # world-specific settings
 
+    def record_header(self, world_name: str) -> dict[str, Any]:
+        """The fields that identify this episode in every world's record."""
+        return {
+            "world": world_name,
+            "scenario": self.scenario,
+            "planner": self.planner,
+            "nominal": self.nominal,
+            "episode": self.episode,
+            "seed": self.seed,
+            "supervisor": self.supervisor,
+        }
+
 
 def build_tasks(
     world: str,

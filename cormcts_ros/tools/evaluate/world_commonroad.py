@@ -199,13 +199,7 @@ def run(task: EpisodeTask) -> tuple[dict[str, Any], None]:
     start = time.perf_counter()
     options = task.world_options
     base = {
-        "world": NAME,
-        "scenario": task.scenario,
-        "planner": task.planner,
-        "nominal": task.nominal,
-        "episode": task.episode,
-        "seed": task.seed,
-        "supervisor": task.supervisor,
+        **task.record_header(NAME),
         "file": options["file"],
         "traffic_mode": options.get("traffic", DEFAULT_TRAFFIC),
     }

@@ -107,15 +107,7 @@ def run(task: EpisodeTask) -> tuple[dict[str, Any], None]:
     )
     planner_config = config_from_dict(PlannerConfig, task.planner_config)
     config = harness_config(task.decision_rate_hz, task.world_options, planner_config)
-    base = {
-        "world": NAME,
-        "scenario": task.scenario,
-        "planner": task.planner,
-        "nominal": task.nominal,
-        "episode": task.episode,
-        "seed": task.seed,
-        "supervisor": task.supervisor,
-    }
+    base = task.record_header(NAME)
     try:
         planner = make_eval_planner(
             task.planner, planner_config, SupervisorConfig() if task.supervisor else None

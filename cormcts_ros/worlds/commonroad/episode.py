@@ -13,14 +13,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from cormcts_ros.planner.protocol import Planner
-from cormcts_ros.planner.supervised import is_supervised
 from cormcts_ros.worlds.commonroad.episode_setup import CommonRoadEpisode
 from cormcts_ros.worlds.commonroad.scoring import score
 from cormcts_ros.worlds.commonroad.traffic import DEFAULT_INTERACTION_MARGIN_MPS2, TrafficMode
 from cormcts_ros.worlds.commonroad.world import CommonRoadWorld, PoseLog
-from cormcts_ros.worlds.episode import drive
 from cormcts_ros.worlds.sim.config import WorldConfig
-from cormcts_ros.worlds.sim.episode import EpisodeConfig, EpisodeRun, Trace
+from cormcts_ros.worlds.sim.episode import EpisodeConfig, EpisodeRun, drive_world
 
 
 @dataclass
@@ -46,27 +44,8 @@ def run_commonroad_episode(
     interaction_margin_mps2: float = DEFAULT_INTERACTION_MARGIN_MPS2,
 ) -> CommonRoadRun:
     """Drive ``planner`` through the episode until an ending rule fires, and score it."""
-    episode_config = episode_config or EpisodeConfig()
     world = CommonRoadWorld(episode, world_config, mode, interaction_margin_mps2)
-    every = episode_config.replan_every_steps(world.config.dt_s)
-    trace = Trace()
-    outcome, plans = drive(world, planner, every, episode_config.time_budget_s, trace.record)
-    trace.record(world)
-    e = world.ego
-    run = EpisodeRun(
-        episode.instance,
-        getattr(planner, "name", type(planner).__name__),
-        outcome,
-        trace,
-        plans,
-        e.lane_changes_started,
-        e.aeb_interventions,
-        e.aeb_time_s,
-        world.traffic.traffic_collisions,
-        world.time_s,
-        e.lane_change_aborts,
-        is_supervised(planner),
-    )
+    run = drive_world(world, episode.instance, planner, episode_config)
     reactive = tuple(world.traffic.reactive_ids)
     scores = score(
         world.log,

@@ -126,8 +126,15 @@ def run_episode(
     rng: np.random.Generator | None = None,
 ) -> EpisodeRun:
     """Run ``planner`` closed loop on ``instance`` until an ending rule fires."""
+    return drive_world(World(instance, world_config, rng), instance, planner, episode)
+
+
+def drive_world(
+    world: World, instance: ScenarioInstance, planner: Planner, episode: EpisodeConfig | None
+) -> EpisodeRun:
+    """Drive ``planner`` in ``world`` (the own world or one built on it) until an ending rule
+    fires; the run as every world built on the own world reports it."""
     episode = episode or EpisodeConfig()
-    world = World(instance, world_config, rng)
     every = episode.replan_every_steps(world.config.dt_s)
     trace = Trace()
     outcome, plans = drive(world, planner, every, episode.time_budget_s, trace.record)
