@@ -29,7 +29,7 @@ from cormcts_ros.planner.road import Road, RoadFrame
 from cormcts_ros.worlds.commonroad.episode_setup import RecordedVehicle
 from cormcts_ros.worlds.sim.config import IdmParams
 from cormcts_ros.worlds.sim.idm import idm_accel
-from cormcts_ros.worlds.sim.traffic import Body, box_lane_occupancy
+from cormcts_ros.worlds.sim.traffic import Body, box_lane_occupancy, overlapping_pairs
 
 DEFAULT_INTERACTION_MARGIN_MPS2 = 0.2  # [m/s^2] IDM below the recording by more: interacting
 
@@ -223,18 +223,7 @@ class RecordedTraffic:
 
     def _count_collisions(self) -> None:
         """New overlapping pairs of recorded vehicles (in road coordinates; a diagnostic)."""
-        n = len(self)
-        if n < 2:
-            self._pairs = set()
-            return
-        ds = np.abs(self.s_m[:, None] - self.s_m[None, :])
-        dd = np.abs(self.d_m[:, None] - self.d_m[None, :])
-        overlap = (ds < 0.5 * (self.length_m[:, None] + self.length_m[None, :])) & (
-            dd < 0.5 * (self.width_m[:, None] + self.width_m[None, :])
-        )
-        pairs = {
-            (int(self.ids[a]), int(self.ids[b])) for a, b in zip(*np.nonzero(np.triu(overlap, 1)))
-        }
+        pairs = overlapping_pairs(self.ids, self.s_m, self.d_m, self.length_m, self.width_m)
         self.traffic_collisions += len(pairs - self._pairs)
         self._pairs = pairs
 

@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cormcts_ros.planner.scene import Agent
 from cormcts_ros.worlds.commonroad.boxes import boxes_overlap
 from cormcts_ros.worlds.commonroad.episode_setup import CommonRoadEpisode
 from cormcts_ros.worlds.commonroad.traffic import (
@@ -109,25 +108,6 @@ class CommonRoadWorld(World):
             e.lateral_speed_mps,
             e.changing_lane,
         )
-
-    def sensed_agents(self) -> list[Agent]:
-        """Vehicles within sensing range, with heading and lateral speed (road frame)."""
-        t, c = self.traffic, self.config
-        ds = t.s_m - self.ego.s_m
-        keep = np.flatnonzero((ds <= c.sensing_ahead_m) & (ds >= -c.sensing_behind_m))
-        return [
-            Agent(
-                int(t.ids[i]),
-                float(t.s_m[i]),
-                float(t.d_m[i]),
-                float(t.speed_mps[i]),
-                float(t.length_m[i]),
-                float(t.width_m[i]),
-                float(t.heading_rad[i]),
-                float(t.lateral_speed_mps[i]),
-            )
-            for i in keep
-        ]
 
     def step(self):  # noqa: ANN201 - EpisodeOutcome, as the own world's
         outcome = super().step()

@@ -65,6 +65,20 @@ def box_lane_occupancy(road: Road, d_m: np.ndarray, width_m: np.ndarray) -> np.n
     return np.abs(d_m[:, None] - centers[None, :]) < half_lane[None, :] + 0.5 * width_m[:, None]
 
 
+def overlapping_pairs(
+    ids: np.ndarray, s_m: np.ndarray, d_m: np.ndarray, length_m: np.ndarray, width_m: np.ndarray
+) -> set[tuple[int, int]]:
+    """The (id, id) pairs of vehicles whose boxes overlap in road coordinates."""
+    if len(ids) < 2:
+        return set()
+    ds = np.abs(s_m[:, None] - s_m[None, :])
+    dd = np.abs(d_m[:, None] - d_m[None, :])
+    overlap = (ds < 0.5 * (length_m[:, None] + length_m[None, :])) & (
+        dd < 0.5 * (width_m[:, None] + width_m[None, :])
+    )
+    return {(int(ids[a]), int(ids[b])) for a, b in zip(*np.nonzero(np.triu(overlap, 1)))}
+
+
 class Traffic:
     """All vehicles except the ego."""
 
@@ -401,16 +415,6 @@ class Traffic:
 
     def _count_collisions(self) -> None:
         """Count new overlapping pairs of traffic vehicles (a diagnostic of the traffic model)."""
-        n = len(self)
-        if n < 2:
-            return
-        ds = np.abs(self.s_m[:, None] - self.s_m[None, :])
-        dd = np.abs(self.d_m[:, None] - self.d_m[None, :])
-        overlap = (ds < 0.5 * (self.length_m[:, None] + self.length_m[None, :])) & (
-            dd < 0.5 * (self.width_m[:, None] + self.width_m[None, :])
-        )
-        pairs = {
-            (int(self.ids[a]), int(self.ids[b])) for a, b in zip(*np.nonzero(np.triu(overlap, 1)))
-        }
+        pairs = overlapping_pairs(self.ids, self.s_m, self.d_m, self.length_m, self.width_m)
         self.traffic_collisions += len(pairs - self._colliding_pairs)
         self._colliding_pairs = pairs
