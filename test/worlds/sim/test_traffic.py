@@ -142,3 +142,15 @@ def test_turning_vehicles_leave_at_the_stop_line() -> None:
     run(traffic, 10.0)
     assert traffic.index_of(1) is None  # turned left and left the world
     assert traffic.index_of(2) is not None and traffic.s_m[traffic.index_of(2)] > 100.0
+
+
+def test_overlapping_traffic_is_counted_once_per_new_pair() -> None:
+    """Two vehicles placed overlapping count as one traffic collision, not one per step."""
+    vehicles = (
+        VehicleSpec(1, 0.0, 0, 5.0, role="lead"),
+        VehicleSpec(2, 2.0, 0, 5.0, role="lead"),
+        VehicleSpec(3, 50.0, 0, 5.0, role="lead"),
+    )
+    traffic = Traffic(road(lanes=1), vehicles, WorldConfig(), np.random.default_rng(0))
+    run(traffic, 1.0)
+    assert traffic.traffic_collisions == 1
