@@ -12,7 +12,8 @@
 - **At fault** (at the world's first collision): ``ego_lane_change`` (the ego was changing
   lanes, or moving sideways faster than LATERAL_MOTION_MPS) and ``ego_rear_end`` (the
   other vehicle was ahead) are the ego's fault; ``other_cut_in`` (it moved sideways into
-  the ego) and ``rear_ended`` (a non-reactive follower drove into a steady ego) are not.
+  the ego, beside or ahead of it) and ``rear_ended`` (a non-reactive follower drove into a
+  steady ego) are not.
 """
 
 from __future__ import annotations
@@ -133,11 +134,11 @@ def classify_collision(log: PoseLog, other_id: int, reactive_ids: set[int]) -> t
     s, d, lateral = other[5], other[6], other[7]
     if ego.changing_lane or abs(ego.lateral_speed_mps) > LATERAL_MOTION_MPS:
         return "ego_lane_change", True
-    if s > ego.s_m:
-        return "ego_rear_end", True
     toward_ego = lateral * math.copysign(1.0, ego.d_m - d) if ego.d_m != d else abs(lateral)
     if toward_ego > LATERAL_MOTION_MPS:
         return "other_cut_in", False
+    if s > ego.s_m:
+        return "ego_rear_end", True
     kind = "rear_ended" if other_id not in reactive_ids else "rear_ended_reactive"
     return kind, False
 

@@ -8,8 +8,12 @@
   parameters, desired speed = its highest recorded speed). It interacts when its nearest
   leader in the lanes it occupies is the ego or a vehicle already reactive, and IDM
   behind that leader would accelerate less than the recording does by more than
-  ``interaction_margin_mps2`` (the recording would drive into it). Reactive stays
-  reactive; a reactive vehicle leaves when it reaches the end of its path.
+  ``interaction_margin_mps2`` (the recording would drive into it). A vehicle whose path
+  enters a lane of the ego's within the next ``INTENTION_S`` (a lane change the ego can see
+  coming: its indicator) also has the ego as a leader there unless the ego is wholly
+  behind it, so it brakes along its path and changes lanes behind the ego instead of into
+  its side. Reactive stays reactive; a reactive vehicle leaves when it reaches the end of
+  its path.
 
 Road coordinates come from projecting the world poses onto the road's frame each step:
 ``s``, ``d``, the speed along the road, the lateral speed ``d-dot`` and the heading
@@ -31,6 +35,9 @@ from cormcts_ros.worlds.sim.config import IdmParams
 from cormcts_ros.worlds.sim.idm import idm_accel
 from cormcts_ros.worlds.sim.traffic import Body, box_lane_occupancy, overlapping_pairs
 
+# [s] how far ahead along its path a vehicle's coming lane change counts (its indicator)
+INTENTION_S = 3.0
+INTENTION_SAMPLES = 3  # points of the path looked at within INTENTION_S
 DEFAULT_INTERACTION_MARGIN_MPS2 = 0.2  # [m/s^2] IDM below the recording by more: interacting
 
 
@@ -219,7 +226,48 @@ class RecordedTraffic:
         gap = np.where(
             has, ds_ahead[np.arange(n), j] - 0.5 * (self.length_m + length[j]), math.inf
         )
-        return gap, np.where(has, v[j], 0.0), np.where(has, j, -1)
+        v_lead, leader = np.where(has, v[j], 0.0), np.where(has, j, -1)
+        self._ego_ahead_of_lane_changes(ego, occ, gap, v_lead, leader)
+        return gap, v_lead, leader
+
+    def _ego_ahead_of_lane_changes(
+        self,
+        ego: Body,
+        occ: np.ndarray,
+        gap: np.ndarray,
+        v_lead: np.ndarray,
+        leader: np.ndarray,
+    ) -> None:
+        """Make the ego the leader (in place) of every vehicle whose path enters one of the
+        ego's lanes within ``INTENTION_S`` while the ego is not wholly behind it."""
+        half_sum = 0.5 * (self.length_m + ego.length_m)
+        ds = ego.s_m - self.s_m
+        near = np.flatnonzero((ds > -half_sum) & (ds - half_sum < gap))
+        for row in near:
+            coming = self._coming_lanes(int(self.index[row]), float(self.width_m[row]))
+            if (coming & occ[0] & ~occ[row + 1]).any():
+                gap[row] = max(float(ds[row] - half_sum[row]), 0.0)
+                v_lead[row], leader[row] = ego.speed_mps, 0
+
+    def _coming_lanes(self, k: int, width_m: float) -> np.ndarray:
+        """The lanes vehicle k's box overlaps along its path within ``INTENTION_S``."""
+        vehicle = self.vehicles[k]
+        if vehicle.static:
+            return np.zeros(self.road.lane_count, dtype=bool)
+        times = np.linspace(INTENTION_S / INTENTION_SAMPLES, INTENTION_S, INTENTION_SAMPLES)
+        if self.reactive[k]:
+            reach = self.paths[k]
+            ahead = self.path_m[k] + max(float(self.path_speed_mps[k]), 1.0) * times
+            x = np.interp(ahead, reach, vehicle.x_m)
+            y = np.interp(ahead, reach, vehicle.y_m)
+        else:
+            j = self._recorded_index(k) or 0
+            rows = np.minimum(
+                j + np.round(times / self.dt_s).astype(np.int64), len(vehicle.x_m) - 1
+            )
+            x, y = vehicle.x_m[rows], vehicle.y_m[rows]
+        _, d = self.frame.to_road_array(x, y)
+        return box_lane_occupancy(self.road, d, np.full(len(d), width_m)).any(axis=0)
 
     def _count_collisions(self) -> None:
         """New overlapping pairs of recorded vehicles (in road coordinates; a diagnostic)."""

@@ -101,6 +101,40 @@ def test_reactive_follower_brakes_behind_the_ego(tmp_path):
     assert gap > 1.0  # stopped behind the ego, IDM's standstill gap
 
 
+def _lane_change_beside_the_ego(tmp_path, mode):
+    """A recorded vehicle beside the ego (0.5 m ahead) in the left lane, both at 10 m/s,
+    changes into the ego's lane between t = 1 s and 4 s (recorded without the ego)."""
+    steps = np.arange(STEPS + 1)
+    t = DT_S * steps
+    y = WIDTH_M * (1.0 - np.clip((t - 1.0) / 3.0, 0.0, 1.0))
+    xy = np.column_stack((20.5 + 10.0 * t, y))
+    lateral = np.where((t > 1.0) & (t < 4.0), -WIDTH_M / 3.0, 0.0)
+    recorded = vehicle(500, xy, np.arctan2(lateral, 10.0), np.hypot(10.0, lateral))
+    path = _file(tmp_path, [recorded], 10.0)
+    return run_commonroad_episode(
+        problem_episode(path), constant_policy(Maneuver.KEEP_LANE_SAME_SPEED), mode
+    )
+
+
+def test_replayed_lane_change_cuts_into_the_ego(tmp_path):
+    run = _lane_change_beside_the_ego(tmp_path, TrafficMode.REPLAY)
+    assert run.run.outcome is EpisodeOutcome.COLLISION
+    assert run.scores["collision_with"] == 500 and run.scores["at_fault"] is False
+
+
+def test_reactive_lane_change_waits_for_the_ego_beside_it(tmp_path):
+    """Reactive: the coming lane change makes the ego its leader; it brakes along its path and
+    changes lanes behind the ego."""
+    run = _lane_change_beside_the_ego(tmp_path, TrafficMode.REACTIVE)
+    assert run.scores["dc_collision"] is False
+    assert run.run.outcome is not EpisodeOutcome.COLLISION
+    assert run.reactive_ids == (500,)
+    ego_x = [pose.x_m for pose in run.log.ego]
+    after = [(ego_x[i], step[500]) for i, step in enumerate(run.log.vehicles) if 500 in step]
+    x_ego, (x_other, y_other, *_rest) = after[-1]
+    assert y_other < 0.5 * WIDTH_M and x_other < x_ego  # in the ego's lane, behind it
+
+
 def test_ego_running_into_a_recorded_vehicle_is_at_fault(tmp_path):
     standing = constant_speed_vehicle(500, 60.0, 0.0, 0.0, STEPS, DT_S)
     path = _file(tmp_path, [standing], 10.0)
