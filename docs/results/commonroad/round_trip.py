@@ -2,7 +2,8 @@
 
     python docs/results/commonroad/round_trip.py OWN_OUT_DIR COMMONROAD_OUT_DIR
 
-Both directories are ``eval --out`` folders (their ``episodes.jsonl``); episodes are paired
+Both directories are ``eval --out`` folders (their ``episodes.jsonl``, or the
+``episodes.parquet`` kept in docs/results); episodes are paired
 by scenario, case (nominal / family) and episode index. Prints a markdown table: per
 scenario the nominal outcomes, both success rates, their difference and how many
 episodes ended the same way.
@@ -17,11 +18,14 @@ from pathlib import Path
 
 
 def episodes(out_dir: str) -> dict[tuple[str, bool, int], dict]:
-    rows = {}
-    for line in (Path(out_dir) / "episodes.jsonl").read_text().splitlines():
-        record = json.loads(line)
-        rows[(record["scenario"], bool(record["nominal"]), int(record["episode"]))] = record
-    return rows
+    jsonl = Path(out_dir) / "episodes.jsonl"
+    if jsonl.exists():
+        records = [json.loads(line) for line in jsonl.read_text().splitlines()]
+    else:
+        import pyarrow.parquet as pq
+
+        records = pq.read_table(Path(out_dir) / "episodes.parquet").to_pylist()
+    return {(r["scenario"], bool(r["nominal"]), int(r["episode"])): r for r in records}
 
 
 def main(own_dir: str, commonroad_dir: str) -> None:
