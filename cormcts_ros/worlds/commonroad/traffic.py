@@ -38,6 +38,7 @@ from cormcts_ros.worlds.sim.traffic import Body, box_lane_occupancy, overlapping
 # [s] how far ahead along its path a vehicle's coming lane change counts (its indicator)
 INTENTION_S = 3.0
 INTENTION_SAMPLES = 3  # points of the path looked at within INTENTION_S
+INTENTION_MIN_SPEED_MPS = 1.0  # [m/s] a standing reactive vehicle looks this far along its path
 DEFAULT_INTERACTION_MARGIN_MPS2 = 0.2  # [m/s^2] IDM below the recording by more: interacting
 
 
@@ -257,7 +258,10 @@ class RecordedTraffic:
         times = np.linspace(INTENTION_S / INTENTION_SAMPLES, INTENTION_S, INTENTION_SAMPLES)
         if self.reactive[k]:
             reach = self.paths[k]
-            ahead = self.path_m[k] + max(float(self.path_speed_mps[k]), 1.0) * times
+            ahead = (
+                self.path_m[k]
+                + max(float(self.path_speed_mps[k]), INTENTION_MIN_SPEED_MPS) * times
+            )
             x = np.interp(ahead, reach, vehicle.x_m)
             y = np.interp(ahead, reach, vehicle.y_m)
         else:
