@@ -96,6 +96,11 @@
     # the braking a new follower would need, the ego's toward its new leader; docs/planner.md,
     # "Lane-change gaps"); a change into a refused gap is a collision at any depth
     core.gap.in_search: true
+    # Zipper merges: within this distance of the end of the ego's lane, the search counts on
+    # vehicles no faster than core.gap.zipper_max_speed_mps behind the ego in the lane that
+    # goes on to let it in (the forecast's future only: the gate and the root see the
+    # present; docs/planner.md, "Lane-change gaps"; the paper profile: 0, off)
+    core.gap.zipper_distance_m: 50.0
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)

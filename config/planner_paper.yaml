@@ -83,6 +83,8 @@
     core.prediction.cut_in_lateral_speed_mps: 0.0
     # the search has no lane-change gap rule (the supervisor's gate uses core.gap.* still)
     core.gap.in_search: false
+    # no zipper merges in the search (the paper's search has none)
+    core.gap.zipper_distance_m: 0.0
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)

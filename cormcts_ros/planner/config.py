@@ -415,10 +415,23 @@ class GapAcceptanceConfig:
     time_gap_s: float = 0.8
     # [m] bumper-to-bumper gap kept in every case
     min_gap_m: float = 2.0
+    # [m] zipper merging: within this distance before the end of the ego's lane, a lane change
+    # the search simulates into the lane that goes on counts on the slow vehicles behind the
+    # ego there to let it in (0 = off; the observed present, root and gate, never does)
+    zipper_distance_m: float = 0.0
+    # [m/s] only vehicles no faster than this let a merging vehicle in (queued, slow traffic)
+    zipper_max_speed_mps: float = 10.0
 
     def __post_init__(self) -> None:
         _require(isinstance(self.in_search, bool), "gap.in_search", "must be a boolean")
-        for name in ("follower_reaction_s", "ego_reaction_s", "time_gap_s", "min_gap_m"):
+        for name in (
+            "follower_reaction_s",
+            "ego_reaction_s",
+            "time_gap_s",
+            "min_gap_m",
+            "zipper_distance_m",
+            "zipper_max_speed_mps",
+        ):
             _non_negative(getattr(self, name), f"gap.{name}")
         _positive(self.follower_decel_mps2, "gap.follower_decel_mps2")
         _positive(self.ego_decel_mps2, "gap.ego_decel_mps2")

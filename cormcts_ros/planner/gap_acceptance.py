@@ -18,6 +18,12 @@ the ego's speed); ahead of it (a new leader at ``v_l``)
     g_l = min_gap + v_e T + dv rho_e + dv^2 / (2 b_e),   dv = max(v_e - v_l, 0).
 
 A vehicle alongside has a negative gap and is never acceptable.
+
+Zipper merging: a follower no faster than ``yield_max_speed_mps`` is taken to let the ego
+in (it brakes for the ego, so its current position does not bind). The step kernel passes
+``gap.zipper_max_speed_mps`` for the forecast's future of a merge out of an ending lane near
+its end (:func:`.step_kernel.zipper_merge`); the present (the root, the supervisor's gate)
+passes :data:`NO_YIELDING`: whether a driver actually lets the ego in is seen, not assumed.
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ import numpy as np
 
 from cormcts_ros.planner.backends.shared import jitable
 from cormcts_ros.planner.config import GapAcceptanceConfig
+
+NO_YIELDING = -1.0  # [m/s] yield_max_speed_mps when no follower is taken to let the ego in
 
 
 @jitable
@@ -66,6 +74,7 @@ def target_lane_gaps(
     ego_decel_mps2: float,
     time_gap_s: float,
     min_gap_m: float,
+    yield_max_speed_mps: float,
 ) -> tuple:
     """The worst new leader and new follower of a lane change toward ``target_d_m``.
 
@@ -77,6 +86,8 @@ def target_lane_gaps(
     (leader, leader gap, leader needed, follower, follower gap, follower needed): on each side
     the agent index with the smallest gap minus needed gap (-1 and gaps inf / 0 when there
     is none). The lane change is acceptable when both gaps are at least what is needed.
+    Followers no faster than ``yield_max_speed_mps`` let the ego in and do not count (module
+    docstring).
     """
     leader, follower = -1, -1
     leader_gap, leader_need = math.inf, 0.0
@@ -101,7 +112,7 @@ def target_lane_gaps(
             )
             if gap - need < leader_margin:
                 leader, leader_gap, leader_need, leader_margin = j, gap, need, gap - need
-        else:
+        elif agent_speed_mps[j] > yield_max_speed_mps:
             need = needed_gap_m(
                 agent_speed_mps[j],
                 ego_speed_mps,
@@ -149,7 +160,8 @@ def gaps_of_agents(
     agents: np.ndarray,
     config: GapAcceptanceConfig,
 ) -> TargetLaneGaps:
-    """:func:`target_lane_gaps` with the parameters of ``config``."""
+    """:func:`target_lane_gaps` of the present (nobody is assumed to let the ego in) with the
+    parameters of ``config``."""
     return TargetLaneGaps(
         *target_lane_gaps(
             ego_s_m,
@@ -165,5 +177,6 @@ def gaps_of_agents(
             config.ego_decel_mps2,
             config.time_gap_s,
             config.min_gap_m,
+            NO_YIELDING,
         )
     )

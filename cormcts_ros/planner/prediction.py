@@ -24,7 +24,7 @@ import numpy as np
 
 from cormcts_ros.planner.backends.shared import jitable
 from cormcts_ros.planner.config import GapAcceptanceConfig, PredictionConfig
-from cormcts_ros.planner.gap_acceptance import TargetLaneGaps, target_lane_gaps
+from cormcts_ros.planner.gap_acceptance import NO_YIELDING, TargetLaneGaps, target_lane_gaps
 from cormcts_ros.planner.road import Road
 from cormcts_ros.planner.scene import AgentArrays, EgoState
 from cormcts_ros.planner.step_tables import agent_table
@@ -259,6 +259,7 @@ def predict_merges(
                     gap.ego_decel_mps2,
                     gap.time_gap_s,
                     gap.min_gap_m,
+                    NO_YIELDING,
                 )
             )
             if gaps.acceptable:

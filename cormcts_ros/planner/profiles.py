@@ -2,8 +2,9 @@
 
 The vehicle profile is what ``planner_node`` runs with no arguments and what
 ``config/planner.yaml`` holds: COR-MCTS at 10 Hz with a 50 ms deadline, 3000 nodes with the
-mixed-return backup, cut-ins read from lateral motion, and every lane change judged by the
-gap model the safety gate uses. It is the best
+mixed-return backup, cut-ins read from lateral motion, every lane change judged by the
+gap model the safety gate uses, and zipper merges near lane ends (slow traffic lets the
+ego in, in the forecast's future). It is the best
 configuration measured (docs/results/lane_change_safety.md). The paper's profile, the core's
 own defaults (``PlannerConfig()``), reproduces the paper's figures
 (``config/planner_paper.yaml``, ``python -m cormcts_ros.eval`` without ``--planner-config``).
@@ -19,6 +20,9 @@ PAPER_RATE_HZ = 0.9  # [Hz] fastest rate whose period (1.11 s) exceeds the paper
 VEHICLE_RATE_HZ = 10.0  # [Hz] decisions follow the traffic closely
 VEHICLE_STALE_TIMEOUT_S = 0.3  # [s] three missed cycles at 10 Hz make an input stale
 PAPER_STALE_TIMEOUT_S = 0.5  # [s]
+# [m] the vehicle profile counts on slow traffic letting it in this close to a lane end
+# (gap.zipper_distance_m; docs/planner.md, "Lane-change gaps")
+ZIPPER_DISTANCE_M = 50.0
 
 
 def paper_config() -> PlannerConfig:
@@ -40,5 +44,5 @@ def vehicle_config() -> PlannerConfig:
         prediction=dataclasses.replace(
             base.prediction, cut_in_lateral_speed_mps=0.4
         ),  # merge_from_ending_lanes stays off: it cost lane_end success (docs/results)
-        gap=dataclasses.replace(base.gap, in_search=True),
+        gap=dataclasses.replace(base.gap, in_search=True, zipper_distance_m=ZIPPER_DISTANCE_M),
     )

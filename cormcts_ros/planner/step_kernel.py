@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from cormcts_ros.planner.backends.shared import jitable
-from cormcts_ros.planner.gap_acceptance import gaps_acceptable, target_lane_gaps
+from cormcts_ros.planner.gap_acceptance import NO_YIELDING, gaps_acceptable, target_lane_gaps
 from cormcts_ros.planner.maneuvers import Maneuver, bounded_motion_at, lateral_offset_m
 from cormcts_ros.planner.profit import (
     apriori_lane_level,
@@ -310,6 +310,7 @@ def interaction(
     d0_m: float,
     v0_mps: float,
     lane_change: bool,
+    yield_max_speed_mps: float,
 ) -> tuple[float, float, bool]:
     """(min gap ratio, slowest leader at the end, collided) of the ego's samples against the
     agents.
@@ -324,9 +325,10 @@ def interaction(
     non-followers ahead in the ego's corridor, of min(gap / (s_min + v_ego T),
     gap / (closing speed x T_ttc)); for a lane change, the followers that enter the ego's
     corridor (the new followers of the target lane) add min(gap / (s_min + v_f T_rear),
-    b_safe / b_needed), the braking the cut-in asks of them (MOBIL-style). The leader speed
-    is that of the slowest non-follower ahead in the corridor within the lookahead at the
-    last sample (inf: none).
+    b_safe / b_needed), the braking the cut-in asks of them (MOBIL-style), except those no
+    faster than ``yield_max_speed_mps``, which let the ego in (:func:`zipper_merge`). The
+    leader speed is that of the slowest non-follower ahead in the corridor within the
+    lookahead at the last sample (inf: none).
     """
     p = tables.params[0]
     agents = tables.agents
@@ -371,6 +373,7 @@ def interaction(
                 or not start_s < s0_m
                 or abs(d_j - d0_m) < corridor
                 or abs(d_j - d_e[n - 1]) >= corridor
+                or fv[sample, j] <= yield_max_speed_mps
             ):
                 continue
             g = s0_m - start_s - agents[j]["half_length_sum_m"]
@@ -388,10 +391,24 @@ def interaction(
 
 @jitable
 def lane_change_gaps_ok(
-    tables, fs, fv, sample: int, s0_m: float, v0_mps: float, target_d_m: float
+    tables,
+    fs,
+    fv,
+    sample: int,
+    s0_m: float,
+    v0_mps: float,
+    target_d_m: float,
+    yield_max_speed_mps: float,
 ) -> bool:
     """Whether a lane change toward ``target_d_m`` begun at forecast row ``sample`` takes a gap
-    the gap model accepts (:mod:`.gap_acceptance`, the same rule as the safety gate)."""
+    the gap model accepts (:mod:`.gap_acceptance`, the same rule as the safety gate).
+
+    A zipper merge in the forecast's future (``yield_max_speed_mps`` not
+    :data:`.gap_acceptance.NO_YIELDING`): followers no faster than that let the ego in, and
+    the leader side is left to the step's own overlap test and safety level (the vehicles
+    ahead of a yielding follower drive on, the ego merges behind whichever is ahead then,
+    so the forecast's spacing of the queue at this node does not decide it).
+    """
     p = tables.params[0]
     gaps = target_lane_gaps(
         s0_m,
@@ -407,8 +424,43 @@ def lane_change_gaps_ok(
         p["gap_ego_decel_mps2"],
         p["gap_time_gap_s"],
         p["gap_min_gap_m"],
+        yield_max_speed_mps,
     )
+    if yield_max_speed_mps != NO_YIELDING:
+        return gaps[4] >= gaps[5]
     return gaps_acceptable(gaps[1], gaps[2], gaps[4], gaps[5])
+
+
+@jitable
+def zipper_merge(tables, lane: int, target: int, s0_m: float) -> bool:
+    """Whether a lane change from ``lane`` into ``target`` begun at ``s0_m`` is a zipper merge:
+    out of a lane that ends within ``gap.zipper_distance_m`` ahead into one that goes on
+    beyond that end, with the gap model in the search (``gap.in_search``). There the slow
+    vehicles of the target lane let a merging vehicle in (drivers do; the own world's and
+    SUMO's do), and the ego may start it from any speed."""
+    p = tables.params[0]
+    if (
+        not p["gap_in_search"]
+        or p["gap_zipper_distance_m"] <= 0.0
+        or not 0 <= target < p["lane_count"]
+    ):
+        return False
+    end_m = tables.lanes[lane]["end_s_m"]
+    return (
+        math.isfinite(end_m)
+        and end_m - s0_m <= p["gap_zipper_distance_m"]
+        and tables.lanes[target]["end_s_m"] > end_m
+    )
+
+
+@jitable
+def zipper_yield_speed_mps(tables, lane: int, target: int, s0_m: float, sample: int) -> float:
+    """Speed up to which followers in ``target`` let the ego in, for a lane change at forecast
+    row ``sample``: ``gap.zipper_max_speed_mps`` in the forecast's future of a zipper merge,
+    :data:`.gap_acceptance.NO_YIELDING` otherwise (the present is observed, not assumed)."""
+    if sample > 0 and zipper_merge(tables, lane, target, s0_m):
+        return tables.params[0]["gap_zipper_max_speed_mps"]
+    return NO_YIELDING
 
 
 # --- the whole step ----------------------------------------------------------------------------
@@ -524,15 +576,30 @@ def simulate_step(
     used = index + 1 if code == STEP_MISSION_DONE else samples
     last = used - 1
     a_end = bounded_motion_at(s0_m, v0_mps, accel, bound, dt * (last + 1.0))[2]
+    yielding_mps = NO_YIELDING
+    if command["lane_change"]:
+        yielding_mps = zipper_yield_speed_mps(tables, lane, target, s0_m, sample)
     if (
         command["lane_change"]
         and p["gap_in_search"]
-        and not lane_change_gaps_ok(tables, fs, fv, sample, s0_m, v0_mps, d_target)
+        and not lane_change_gaps_ok(tables, fs, fv, sample, s0_m, v0_mps, d_target, yielding_mps)
     ):  # a gap the new follower cannot brake for, or the ego for its new leader: a collision
         gap_ratio, leader_speed, collided = 0.0, math.inf, True
     else:
         gap_ratio, leader_speed, collided = interaction(
-            tables, fs, fv, sample, used, s_e, v_e, d_e, s0_m, d0_m, v0_mps, command["lane_change"]
+            tables,
+            fs,
+            fv,
+            sample,
+            used,
+            s_e,
+            v_e,
+            d_e,
+            s0_m,
+            d0_m,
+            v0_mps,
+            command["lane_change"],
+            yielding_mps,
         )
     s_end, v_end = s_e[last], v_e[last]
     lateral_used = 1
@@ -594,7 +661,8 @@ def feasible_mask(tables, s0_m: float, v0_mps: float, lane: int, samples: int) -
 
     Infeasible: a lane change into a lane that does not exist now or ``lane_end_buffer_m``
     beyond the end of the step, within ``no_lane_change_before_intersection_m`` of a stop
-    line, or slower than ``min_lane_change_speed_mps``; accelerating at the speed bound;
+    line, or slower than ``min_lane_change_speed_mps`` (except a :func:`zipper_merge`, which
+    may start from a standstill at the lane end); accelerating at the speed bound;
     decelerating or stopping when standing; a keep-lane maneuver that ends closer than
     ``lane_end_buffer_m`` to the end of the ego's lane (except the left-turn lane of a
     TURN_LEFT mission, which "ends" at the stop line where the mission is done). So, in
@@ -629,7 +697,10 @@ def feasible_mask(tables, s0_m: float, v0_mps: float, lane: int, samples: int) -
             start, end = command["target_start_s_m"], command["target_end_s_m"]
             if (
                 not no_change_zone
-                and v0_mps >= p["min_change_speed_mps"]
+                and (
+                    v0_mps >= p["min_change_speed_mps"]
+                    or zipper_merge(tables, lane, command["target"], s0_m)
+                )
                 and start <= s0_m <= end
                 and start <= front_end + buffer_m <= end
             ):

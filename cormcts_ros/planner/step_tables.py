@@ -55,6 +55,8 @@ PARAMS = np.dtype(
         ("gap_ego_decel_mps2", F8),
         ("gap_time_gap_s", F8),
         ("gap_min_gap_m", F8),
+        ("gap_zipper_distance_m", F8),
+        ("gap_zipper_max_speed_mps", F8),
         # road and mission
         ("lane_count", I8),
         ("mission_active", B1),
@@ -183,6 +185,8 @@ def params_record(config, road, mission, enter_index: int, leave_index: int) -> 
         "gap_ego_decel_mps2": gap.ego_decel_mps2,
         "gap_time_gap_s": gap.time_gap_s,
         "gap_min_gap_m": gap.min_gap_m,
+        "gap_zipper_distance_m": gap.zipper_distance_m,
+        "gap_zipper_max_speed_mps": gap.zipper_max_speed_mps,
         "lane_count": road.lane_count,
         "mission_active": active,
         "mission_lane": mission.target_lane if mission.target_lane is not None else -1,

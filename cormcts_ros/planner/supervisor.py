@@ -22,7 +22,9 @@ applies, in order:
 4. **Hysteresis** — the previous maneuver is kept unless the new one is better by more
    than ``hysteresis`` in U/m (both must be feasible); never when the new one brakes
    harder (``BRAKING_ORDER``): hysteresis is for comfort, and held-back braking can run
-   the ego into the vehicle ahead.
+   the ego into the vehicle ahead; never while the ego stands (slower than
+   ``stuck_speed_mps``): near-equal values of standing and driving off must not keep it
+   standing.
 5. **Stuck recovery** (checked before 2-4) — standing (slower than ``stuck_speed_mps``) for
    more than ``stuck_time_s`` with the ego's lane ending within ``stuck_lane_end_m``
    triggers a lane change toward the continuing lane as soon as the gap passes the
@@ -234,7 +236,7 @@ class TacticalSupervisor:
             return SupervisedDecision(
                 wanted, decision, "planner", decision.reason, gate, stuck=stuck
             )
-        held = self._hysteresis(decision)
+        held = self._hysteresis(decision, scene.ego.speed_mps)
         if held is not None:
             return SupervisedDecision(
                 held,
@@ -334,15 +336,16 @@ class TacticalSupervisor:
             return best.maneuver
         return None
 
-    def _hysteresis(self, decision: Decision) -> Maneuver | None:
+    def _hysteresis(self, decision: Decision, speed_mps: float) -> Maneuver | None:
         last = self._last
         if (
             last is None
             or last is decision.maneuver
             or last.is_lane_change
             or decision.maneuver.is_lane_change
+            or speed_mps < self.config.stuck_speed_mps
         ):
-            return None
+            return None  # standing: a held command would keep the ego standing
         if BRAKING_ORDER.get(decision.maneuver, 0) > BRAKING_ORDER.get(last, 0):
             # never hold back harder braking: hysteresis is for comfort, not against caution
             return None

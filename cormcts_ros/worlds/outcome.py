@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import collections
 import enum
+from dataclasses import dataclass, field
 
 from cormcts_ros.planner.scene import MissionKind
+
+TIME_EPS_S = 1e-9  # [s] tolerance of the window's time comparisons
+STUCK_WINDOW_S = 10.0  # [s] the stuck test's window, in every closed-loop world
+STUCK_SPEED_MPS = 0.5  # [m/s] mean speed over the window below which the ego is stuck
 
 
 class EpisodeOutcome(str, enum.Enum):
@@ -54,3 +60,36 @@ class EpisodeOutcome(str, enum.Enum):
             if kind is MissionKind.TURN_LEFT
             else EpisodeOutcome.MISSED_EXIT
         )
+
+
+@dataclass
+class ProgressWindow:
+    """The stuck test every closed-loop world uses: less than ``speed_mps * window_s`` of
+    progress along the road in the last ``window_s`` (off when ``window_s`` <= 0).
+
+    A progress window rather than a speed threshold, so a policy that alternates between
+    creeping and stopping does not reset the clock, while waiting a few seconds (for a gap at
+    a lane end, in a queue that moves) is not stuck.
+    """
+
+    window_s: float  # [s]
+    speed_mps: float  # [m/s] mean speed over the window below which the ego is stuck
+    history: collections.deque = field(default_factory=collections.deque)  # (time, s)
+
+    def update(self, now_s: float, s_m: float) -> float | None:
+        """Record the ego at ``s_m``; the progress over the full window if it is stuck, else
+        None."""
+        if self.window_s <= 0.0:
+            return None
+        history = self.history
+        history.append((now_s, s_m))
+        while len(history) > 1 and now_s - history[1][0] >= self.window_s - TIME_EPS_S:
+            history.popleft()
+        t_old, s_old = history[0]
+        progress_m = s_m - s_old
+        if (
+            now_s - t_old < self.window_s - TIME_EPS_S
+            or progress_m >= self.speed_mps * self.window_s
+        ):
+            return None
+        return progress_m

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cormcts_ros.planner import Lane, Mission, PlannerConfig, Road
+from cormcts_ros.planner.gap_acceptance import NO_YIELDING
 from cormcts_ros.planner.step_kernel import interaction
 from cormcts_ros.planner.step_tables import StepTables, agent_table, params_record
 
@@ -48,6 +49,7 @@ def one_sample(
         0.0,
         ego_v_mps,
         lane_change,
+        NO_YIELDING,
     )
 
 

@@ -208,6 +208,22 @@ def test_hysteresis_never_holds_back_harder_braking():
     assert out.maneuver is Maneuver.KEEP_LANE_DECELERATE and out.rule == "hysteresis"
 
 
+def test_hysteresis_never_keeps_a_standing_ego_standing():
+    """Regression (closed loop, forced_merge_queue episode 2): standing beside a queue, the
+    planner's "drive off" and "stand" alternated on near-equal values and the held "stand"
+    kept the ego standing until the episode was stuck."""
+    sup = TacticalSupervisor(SupervisorConfig(hysteresis=0.02))
+    standing = ego_scene(0.0, speed=0.0)
+    sup.step(standing, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.0)
+    slight = {Maneuver.KEEP_LANE_ACCELERATE: 0.51, Maneuver.KEEP_LANE_SAME_SPEED: 0.5}
+    out = sup.step(standing, fake_decision(Maneuver.KEEP_LANE_ACCELERATE, slight), 0.1)
+    assert out.maneuver is Maneuver.KEEP_LANE_ACCELERATE and out.rule == "planner"
+    # moving, the same values are held
+    sup.step(ego_scene(0.0), fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 0.2)
+    out = sup.step(ego_scene(0.0), fake_decision(Maneuver.KEEP_LANE_ACCELERATE, slight), 0.3)
+    assert out.rule == "hysteresis"
+
+
 def test_stuck_at_a_lane_end_recovers_into_a_safe_gap():
     road = Road((Lane(), Lane(end_s_m=15.0)))
     sup = TacticalSupervisor(SupervisorConfig(stuck_time_s=5.0))

@@ -10,6 +10,7 @@ from cormcts_ros.planner.config import ConfigError, PlannerConfig, config_from_d
 from cormcts_ros.planner.supervisor import SupervisorConfig
 from cormcts_ros.tools.evaluate.planners import make_eval_planner
 from cormcts_ros.tools.evaluate.tasks import EpisodeTask
+from cormcts_ros.worlds.outcome import STUCK_WINDOW_S
 
 NAME = "sumo"
 DEFAULT_PLANNERS: tuple[str, ...] = (
@@ -20,7 +21,6 @@ DEFAULT_PLANNERS: tuple[str, ...] = (
     "sumo_driver",
 )
 DEFAULT_RATE_HZ = 2.0  # [Hz] decisions per second (a 0.5 s decision period)
-DEFAULT_STUCK_TIME_S = 10.0  # [s] window of the stuck test
 PROCESS_START = "spawn"  # libsumo holds one simulation per process: never fork it
 
 
@@ -59,7 +59,7 @@ def harness_config(rate_hz: float, options: dict[str, Any], planner: PlannerConf
 
     return HarnessConfig(
         decision_period_s=1.0 / rate_hz,
-        stuck_time_s=float(options.get("stuck_time_s", DEFAULT_STUCK_TIME_S)),
+        stuck_time_s=float(options.get("stuck_time_s", STUCK_WINDOW_S)),
         planner=planner,
     )
 

@@ -12,8 +12,12 @@
   enters a lane of the ego's within the next ``INTENTION_S`` (a lane change the ego can see
   coming: its indicator) also has the ego as a leader there unless the ego is wholly
   behind it, so it brakes along its path and changes lanes behind the ego instead of into
-  its side. Reactive stays reactive; a reactive vehicle leaves when it reaches the end of
-  its path.
+  its side. Zipper merging (:mod:`cormcts_ros.planner.zipper`, the own world's rule): when
+  the ego has to merge out of an ending lane, the nearest vehicle behind it in the lane it
+  merges into has the ego as its leader too, braking for it at no more than
+  ``zipper_yield_decel_mps2``, if it can still make room that way, standing for it at
+  most ``zipper_patience_s``. Reactive stays reactive;
+  a reactive vehicle leaves when it reaches the end of its path.
 
 Road coordinates come from projecting the world poses onto the road's frame each step:
 ``s``, ``d``, the speed along the road, the lateral speed ``d-dot`` and the heading
@@ -25,15 +29,22 @@ from __future__ import annotations
 
 import enum
 import math
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from cormcts_ros.planner.road import Road, RoadFrame
+from cormcts_ros.planner.zipper import can_open_gap, merge_targets
 from cormcts_ros.worlds.commonroad.episode_setup import RecordedVehicle
 from cormcts_ros.worlds.sim.config import IdmParams
 from cormcts_ros.worlds.sim.idm import idm_accel
-from cormcts_ros.worlds.sim.traffic import Body, box_lane_occupancy, overlapping_pairs
+from cormcts_ros.worlds.sim.traffic import (
+    STANDING_MPS,
+    Body,
+    box_lane_occupancy,
+    overlapping_pairs,
+)
 
 # [s] how far ahead along its path a vehicle's coming lane change counts (its indicator)
 INTENTION_S = 3.0
@@ -53,6 +64,16 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
+@dataclass(frozen=True)
+class ZipperParams:
+    """Zipper merging of the reactive vehicles (the own world's ``WorldConfig`` fields)."""
+
+    distance_m: float = 0.0  # [m] the ego merges within this of its lane's end (0: off)
+    yield_decel_mps2: float = 2.0  # [m/s^2] the most a vehicle brakes to let the ego in
+    min_gap_m: float = 1.0  # [m] the room the ego needs to merge in front of it
+    patience_s: float = 5.0  # [s] a vehicle stands waiting for the ego at most this long
+
+
 class RecordedTraffic:
     """All road users except the ego (module docstring)."""
 
@@ -66,11 +87,15 @@ class RecordedTraffic:
         start_step: int,
         dt_s: float,
         interaction_margin_mps2: float = DEFAULT_INTERACTION_MARGIN_MPS2,
+        zipper: ZipperParams | None = None,
     ) -> None:
         self.vehicles = tuple(vehicles)
         self.frame, self.road, self.mode, self.idm = frame, road, TrafficMode(mode), idm
         self.dt_s = dt_s
         self.margin_mps2 = interaction_margin_mps2
+        self.zipper = zipper if zipper is not None else ZipperParams()
+        self.yielding = np.zeros(len(self.vehicles), dtype=bool)  # letting the ego in now
+        self.yield_standing_s = np.zeros(len(self.vehicles))  # [s] stood letting the ego in
         self.time_step = start_step
         n = len(self.vehicles)
         self.paths = [_arc_length(v) for v in self.vehicles]
@@ -192,6 +217,8 @@ class RecordedTraffic:
     def _advance(self, k: int, gap_m: float, lead_mps: float, dt_s: float) -> None:
         v = float(self.path_speed_mps[k])
         accel = float(idm_accel(v, self.desired_mps[k], gap_m, lead_mps, self.idm))
+        if self.yielding[k]:
+            accel = max(accel, -self.zipper.yield_decel_mps2)
         v_next = max(v + accel * dt_s, 0.0)
         self.path_m[k] += 0.5 * (v + v_next) * dt_s
         self.path_speed_mps[k] = v_next
@@ -229,7 +256,43 @@ class RecordedTraffic:
         )
         v_lead, leader = np.where(has, v[j], 0.0), np.where(has, j, -1)
         self._ego_ahead_of_lane_changes(ego, occ, gap, v_lead, leader)
+        self._let_ego_in(ego, occ, gap, v_lead, leader)
         return gap, v_lead, leader
+
+    def _let_ego_in(
+        self,
+        ego: Body,
+        occ: np.ndarray,
+        gap: np.ndarray,
+        v_lead: np.ndarray,
+        leader: np.ndarray,
+    ) -> None:
+        """Zipper merging (module docstring): make the ego the leader (in place) of the
+        nearest vehicle behind it in the lane it has to merge into."""
+        self.yielding[:] = False
+        z = self.zipper
+        target = int(
+            merge_targets(self.road, np.array([ego.s_m]), np.array([ego.lane]), z.distance_m)[0]
+        )
+        if target < 0:
+            return
+        behind = np.flatnonzero(occ[1:, target] & (self.s_m <= ego.s_m))
+        if not behind.size:
+            return
+        row = int(behind[np.argmax(self.s_m[behind])])
+        k = int(self.index[row])
+        if self.speed_mps[row] < STANDING_MPS:
+            self.yield_standing_s[k] += self.dt_s
+        if self.yield_standing_s[k] > z.patience_s:
+            return  # it has waited long enough for an ego that does not go: it drives on
+        room_m = float(ego.s_m - self.s_m[row] - 0.5 * (self.length_m[row] + ego.length_m))
+        closing_mps = float(self.speed_mps[row]) - ego.speed_mps
+        if (
+            can_open_gap(room_m, closing_mps, z.min_gap_m, z.yield_decel_mps2)
+            and room_m < gap[row]
+        ):
+            gap[row], v_lead[row], leader[row] = room_m, ego.speed_mps, 0
+            self.yielding[k] = True
 
     def _ego_ahead_of_lane_changes(
         self,

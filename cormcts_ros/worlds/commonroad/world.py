@@ -28,6 +28,7 @@ from cormcts_ros.worlds.commonroad.traffic import (
     DEFAULT_INTERACTION_MARGIN_MPS2,
     RecordedTraffic,
     TrafficMode,
+    ZipperParams,
 )
 from cormcts_ros.worlds.sim.config import WorldConfig
 from cormcts_ros.worlds.sim.controller import EgoController
@@ -84,6 +85,12 @@ class CommonRoadWorld(World):
             episode.start_step,
             episode.dt_s,
             interaction_margin_mps2,
+            ZipperParams(
+                config.zipper_distance_m,
+                config.zipper_yield_decel_mps2,
+                config.mobil.min_gap_m,
+                config.zipper_patience_s,
+            ),
         )
         self.collided_with: int | None = None
         self.log = PoseLog()

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 from cormcts_ros.planner.config import LATERAL_PROFILES, ConfigError
+from cormcts_ros.worlds.outcome import STUCK_SPEED_MPS, STUCK_WINDOW_S
 
 
 def _check(condition: bool, key: str, message: str) -> None:
@@ -179,10 +180,18 @@ class WorldConfig:
     ego_width_m: float = 1.8  # [m]
     sensing_ahead_m: float = 200.0  # [m] vehicles farther ahead are not given to the planner
     sensing_behind_m: float = 100.0  # [m] vehicles farther behind are not given to the planner
-    stuck_speed_mps: float = 1.0  # [m/s] "crawling": slower than this...
-    stuck_time_s: float = 5.0  # [s] ...for longer than this ends the episode as stuck
+    # stuck: a mean speed below stuck_speed_mps over the last stuck_time_s (SUMO's test)
+    stuck_speed_mps: float = STUCK_SPEED_MPS  # [m/s]
+    stuck_time_s: float = STUCK_WINDOW_S  # [s]
     # [m] the ego's box may stick out of the mission lane by this
     mission_lane_tolerance_m: float = 0.1
+    # [m] zipper merging: within this of the end of an ending lane, the vehicle behind a
+    # merging vehicle in the lane it merges into lets it in (0 = nobody does)
+    zipper_distance_m: float = 50.0
+    # [m/s^2] the most a vehicle brakes to let a merging vehicle in
+    zipper_yield_decel_mps2: float = 2.0
+    # [s] ...and stands waiting for one merging vehicle at most this long, then drives on
+    zipper_patience_s: float = 5.0
 
     def __post_init__(self) -> None:
         _check(
@@ -200,3 +209,6 @@ class WorldConfig:
         ):
             _positive(getattr(self, name), f"world.{name}")
         _non_negative(self.mission_lane_tolerance_m, "world.mission_lane_tolerance_m")
+        _non_negative(self.zipper_distance_m, "world.zipper_distance_m")
+        _positive(self.zipper_yield_decel_mps2, "world.zipper_yield_decel_mps2")
+        _non_negative(self.zipper_patience_s, "world.zipper_patience_s")

@@ -12,6 +12,13 @@ seeded generator) a vehicle weighs its neighbour lanes; inside ``mandatory_merge
 its lane end it merges into the continuing lane as soon as it is safe, every step. No
 discretionary change goes into a lane that ends within ``avoid_ending_lane_m``.
 
+Zipper merging (:mod:`cormcts_ros.planner.zipper`): within ``zipper_distance_m`` of the end
+of an ending lane, the vehicle directly behind a vehicle in it (the ego included) in the lane
+it merges into brakes for it, at no more than ``zipper_yield_decel_mps2``, so it can merge;
+one already too close to leave it ``mobil.min_gap_m`` that way drives on (a follower that
+stopped beside a merger would wait for it for ever), and so does one that has stood for
+``zipper_patience_s`` waiting for a merger that does not go (then the next one yields).
+
 Roles: the ``lead`` (the paper's interacting vehicle) keeps its set speed (IDM with
 desired speed = initial speed) and never changes lanes; so do ``queue`` vehicles; a
 ``stalled`` vehicle stands for the whole episode. Vehicles that start in the
@@ -32,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cormcts_ros.planner.road import Road
+from cormcts_ros.planner.zipper import can_open_gap, merge_targets, zipper_leaders
 from cormcts_ros.worlds.scenario import VehicleSpec
 from cormcts_ros.worlds.sim.config import WorldConfig
 from cormcts_ros.worlds.sim.controller import (
@@ -44,6 +52,9 @@ from cormcts_ros.worlds.sim.mobil import MobilInputs, mobil_accepts, mobil_incen
 from cormcts_ros.worlds.traffic_mix import KEEPS_LANE_ROLES, ROLE_STALLED
 
 NO_LANE_CHANGE = -1.0  # lc_phase value of a vehicle that is not changing lanes
+EGO_MERGER_ID = -1  # yield_to_id of a vehicle letting the ego in
+NO_MERGER_ID = -2  # yield_to_id of a vehicle letting nobody in
+STANDING_MPS = 0.5  # [m/s] a vehicle slower than this stands (its zipper patience runs)
 
 
 @dataclass(frozen=True)
@@ -124,6 +135,9 @@ class Traffic:
         self.traffic_collisions = 0
         self._colliding_pairs: set[tuple[int, int]] = set()
         self._lane_ends = np.array([lane.end_s_m for lane in road.lanes])
+        # zipper merging: how long each vehicle has stood letting its merger in, and whom
+        self.yield_to_id = np.full(n, NO_MERGER_ID, dtype=np.int64)
+        self.yield_standing_s = np.zeros(n)
 
     def __len__(self) -> int:
         return int(self.s_m.shape[0])
@@ -150,7 +164,15 @@ class Traffic:
         occ = box_lane_occupancy(self.road, d, width)
         valid = (lanes >= 0) & (lanes < self.road.lane_count)
         occ[np.flatnonzero(valid), lanes[valid]] = True
-        return {"s": s, "d": d, "v": v, "length": length, "width": width, "occ": occ}
+        return {
+            "s": s,
+            "d": d,
+            "v": v,
+            "length": length,
+            "width": width,
+            "lane": lanes,
+            "occ": occ,
+        }
 
     @staticmethod
     def _neighbours(
@@ -221,7 +243,48 @@ class Traffic:
                 self.speed_mps[has_end], self.desired_mps[has_end], end_gap[has_end], 0.0, params
             )
             accel[has_end] = np.minimum(accel[has_end], at_end)
+        return self._let_in(world, accel)
+
+    def _let_in(self, world: dict[str, np.ndarray], accel: np.ndarray) -> np.ndarray:
+        """``accel`` with zipper merging (:mod:`cormcts_ros.planner.zipper`): the vehicle
+        behind a vehicle that has to merge into its lane (the ego too) brakes for it, at no
+        more than ``zipper_yield_decel_mps2``."""
+        c = self.config
+        targets = merge_targets(self.road, world["s"], world["lane"], c.zipper_distance_m)
+        if not (targets >= 0).any():
+            return accel
+        can_yield = np.concatenate(([False], (self.lc_phase == NO_LANE_CHANGE) & ~self.stalled))
+        leaders = zipper_leaders(world["s"], world["lane"], targets, can_yield)
+        for f in np.flatnonzero(leaders >= 0):
+            m, i = int(leaders[f]), int(f) - 1
+            if not self._still_patient(i, EGO_MERGER_ID if m == 0 else int(self.ids[m - 1])):
+                continue  # it has waited long enough for a merger that does not go: it drives on
+            gap_m = self._gap_m(world, int(f), m)
+            if not can_open_gap(
+                gap_m,
+                float(self.speed_mps[i]) - float(world["v"][m]),
+                c.mobil.min_gap_m,
+                c.zipper_yield_decel_mps2,
+            ):
+                continue  # too close to make room braking gently: it drives on, the next yields
+            braking = idm_accel_scalar(
+                float(self.speed_mps[i]),
+                float(self.desired_mps[i]),
+                gap_m,
+                float(world["v"][m]),
+                c.idm,
+            )
+            accel[i] = min(accel[i], max(braking, -c.zipper_yield_decel_mps2))
         return accel
+
+    def _still_patient(self, i: int, merger_id: int) -> bool:
+        """Whether vehicle ``i`` still lets ``merger_id`` in: it stands waiting for one merger
+        for at most ``zipper_patience_s`` (counted per world step, ``dt_s``)."""
+        if self.yield_to_id[i] != merger_id:
+            self.yield_to_id[i], self.yield_standing_s[i] = merger_id, 0.0
+        elif self.speed_mps[i] < STANDING_MPS:
+            self.yield_standing_s[i] += self.config.dt_s
+        return self.yield_standing_s[i] <= self.config.zipper_patience_s
 
     # --- MOBIL --------------------------------------------------------------------------
 
@@ -410,6 +473,8 @@ class Traffic:
             "lc_phase",
             "next_mobil_s",
             "last_change_end_s",
+            "yield_to_id",
+            "yield_standing_s",
         ):
             setattr(self, name, getattr(self, name)[mask])
 

@@ -15,7 +15,9 @@ Episode-ending rules, checked after every step in this order:
 3. ``off_road``: the ego's centre is beyond the road edge, or its front is past the end of
    the lane its centre is in (a turn lane ends at the stop line: rule 2 decides there).
 4. ``goal_reached`` (drive_on missions): the ego's centre passes ``goal_s_m``.
-5. ``stuck``: the ego has been slower than ``stuck_speed_mps`` for more than ``stuck_time_s``.
+5. ``stuck``: less than ``stuck_speed_mps * stuck_time_s`` of progress in the last
+   ``stuck_time_s`` (:class:`~cormcts_ros.worlds.outcome.ProgressWindow`, SUMO's test too):
+   at a lane end, behind a standing vehicle, or a planner that stops for no reason.
 6. ``timeout``: ``duration_s`` has elapsed.
 """
 
@@ -27,7 +29,7 @@ import numpy as np
 
 from cormcts_ros.planner.maneuvers import Maneuver
 from cormcts_ros.planner.scene import Agent, EgoState, MissionKind, Scene
-from cormcts_ros.worlds.outcome import EpisodeOutcome
+from cormcts_ros.worlds.outcome import EpisodeOutcome, ProgressWindow
 from cormcts_ros.worlds.scenario import ScenarioInstance
 from cormcts_ros.worlds.sim.config import WorldConfig
 from cormcts_ros.worlds.sim.controller import EgoController, PathObstacle
@@ -56,7 +58,7 @@ class World:
         self.traffic = Traffic(self.road, instance.vehicles, self.config, self.rng)
         self.steps = 0
         self.time_s = 0.0  # = steps * dt_s (no accumulated round-off)
-        self.slow_time_s = 0.0
+        self.progress = ProgressWindow(self.config.stuck_time_s, self.config.stuck_speed_mps)
         self.outcome = EpisodeOutcome.RUNNING
         lead = next((v for v in instance.vehicles if v.role == "lead"), None)
         self.lead_id: int | None = lead.vehicle_id if lead is not None else None
@@ -236,11 +238,7 @@ class World:
             return EpisodeOutcome.OFF_ROAD
         if self.mission.kind is MissionKind.DRIVE_ON and self.ego.s_m >= self.instance.goal_s_m:
             return EpisodeOutcome.GOAL_REACHED
-        if self.ego.speed_mps < self.config.stuck_speed_mps:
-            self.slow_time_s += self.config.dt_s
-        else:
-            self.slow_time_s = 0.0
-        if self.slow_time_s > self.config.stuck_time_s + 1e-9:
+        if self.progress.update(self.time_s, self.ego.s_m) is not None:
             return EpisodeOutcome.STUCK
         if self.time_s >= self.instance.duration_s - 1e-9:
             return EpisodeOutcome.TIMEOUT

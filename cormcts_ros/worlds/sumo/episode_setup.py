@@ -16,6 +16,7 @@ from typing import Any
 
 from cormcts_ros.planner import PlannerConfig
 from cormcts_ros.planner.config import ConfigError
+from cormcts_ros.worlds.outcome import STUCK_SPEED_MPS, STUCK_WINDOW_S
 from cormcts_ros.worlds.sumo.networks import SumoNetwork
 from cormcts_ros.worlds.sumo.perception import PerceptionConfig
 from cormcts_ros.worlds.sumo.scenarios import (
@@ -43,8 +44,10 @@ class HarnessConfig:
 
     step_length_s: float = 0.1  # [s] SUMO step
     decision_period_s: float = 0.5  # [s] the policy is asked this often
-    stuck_speed_mps: float = 0.5  # [m/s] mean speed below this over stuck_time_s = stuck
-    stuck_time_s: float = 10.0  # [s] window of the stuck test; <= 0 disables our detection
+    # [m/s] mean speed below this over stuck_time_s = stuck
+    stuck_speed_mps: float = STUCK_SPEED_MPS
+    # [s] window of the stuck test; <= 0 disables our detection
+    stuck_time_s: float = STUCK_WINDOW_S
     time_to_teleport_s: float = 60.0  # [s] SUMO teleports vehicles jammed this long (ego: failure)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)

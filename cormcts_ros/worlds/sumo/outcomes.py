@@ -19,12 +19,11 @@ Checked after every step, first one wins (docs/sumo.md, "Outcomes"):
 
 from __future__ import annotations
 
-import collections
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from cormcts_ros.worlds.outcome import EpisodeOutcome
+from cormcts_ros.worlds.outcome import EpisodeOutcome, ProgressWindow
 from cormcts_ros.worlds.sumo.networks import SumoNetwork
 from cormcts_ros.worlds.sumo.scenarios import (
     EGO_PLACEMENT_ID,
@@ -88,13 +87,14 @@ class OutcomeMonitor:
     stuck_speed_mps: float  # [m/s] mean speed over the window below which the ego is stuck
     duration_s: float
     start_time_s: float
-    progress: collections.deque = field(
-        default_factory=collections.deque
-    )  # (time, s) of the last window
+    progress: ProgressWindow = field(init=False)  # the stuck test
     background_collisions: set = field(default_factory=set)
     background_teleports: set = field(default_factory=set)
     ego_collisions: int = 0
     last_edge: str = ""
+
+    def __post_init__(self) -> None:
+        self.progress = ProgressWindow(self.stuck_time_s, self.stuck_speed_mps)
 
     def check(
         self,
@@ -175,21 +175,10 @@ class OutcomeMonitor:
         )
 
     def _stuck(self, now_s: float, s_m: float, lane: int, speed_mps: float) -> str:
-        """Stuck: less than ``stuck_speed_mps * stuck_time_s`` of progress in the last
-        ``stuck_time_s``.
-
-        A progress window rather than a speed threshold, so a policy that alternates
-        between creeping and stopping does not reset the clock.
-        """
-        window_s = self.stuck_time_s
-        if window_s <= 0.0:
-            return ""
-        history = self.progress
-        history.append((now_s, s_m))
-        while len(history) > 1 and now_s - history[1][0] >= window_s - 1e-9:
-            history.popleft()
-        t_old, s_old = history[0]
-        if now_s - t_old < window_s - 1e-9 or s_m - s_old >= self.stuck_speed_mps * window_s:
+        """Stuck (:class:`~cormcts_ros.worlds.outcome.ProgressWindow`): less than
+        ``stuck_speed_mps * stuck_time_s`` of progress in the last ``stuck_time_s``."""
+        progress_m = self.progress.update(now_s, s_m)
+        if progress_m is None:
             return ""
         road = self.network.road_at(s_m)
         end = road.lane_end_s_m(lane) if 0 <= lane < road.lane_count else math.inf
@@ -199,8 +188,8 @@ class OutcomeMonitor:
             else ""
         )
         return (
-            f"{s_m - s_old:.1f} m of progress in {window_s:.0f} s, at s={s_m:.1f} m in lane "
-            f"{lane}{where}"
+            f"{progress_m:.1f} m of progress in {self.stuck_time_s:.0f} s, at s={s_m:.1f} m in "
+            f"lane {lane}{where}"
         )
 
     def note_hard_stop(self, detail: str, min_accel_mps2: float) -> str:

@@ -20,7 +20,7 @@ from cormcts_ros.worlds.commonroad.world import CommonRoadWorld
 from cormcts_ros.worlds.outcome import EpisodeOutcome
 from cormcts_ros.worlds.policies import constant_policy
 from cormcts_ros.worlds.scenario import SCENARIO_NAMES, load_scenario
-from cormcts_ros.worlds.sim import run_episode
+from cormcts_ros.worlds.sim import WorldConfig, run_episode
 from support.commonroad_networks import (
     WIDTH_M,
     band,
@@ -199,3 +199,41 @@ def test_round_trip_nominal_outcome_equals_the_own_world(converted, name):
     assert own.outcome.success
     assert run.run.duration_s == pytest.approx(own.duration_s, abs=1.0)
     assert run.scores["cr_goal_reached"] is True
+
+
+def _ending_left_lane_road():
+    """Two lanes; the left one ends at x = 200, the right one goes on to x = 500."""
+    right = [band(1, straight(0, 0, 200)), band(2, straight(200, 0, 500))]
+    left = band(3, straight(0, WIDTH_M, 200))
+    link(*right)
+    beside(right[0], left)
+    return network(*right, left)
+
+
+def _ego_waiting_at_a_lane_end(tmp_path, zipper_distance_m):
+    """The ego stands in the ending left lane 15 m before its end; a recorded vehicle at
+    8 m/s comes along the right lane from 30 m behind. Returns its station after 8 s and the
+    ego's."""
+    goal = Rectangle(10.0, 2 * WIDTH_M, np.array([450.0, 0.5 * WIDTH_M]))
+    recorded = constant_speed_vehicle(500, 150.0, 0.0, 8.0, STEPS, DT_S)
+    scenario, problems = scenario_with(
+        _ending_left_lane_road(),
+        [recorded],
+        [problem(900, 180.0, WIDTH_M, 0.0, 0.0, goal, STEPS)],
+        DT_S,
+    )
+    path = write_commonroad(tmp_path / f"zipper{zipper_distance_m:.0f}.xml", scenario, problems)
+    config = WorldConfig(zipper_distance_m=zipper_distance_m)
+    world = CommonRoadWorld(problem_episode(path), config, TrafficMode.REACTIVE)
+    world.command(Maneuver.STOP)
+    for _ in range(80):  # 8 s
+        world.step()
+    k = world.traffic.index_of(500)
+    return float(world.traffic.s_m[k]), world.ego.s_m
+
+
+def test_reactive_traffic_lets_a_merging_ego_in_with_zipper_merging_on(tmp_path):
+    x_other, x_ego = _ego_waiting_at_a_lane_end(tmp_path, 50.0)
+    assert x_other < x_ego - 4.5  # it stopped behind the ego, leaving it room
+    x_other, x_ego = _ego_waiting_at_a_lane_end(tmp_path, 0.0)
+    assert x_other > x_ego + 20.0  # off: it drives on as recorded

@@ -96,14 +96,42 @@ def test_always_changing_left_leaves_the_road() -> None:
     assert run.lane_changes == 2  # lane 1, then off the left edge
 
 
-def test_stopping_is_stuck_after_the_stuck_time() -> None:
+def test_stopping_is_stuck_once_a_window_passes_with_too_little_progress() -> None:
     config = WorldConfig()
     run = run_episode(load_scenario("open_road").nominal(), constant_policy(M.STOP))
     assert run.outcome is EpisodeOutcome.STUCK
-    slow_since = next(
-        t for t, v in zip(run.trace.time_s, run.trace.speed_mps) if v < config.stuck_speed_mps
+    times, stations = run.trace.time_s, run.trace.s_m
+    end_s = stations[-1]
+    window_start = next(i for i, t in enumerate(times) if t >= times[-1] - config.stuck_time_s)
+    assert end_s - stations[window_start] < config.stuck_speed_mps * config.stuck_time_s
+    assert run.duration_s >= config.stuck_time_s
+
+
+def test_waiting_a_few_seconds_is_not_stuck_creeping_for_a_window_is() -> None:
+    """Standing for less than the window, then driving on (a gap at a lane end) is fine;
+    standing and creeping by turns, too slowly over the window, is stuck (the clock is not
+    reset by the creeping)."""
+    config = WorldConfig()
+    wait_s = 0.6 * config.stuck_time_s
+
+    def standing_then_driving(scene, t):
+        return M.STOP if t < wait_s else M.KEEP_LANE_ACCELERATE
+
+    run = run_episode(
+        instance(road(), [], ego_speed_mps=0.0, goal_s_m=60.0, duration_s=40.0),
+        ScriptedPolicy(standing_then_driving, "wait"),
     )
-    assert config.stuck_time_s - 1e-6 <= run.duration_s - slow_since <= config.stuck_time_s + 0.3
+    assert run.outcome is EpisodeOutcome.GOAL_REACHED
+
+    def creeping(scene, t):  # 1 s of accelerating in every 5 s
+        return M.KEEP_LANE_ACCELERATE if t % 5.0 < 1.0 else M.STOP
+
+    crept = run_episode(
+        instance(road(), [], ego_speed_mps=0.0, duration_s=60.0),
+        ScriptedPolicy(creeping, "creep"),
+    )
+    assert crept.outcome is EpisodeOutcome.STUCK
+    assert max(crept.trace.speed_mps) > config.stuck_speed_mps  # it did move now and then
 
 
 def test_overtaking_on_the_exit_scenario_misses_the_exit() -> None:

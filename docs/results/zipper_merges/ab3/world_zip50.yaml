@@ -1,0 +1,1 @@
+zipper_distance_m: 50.0
