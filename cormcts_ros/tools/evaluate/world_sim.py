@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from cormcts_ros.planner.config import ConfigError, PlannerConfig, config_from_dict
 from cormcts_ros.planner.supervisor import SupervisorConfig
@@ -13,6 +13,7 @@ from cormcts_ros.worlds.scenario import SCENARIO_NAMES, Scenario, load_scenario,
 from cormcts_ros.worlds.sim.config import WorldConfig
 from cormcts_ros.worlds.sim.episode import EpisodeConfig, EpisodeRun, run_episode
 from cormcts_ros.worlds.sim.metrics import episode_record
+from cormcts_ros.worlds.sim.world import World
 
 NAME = "sim"
 
@@ -51,8 +52,11 @@ def check(
 _SCENARIO_CACHE: dict[str, Scenario] = {}
 
 
-def run(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any] | None]:
-    """Run one episode; its record and, when asked, its trace (for the plots)."""
+def run(
+    task: EpisodeTask, observer: Callable[[World], None] | None = None
+) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """Run one episode; its record and, when asked, its trace (for the plots). ``observer``
+    sees the world before every step (``python -m cormcts_ros.tools.trace_episode``)."""
     start = time.perf_counter()
     source = task.world_options.get("scenario_sources", {}).get(task.scenario, task.scenario)
     scenario = _SCENARIO_CACHE.get(source)
@@ -66,7 +70,7 @@ def run(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any] | None]:
     )
     world_config = config_from_dict(WorldConfig, task.world_options.get("world_config"))
     episode = EpisodeConfig(task.decision_rate_hz)
-    run_ = run_episode(instance, planner, episode, world_config)
+    run_ = run_episode(instance, planner, episode, world_config, observer=observer)
     record = episode_record(run_, world_config.dt_s, task.nominal, task.episode)
     record.update(
         world=NAME,

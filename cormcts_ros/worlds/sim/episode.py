@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -124,20 +125,33 @@ def run_episode(
     episode: EpisodeConfig | None = None,
     world_config: WorldConfig | None = None,
     rng: np.random.Generator | None = None,
+    observer: Callable[[World], None] | None = None,
 ) -> EpisodeRun:
-    """Run ``planner`` closed loop on ``instance`` until an ending rule fires."""
-    return drive_world(World(instance, world_config, rng), instance, planner, episode)
+    """Run ``planner`` closed loop on ``instance`` until an ending rule fires (``observer``:
+    :func:`drive_world`)."""
+    return drive_world(World(instance, world_config, rng), instance, planner, episode, observer)
 
 
 def drive_world(
-    world: World, instance: ScenarioInstance, planner: Planner, episode: EpisodeConfig | None
+    world: World,
+    instance: ScenarioInstance,
+    planner: Planner,
+    episode: EpisodeConfig | None,
+    observer: Callable[[World], None] | None = None,
 ) -> EpisodeRun:
     """Drive ``planner`` in ``world`` (the own world or one built on it) until an ending rule
-    fires; the run as every world built on the own world reports it."""
+    fires; the run as every world built on the own world reports it. ``observer`` sees the
+    world before every step (after the step's decision), e.g. to print a trace."""
     episode = episode or EpisodeConfig()
     every = episode.replan_every_steps(world.config.dt_s)
     trace = Trace()
-    outcome, plans = drive(world, planner, every, episode.time_budget_s, trace.record)
+
+    def before_step(w: World) -> None:
+        trace.record(w)
+        if observer is not None:
+            observer(w)
+
+    outcome, plans = drive(world, planner, every, episode.time_budget_s, before_step)
     trace.record(world)
     e = world.ego
     return EpisodeRun(
