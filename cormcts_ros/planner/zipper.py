@@ -18,6 +18,8 @@ import numpy as np
 
 from cormcts_ros.planner.road import Road
 
+STANDING_MPS = 0.5  # [m/s] a yielding vehicle slower than this stands: its patience runs
+
 
 def merge_targets(
     road: Road, s_m: np.ndarray, lanes: np.ndarray, zipper_distance_m: float
@@ -54,6 +56,12 @@ def can_open_gap(
         return False
     closing = max(closing_speed_mps, 0.0)
     return closing * closing / (2.0 * room_m) <= yield_decel_mps2
+
+
+def standing_time_s(standing_s: float, speed_mps: float, dt_s: float) -> float:
+    """A yielding vehicle's time stood waiting for its merger after one more step of
+    ``dt_s`` at ``speed_mps`` (it drives on once this passes the worlds' patience)."""
+    return standing_s + dt_s if speed_mps < STANDING_MPS else standing_s
 
 
 def zipper_leaders(

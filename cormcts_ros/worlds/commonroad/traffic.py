@@ -35,16 +35,11 @@ from typing import Sequence
 import numpy as np
 
 from cormcts_ros.planner.road import Road, RoadFrame
-from cormcts_ros.planner.zipper import can_open_gap, merge_targets
+from cormcts_ros.planner.zipper import can_open_gap, merge_targets, standing_time_s
 from cormcts_ros.worlds.commonroad.episode_setup import RecordedVehicle
 from cormcts_ros.worlds.sim.config import IdmParams
 from cormcts_ros.worlds.sim.idm import idm_accel
-from cormcts_ros.worlds.sim.traffic import (
-    STANDING_MPS,
-    Body,
-    box_lane_occupancy,
-    overlapping_pairs,
-)
+from cormcts_ros.worlds.sim.traffic import Body, box_lane_occupancy, overlapping_pairs
 
 # [s] how far ahead along its path a vehicle's coming lane change counts (its indicator)
 INTENTION_S = 3.0
@@ -281,8 +276,9 @@ class RecordedTraffic:
             return
         row = int(behind[np.argmax(self.s_m[behind])])
         k = int(self.index[row])
-        if self.speed_mps[row] < STANDING_MPS:
-            self.yield_standing_s[k] += self.dt_s
+        self.yield_standing_s[k] = standing_time_s(
+            float(self.yield_standing_s[k]), float(self.speed_mps[row]), self.dt_s
+        )
         if self.yield_standing_s[k] > z.patience_s:
             return  # it has waited long enough for an ego that does not go: it drives on
         room_m = float(ego.s_m - self.s_m[row] - 0.5 * (self.length_m[row] + ego.length_m))

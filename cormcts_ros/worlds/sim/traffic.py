@@ -39,7 +39,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from cormcts_ros.planner.road import Road
-from cormcts_ros.planner.zipper import can_open_gap, merge_targets, zipper_leaders
+from cormcts_ros.planner.zipper import (
+    can_open_gap,
+    merge_targets,
+    standing_time_s,
+    zipper_leaders,
+)
 from cormcts_ros.worlds.scenario import VehicleSpec
 from cormcts_ros.worlds.sim.config import WorldConfig
 from cormcts_ros.worlds.sim.controller import (
@@ -54,7 +59,6 @@ from cormcts_ros.worlds.traffic_mix import KEEPS_LANE_ROLES, ROLE_STALLED
 NO_LANE_CHANGE = -1.0  # lc_phase value of a vehicle that is not changing lanes
 EGO_MERGER_ID = -1  # yield_to_id of a vehicle letting the ego in
 NO_MERGER_ID = -2  # yield_to_id of a vehicle letting nobody in
-STANDING_MPS = 0.5  # [m/s] a vehicle slower than this stands (its zipper patience runs)
 
 
 @dataclass(frozen=True)
@@ -282,8 +286,10 @@ class Traffic:
         for at most ``zipper_patience_s`` (counted per world step, ``dt_s``)."""
         if self.yield_to_id[i] != merger_id:
             self.yield_to_id[i], self.yield_standing_s[i] = merger_id, 0.0
-        elif self.speed_mps[i] < STANDING_MPS:
-            self.yield_standing_s[i] += self.config.dt_s
+        else:
+            self.yield_standing_s[i] = standing_time_s(
+                float(self.yield_standing_s[i]), float(self.speed_mps[i]), self.config.dt_s
+            )
         return self.yield_standing_s[i] <= self.config.zipper_patience_s
 
     # --- MOBIL --------------------------------------------------------------------------
