@@ -87,6 +87,10 @@
     core.search.backup: "mixed_return"
     # [-] w of the mixed-return backup
     core.search.mixed_max_weight: 0.5
+    # [-] gamma of the backed-up return: the next few steps dominate, so a path that defers
+    # driving on past the horizon does not score as well as driving on (docs/planner.md,
+    # "Discount"; the paper profile: 0.9)
+    core.search.discount: 0.8
     # [m/s] a vehicle next to the ego's lane moving toward it this fast (and due to touch it
     # within core.prediction.cut_in_horizon_s, seen for core.prediction.cut_in_persistence_s)
     # is predicted in the ego's lane too: a cut-in under way (docs/planner.md, "Prediction";
@@ -101,6 +105,19 @@
     # goes on to let it in (the forecast's future only: the gate and the root see the
     # present; docs/planner.md, "Lane-change gaps"; the paper profile: 0, off)
     core.gap.zipper_distance_m: 50.0
+    # [m] standstill gap of the gap model: below traffic's own jam gap (2 m), so a driver who
+    # stops to let the ego in leaves a gap it accepts; at speed the time gap dominates (the
+    # paper profile: 2)
+    core.gap.min_gap_m: 1.0
+    # [s] The speed resource counts a slower leader's free gap (beyond the gap the ego needs
+    # behind it) as progress closed over this time, so a queue far ahead does not make
+    # driving up to it worthless (docs/profit_model.md, "Speed"; the paper profile: 0, the
+    # leader's speed caps the credited speed however far ahead it is)
+    core.profit.speed_closing_time_s: 10.0
+    # [m/s] A lane change may start from any speed: it accelerates toward the speed of the
+    # lane it enters, so the ego pulls out from behind a stalled vehicle or out of a queue
+    # from a standstill (the paper profile: 2, no lane change starts slower)
+    core.rules.min_lane_change_start_speed_mps: 0.0
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)

@@ -79,12 +79,21 @@
     core.search.time_budget_s: 1.0
     # the paper's backup: a node's value is the return along its best path's horizon
     core.search.backup: "horizon_return"
+    # the paper's discount (eq. 2)
+    core.search.discount: 0.9
     # agents keep their lane: no cut-in or merge prediction (the paper's reading)
     core.prediction.cut_in_lateral_speed_mps: 0.0
     # the search has no lane-change gap rule (the supervisor's gate uses core.gap.* still)
     core.gap.in_search: false
     # no zipper merges in the search (the paper's search has none)
     core.gap.zipper_distance_m: 0.0
+    # the core's standstill gap of the gap model
+    core.gap.min_gap_m: 2.0
+    # the paper's speed resource: a slower leader's speed caps the credited speed, however
+    # far ahead it is
+    core.profit.speed_closing_time_s: 0.0
+    # no lane change starts slower than 2 m/s
+    core.rules.min_lane_change_start_speed_mps: 2.0
     # [-] tree levels below the root (bounds the prediction horizon) (core search.max_depth; validated by the planner core)
     core.search.max_depth: 12
     # [-] seed of the expansion RNG; same seed and input give the same decision (core search.seed; validated by the planner core)

@@ -234,6 +234,10 @@ class ProfitConfig:
     # speed / efficiency
     speed_lookahead_m: float = 150.0  # [m] a slower leader this close caps the sustainable speed
     overspeed_tolerance: float = 0.05  # [-] fraction above the limit before the resource drops
+    # [s] a slower leader's free gap (beyond the gap the ego needs behind it) counts as
+    # progress closed over this time: a queue far ahead does not make driving up to it
+    # worthless (0: the leader's speed is the cap, however far ahead; the paper profile)
+    speed_closing_time_s: float = 0.0
     # comfort
     comfort_long_accel_ref_mps2: float = 3.0  # [m/s^2] |a_long| at which comfort is gone
     comfort_lat_accel_ref_mps2: float = 4.0  # [m/s^2] peak a_lat at which comfort is gone
@@ -280,6 +284,7 @@ class ProfitConfig:
             "rear_time_headway_s",
             "lateral_margin_m",
             "overspeed_tolerance",
+            "speed_closing_time_s",
             "objective_buffer_m",
             "energy_roll_coeff",
             "energy_aero_per_mass",
@@ -372,14 +377,22 @@ class RulesConfig:
     lane_end_buffer_m: float = 5.0  # [m] keep-lane maneuvers end this far before a lane end
     # [m] no lane changes this close to a stop line
     no_lane_change_before_intersection_m: float = 30.0
-    # [m/s] no lane changes slower than this (no sideways crawl)
+    # [m/s] a lane change in progress is not braked below this unless it must be (a car
+    # standing half-way does not finish its change)
     min_lane_change_speed_mps: float = 2.0
+    # [m/s] no lane change starts slower than this (no sideways crawl; the vehicle profile:
+    # 0, a lane change accelerates toward the speed of the lane it enters, so the ego pulls
+    # out from behind a stalled vehicle or out of a queue from a standstill)
+    min_lane_change_start_speed_mps: float = 2.0
     # [-] a lane change in progress is reversed only when continuing it is less safe than this
     # (0.25: the level below which the search does not expand a state; 0: only when all fail)
     abort_below_safety_level: float = 0.25
 
     def __post_init__(self) -> None:
         _non_negative(self.min_lane_change_speed_mps, "rules.min_lane_change_speed_mps")
+        _non_negative(
+            self.min_lane_change_start_speed_mps, "rules.min_lane_change_start_speed_mps"
+        )
         _unit_interval(self.abort_below_safety_level, "rules.abort_below_safety_level")
         _non_negative(self.lane_end_buffer_m, "rules.lane_end_buffer_m")
         _non_negative(

@@ -148,6 +148,24 @@ def sustainable_speed_mps(limit_mps: float, leader_speed_mps: float) -> float:
 
 
 @jitable
+def leader_sustained_speed_mps(
+    leader_speed_mps: float, free_gap_m: float, closing_time_s: float
+) -> float:
+    """Speed a slower leader lets the ego keep: its own speed plus the free gap closed over
+    ``closing_time_s``.
+
+    ``free_gap_m`` is the gap beyond what the ego needs behind the leader
+    (:func:`required_gap_m` at the leader's speed). A queue 140 m ahead leaves 14 m/s to
+    drive up to it over 10 s, while a leader already at the needed gap caps the ego at its
+    own speed. ``closing_time_s`` <= 0: the leader's speed, however far ahead it is.
+    """
+    leader = 0.0 if 0.0 > leader_speed_mps else leader_speed_mps
+    if closing_time_s <= 0.0 or free_gap_m <= 0.0:
+        return leader
+    return leader + free_gap_m / closing_time_s
+
+
+@jitable
 def speed_level(
     mean_speed_mps: float, sustainable_mps: float, limit_mps: float, overspeed_tolerance: float
 ) -> float:

@@ -13,7 +13,7 @@ A step from (s0, d0, v0) in ``lane`` under ``maneuver``:
    :func:`.maneuvers.lateral_offset_m`);
 2. the first road event (:func:`road_outcome`): off road, mission done, mission failed;
 3. the interaction with the agents (:func:`interaction`): collision, the smallest gap
-   ratio, the slowest leader at the end;
+   ratio, the speed the leaders let the ego keep at the end;
 4. the COR-MP resources of the reached state and its value v (:func:`score_step`).
 
 Outcome codes are the ``STEP_*`` constants (``StepModel`` maps them to ``Outcome``).
@@ -32,6 +32,7 @@ from cormcts_ros.planner.profit import (
     apriori_lane_level,
     energy_level,
     lane_change_distance_m,
+    leader_sustained_speed_mps,
     objective_level,
     pass_or_yield_distance_m,
     required_gap_m,
@@ -77,29 +78,34 @@ def clamped_lane(lane: int, lane_count: int) -> int:
 def merge_speed_mps(tables, fs, fv, lane: int, s0_m: float, sample: int) -> float:
     """Speed a lane change into ``lane`` adapts to: what that lane sustains at the step start.
 
-    The lane's limit, capped by the slowest agent ahead of the ego in that lane within
-    ``speed_lookahead_m`` (the sustainable speed the speed resource credits, so no
-    credited progress is given up). A lane change that always accelerated toward the
-    limit could not merge behind a slower vehicle.
+    The lane's limit, capped by what the agents ahead of the ego in that lane within
+    ``speed_lookahead_m`` let it keep (:func:`leader_speed_cap_mps`: the sustainable speed
+    the speed resource credits, so no credited progress is given up). A lane change that
+    always accelerated toward the limit could not merge behind a slower vehicle.
     """
     p = tables.params[0]
     limit = tables.lanes[lane]["limit_mps"]
     count = tables.lanes[lane]["members"]
-    found = False
-    slowest = math.inf
+    cap = math.inf
     for k in range(count):
         member = tables.members[lane, k]
         j = member["column"]
         if sample < tables.agents[j]["active_from_sample"]:
             continue  # a predicted merger not in the lane yet
-        s_j = fs[sample, j]
-        if s_j > s0_m and s_j - s0_m - member["half_length_sum_m"] < p["speed_lookahead_m"]:
-            if not found or fv[sample, j] < slowest:
-                slowest = fv[sample, j]
-            found = True
-    if not found:
-        return limit
-    return sustainable_speed_mps(limit, slowest)
+        gap = fs[sample, j] - s0_m - member["half_length_sum_m"]
+        if fs[sample, j] > s0_m and gap < p["speed_lookahead_m"]:
+            cap = min(cap, leader_speed_cap_mps(p, fv[sample, j], gap))
+    return sustainable_speed_mps(limit, cap)
+
+
+@jitable
+def leader_speed_cap_mps(p, leader_speed_mps: float, gap_m: float) -> float:
+    """Speed a leader ``gap_m`` (bumper to bumper) ahead lets the ego keep
+    (:func:`.profit.leader_sustained_speed_mps` with the safety resource's needed gap)."""
+    needed_m = required_gap_m(max(leader_speed_mps, 0.0), p["time_headway_s"], p["min_gap_m"])
+    return leader_sustained_speed_mps(
+        leader_speed_mps, gap_m - needed_m, p["speed_closing_time_s"]
+    )
 
 
 @jitable
@@ -312,7 +318,7 @@ def interaction(
     lane_change: bool,
     yield_max_speed_mps: float,
 ) -> tuple[float, float, bool]:
-    """(min gap ratio, slowest leader at the end, collided) of the ego's samples against the
+    """(min gap ratio, leader speed cap at the end, collided) of the ego's samples against the
     agents.
 
     Only agents whose corridor the ego can touch moving from d0 to its final d count.
@@ -327,8 +333,8 @@ def interaction(
     corridor (the new followers of the target lane) add min(gap / (s_min + v_f T_rear),
     b_safe / b_needed), the braking the cut-in asks of them (MOBIL-style), except those no
     faster than ``yield_max_speed_mps``, which let the ego in (:func:`zipper_merge`). The
-    leader speed is that of the slowest non-follower ahead in the corridor within the
-    lookahead at the last sample (inf: none).
+    leader speed cap is the lowest :func:`leader_speed_cap_mps` of the non-followers ahead
+    in the corridor within the lookahead at the last sample (inf: none).
     """
     p = tables.params[0]
     agents = tables.agents
@@ -360,8 +366,8 @@ def interaction(
                 r = min(gap / need_front, gap / (closing * ttc_ref))
                 if r < min_ratio:
                     min_ratio = r
-                if k == n - 1 and gap < lookahead and fv[row, j] < leader_speed:
-                    leader_speed = fv[row, j]
+                if k == n - 1 and gap < lookahead:
+                    leader_speed = min(leader_speed, leader_speed_cap_mps(p, fv[row, j], gap))
     if lane_change:
         for j in range(m):
             d_j, corridor = agents[j]["d_m"], agents[j]["corridor_m"]
@@ -482,7 +488,7 @@ def score_step(
     used: int,
     mission_done: bool,
     gap_ratio: float,
-    leader_speed_mps: float,
+    leader_cap_mps: float,
     comfort: float,
 ) -> tuple:
     """The six COR-MP resource levels of the reached state and its value v (a step that did not
@@ -494,7 +500,7 @@ def score_step(
     q_safety = safety_level(gap_ratio)
     q_speed = speed_level(
         mean_speed,
-        sustainable_speed_mps(limit_mps, leader_speed_mps),
+        sustainable_speed_mps(limit_mps, leader_cap_mps),
         limit_mps,
         p["overspeed_tolerance"],
     )
@@ -661,7 +667,7 @@ def feasible_mask(tables, s0_m: float, v0_mps: float, lane: int, samples: int) -
 
     Infeasible: a lane change into a lane that does not exist now or ``lane_end_buffer_m``
     beyond the end of the step, within ``no_lane_change_before_intersection_m`` of a stop
-    line, or slower than ``min_lane_change_speed_mps`` (except a :func:`zipper_merge`, which
+    line, or slower than ``min_lane_change_start_speed_mps`` (except a :func:`zipper_merge`, which
     may start from a standstill at the lane end); accelerating at the speed bound;
     decelerating or stopping when standing; a keep-lane maneuver that ends closer than
     ``lane_end_buffer_m`` to the end of the ego's lane (except the left-turn lane of a
@@ -698,7 +704,7 @@ def feasible_mask(tables, s0_m: float, v0_mps: float, lane: int, samples: int) -
             if (
                 not no_change_zone
                 and (
-                    v0_mps >= p["min_change_speed_mps"]
+                    v0_mps >= p["min_change_start_speed_mps"]
                     or zipper_merge(tables, lane, command["target"], s0_m)
                 )
                 and start <= s0_m <= end

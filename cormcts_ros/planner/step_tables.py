@@ -47,6 +47,7 @@ PARAMS = np.dtype(
         ("rear_headway_s", F8),
         ("cut_in_decel_mps2", F8),
         ("speed_lookahead_m", F8),
+        ("speed_closing_time_s", F8),
         # the lane-change gap model (gap_acceptance; config.gap)
         ("gap_in_search", B1),
         ("gap_follower_reaction_s", F8),
@@ -70,7 +71,7 @@ PARAMS = np.dtype(
         # rules (feasibility)
         ("lane_end_buffer_m", F8),
         ("no_change_before_stop_m", F8),
-        ("min_change_speed_mps", F8),
+        ("min_change_start_speed_mps", F8),
         # maneuvers
         ("decel_mps2", F8),
         ("lane_change_accel_mps2", F8),
@@ -178,6 +179,7 @@ def params_record(config, road, mission, enter_index: int, leave_index: int) -> 
         "rear_headway_s": pc.rear_time_headway_s,
         "cut_in_decel_mps2": pc.cut_in_safe_decel_mps2,
         "speed_lookahead_m": pc.speed_lookahead_m,
+        "speed_closing_time_s": pc.speed_closing_time_s,
         "gap_in_search": gap.in_search,
         "gap_follower_reaction_s": gap.follower_reaction_s,
         "gap_follower_decel_mps2": gap.follower_decel_mps2,
@@ -198,7 +200,7 @@ def params_record(config, road, mission, enter_index: int, leave_index: int) -> 
         "stop_line_s_m": intersection.stop_line_s_m if intersection is not None else np.inf,
         "lane_end_buffer_m": rules.lane_end_buffer_m,
         "no_change_before_stop_m": rules.no_lane_change_before_intersection_m,
-        "min_change_speed_mps": rules.min_lane_change_speed_mps,
+        "min_change_start_speed_mps": rules.min_lane_change_start_speed_mps,
         "decel_mps2": m.decel_mps2,
         "lane_change_accel_mps2": m.lane_change_accel_mps2,
         "objective_min_speed_mps": pc.objective_min_speed_mps,

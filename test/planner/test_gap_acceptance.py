@@ -24,6 +24,7 @@ from cormcts_ros.planner.config import ConfigError, GapAcceptanceConfig
 from cormcts_ros.planner.decision import Decision, ManeuverValue
 from cormcts_ros.planner.gap_acceptance import needed_gap_m
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
+from cormcts_ros.planner.profiles import vehicle_config
 from cormcts_ros.planner.safety_gate import check_lane_change, committed_gap_config
 from cormcts_ros.planner.supervisor import TacticalSupervisor
 
@@ -201,3 +202,16 @@ def test_the_executors_profile_sets_when_the_body_enters_the_target_lane() -> No
     assert fast[0] < cosine[0] and fast[1] < cosine[1]
     with pytest.raises(ConfigError, match="maneuver.lane_change_profile"):
         dataclasses.replace(PlannerConfig().maneuver, lane_change_profile="linear")
+
+
+def test_a_driver_who_stopped_to_let_the_ego_in_leaves_a_gap_the_vehicle_profile_takes() -> None:
+    """Standing traffic keeps its own jam gap (2 m, IDM's s0) or a little less: the vehicle
+    profile's 1 m standstill gap accepts a follower that stopped 1.9 m behind a standing ego,
+    the core's 2 m refuses it and the ego would stand beside the gap it was given."""
+    bumper_gap_m = 1.9
+    centre_distance_m = bumper_gap_m + 4.5  # both 4.5 m long
+    scene = highway_scene([(2, -centre_distance_m, LEFT_D_M, 0.0)], ego_speed_mps=0.0)
+    vehicle = vehicle_config()
+    assert vehicle.gap.min_gap_m < bumper_gap_m < GAP.min_gap_m
+    assert check_lane_change(scene, Maneuver.CHANGE_LANE_LEFT, vehicle).safe
+    assert not check_lane_change(scene, Maneuver.CHANGE_LANE_LEFT, SEARCHING).safe

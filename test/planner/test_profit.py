@@ -11,6 +11,7 @@ from cormcts_ros.planner.profit import (
     comfort_level,
     energy_level,
     lane_change_distance_m,
+    leader_sustained_speed_mps,
     loss_averse_utility,
     objective_level,
     pass_or_yield_distance_m,
@@ -75,6 +76,16 @@ def test_speed_level_progress_capped_by_leader_and_overspeed():
     assert speed_level(8.0, 5.0, 10.0, 0.05) == pytest.approx(0.5)  # closing in on a 5 m/s leader
     assert speed_level(15.0, math.inf, 10.0, 0.05) == pytest.approx(1.0 - (1.5 - 1.05))
     assert speed_level(0.0, math.inf, 10.0, 0.05) == 0.0
+
+
+def test_leader_sustained_speed_counts_the_free_gap_over_the_closing_time():
+    # a standing queue 140 m ahead leaves 14 m/s for 10 s of driving up to it
+    assert leader_sustained_speed_mps(0.0, 140.0, 10.0) == pytest.approx(14.0)
+    assert leader_sustained_speed_mps(5.0, 20.0, 10.0) == pytest.approx(7.0)
+    # at or inside the needed gap, and with the closing time off: the leader's own speed
+    assert leader_sustained_speed_mps(5.0, -3.0, 10.0) == 5.0
+    assert leader_sustained_speed_mps(5.0, 140.0, 0.0) == 5.0
+    assert leader_sustained_speed_mps(-1.0, 0.0, 10.0) == 0.0
 
 
 def test_comfort_level():
