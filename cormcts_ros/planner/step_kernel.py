@@ -343,7 +343,7 @@ def interaction(
     min_gap, headway, ttc_ref = p["min_gap_m"], p["time_headway_s"], p["ttc_ref_s"]
     lookahead = p["speed_lookahead_m"]
     min_ratio = math.inf
-    leader_speed = math.inf
+    leader_cap = math.inf
     for k in range(n):
         need_front = required_gap_m(v_e[k], headway, min_gap)
         row = sample + 1 + k
@@ -367,7 +367,7 @@ def interaction(
                 if r < min_ratio:
                     min_ratio = r
                 if k == n - 1 and gap < lookahead:
-                    leader_speed = min(leader_speed, leader_speed_cap_mps(p, fv[row, j], gap))
+                    leader_cap = min(leader_cap, leader_speed_cap_mps(p, fv[row, j], gap))
     if lane_change:
         for j in range(m):
             d_j, corridor = agents[j]["d_m"], agents[j]["corridor_m"]
@@ -392,7 +392,7 @@ def interaction(
                 r = min(r, p["cut_in_decel_mps2"] / max(needed, MIN_NEEDED_DECEL_MPS2))
             if r < min_ratio:
                 min_ratio = r
-    return min_ratio, leader_speed, False
+    return min_ratio, leader_cap, False
 
 
 @jitable
@@ -590,9 +590,9 @@ def simulate_step(
         and p["gap_in_search"]
         and not lane_change_gaps_ok(tables, fs, fv, sample, s0_m, v0_mps, d_target, yielding_mps)
     ):  # a gap the new follower cannot brake for, or the ego for its new leader: a collision
-        gap_ratio, leader_speed, collided = 0.0, math.inf, True
+        gap_ratio, leader_cap, collided = 0.0, math.inf, True
     else:
-        gap_ratio, leader_speed, collided = interaction(
+        gap_ratio, leader_cap, collided = interaction(
             tables,
             fs,
             fv,
@@ -652,7 +652,7 @@ def simulate_step(
         used,
         code == STEP_MISSION_DONE,
         gap_ratio,
-        leader_speed,
+        leader_cap,
         comfort,
     )
     return code, s_end, end_d, v_end, a_end, end_lane, end_sample, value, levels

@@ -1,8 +1,6 @@
 """Progress from low speed: driving up to a queue far ahead, pulling out from a standstill
 (docs/profit_model.md, "Speed"; docs/planner.md, "Rules")."""
 
-import dataclasses
-
 import pytest
 
 from cormcts_ros.planner import (
@@ -22,13 +20,7 @@ from support.scenes import two_lane_road
 
 SAMPLES = PlannerConfig().maneuver.samples_per_step
 LIMIT_MPS = 25.0  # [m/s] a fast road, where a crawl is a small fraction of the limit
-
-
-def node_bound(config: PlannerConfig) -> PlannerConfig:
-    """``config`` with a deadline the node budget always meets first (repeatable under load)."""
-    return dataclasses.replace(
-        config, search=dataclasses.replace(config.search, time_budget_s=1.0)
-    )
+NODE_BOUND_S = 1.0  # [s] a deadline the node budget always meets first (repeatable under load)
 
 
 def queue_far_ahead_scene(gap_m: float) -> Scene:
@@ -57,7 +49,7 @@ def test_a_queue_far_ahead_leaves_the_distance_up_to_it_worth_driving():
     assert paper[Maneuver.KEEP_LANE_ACCELERATE] == 0.0
     assert paper[Maneuver.KEEP_LANE_SAME_SPEED] == 0.0
     assert (
-        make_planner("cor_mcts", node_bound(vehicle_config())).plan(scene).maneuver
+        make_planner("cor_mcts", vehicle_config()).plan(scene, time_budget_s=NODE_BOUND_S).maneuver
         is Maneuver.KEEP_LANE_ACCELERATE
     )
 
@@ -87,7 +79,7 @@ def test_the_vehicle_profile_pulls_out_from_behind_a_stalled_car_from_a_standsti
     assert result.outcome is Outcome.RUNNING
     assert result.state.speed_mps > 0.0
     assert (
-        make_planner("cor_mcts", node_bound(vehicle_config())).plan(scene).maneuver
+        make_planner("cor_mcts", vehicle_config()).plan(scene, time_budget_s=NODE_BOUND_S).maneuver
         is Maneuver.CHANGE_LANE_LEFT
     )
 
