@@ -99,9 +99,7 @@ def test_world_config_checks_the_zipper_fields() -> None:
 
 # --- the search's side: a zipper merge in the forecast's future ---------------------------
 
-ZIPPER_GAP = dataclasses.replace(
-    GapAcceptanceConfig(), in_search=True, zipper_distance_m=ZIPPER_M
-)
+ZIPPER_GAP = dataclasses.replace(GapAcceptanceConfig(), in_search=True, zipper_distance_m=ZIPPER_M)
 ZIPPER_CONFIG = dataclasses.replace(PlannerConfig(), gap=ZIPPER_GAP)
 FUTURE_SAMPLE = 20  # a node 5 s ahead (0.25 s samples)
 

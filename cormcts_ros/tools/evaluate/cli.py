@@ -156,14 +156,15 @@ def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
         default=None,
         help="[m] SUMO departPos (front bumper) of the ego on the first edge (20)",
     )
-    cr = parser.add_argument_group("CommonRoad scenario files (--world commonroad)")
-    cr.add_argument(
+    parser.add_argument(
         "--traffic",
-        choices=("replay", "reactive"),
+        choices=TRAFFIC_CHOICES,
         default=None,
-        help="replay: recorded trajectories (the benchmark's way, default); reactive: recorded "
-        "paths, IDM speed once interacting with the ego",
+        help="own world: reactive (default) or non_reactive (the other vehicles drive as if the "
+        "ego were not there); CommonRoad: replay (recorded trajectories, the benchmark's way, "
+        "default) or reactive (recorded paths, IDM speed once interacting with the ego)",
     )
+    cr = parser.add_argument_group("CommonRoad scenario files (--world commonroad)")
     cr.add_argument(
         "--ego-from-recorded",
         default=None,
@@ -184,12 +185,23 @@ def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
     return parser
 
 
+TRAFFIC_CHOICES = ("reactive", "non_reactive", "replay")
+SIM_NON_REACTIVE = "non_reactive"  # --traffic of the own world: WorldConfig.traffic_reacts_to_ego
+
+
 def _options(args: argparse.Namespace) -> dict[str, Any]:
     options: dict[str, Any] = {}
     if args.world in ("sim", "commonroad"):
         options["world_config"] = yaml_mapping(args.world_config, "--world-config")
     elif args.world_config:
         raise ConfigError("--world-config: the own world's option (--world sim)")
+    if args.world == "sim" and args.traffic is not None:
+        if args.traffic not in ("reactive", SIM_NON_REACTIVE):
+            raise ConfigError("--traffic: the own world's modes are reactive and non_reactive")
+        options["world_config"] = {
+            **(options["world_config"] or {}),
+            "traffic_reacts_to_ego": args.traffic == "reactive",
+        }
     options.update(_commonroad_options(args))
     if args.stuck_time is not None:
         if args.world != "sumo":
@@ -203,13 +215,15 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
 
 def _commonroad_options(args: argparse.Namespace) -> dict[str, Any]:
     """--traffic, --ego-from-recorded, --min-recorded-s (and where solutions go)."""
-    given = [args.traffic, args.ego_from_recorded, args.min_recorded_s]
+    given = [args.ego_from_recorded, args.min_recorded_s]
     if args.world != "commonroad":
         if any(value is not None for value in given):
-            raise ConfigError(
-                "--traffic, --ego-from-recorded, --min-recorded-s: need --world commonroad"
-            )
+            raise ConfigError("--ego-from-recorded, --min-recorded-s: need --world commonroad")
+        if args.traffic is not None and args.world != "sim":
+            raise ConfigError("--traffic: the own world's or CommonRoad's option")
         return {}
+    if args.traffic == SIM_NON_REACTIVE:
+        raise ConfigError("--traffic: CommonRoad's modes are replay and reactive")
     from cormcts_ros.tools.evaluate import world_commonroad as cr
 
     options: dict[str, Any] = {

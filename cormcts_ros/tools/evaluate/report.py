@@ -35,6 +35,14 @@ def success_cell(row: dict[str, Any]) -> str:
     return f"{100.0 * row['success_rate']:.1f} ({100.0 * low:.0f}–{100.0 * high:.0f})"
 
 
+def collisions_cell(row: dict[str, Any]) -> str:
+    """Collisions, with how many the ego was at fault in where the world judges it."""
+    at_fault = row.get("at_fault_collisions")
+    if at_fault is None or not row["collisions"]:
+        return str(row["collisions"])
+    return f"{row['collisions']} ({at_fault} at fault)"
+
+
 def outcome_table(rows: Sequence[dict[str, Any]]) -> list[str]:
     """Success (Wilson 95 % interval), outcome counts, speed, lane changes, planning time."""
     lines = [
@@ -43,7 +51,7 @@ def outcome_table(rows: Sequence[dict[str, Any]]) -> list[str]:
             r["planner"],
             str(r["episodes"]),
             success_cell(r),
-            str(r["collisions"]),
+            collisions_cell(r),
             str(r["stuck"]),
             str(r["missed"]),
             str(r["off_road"]),

@@ -271,8 +271,8 @@ def _progress(result) -> dict[str, Any]:  # noqa: ANN001 - a CommonRoadRun
 
 
 def commonroad_extras(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """The own world's aggregates plus the CommonRoad scores (drivability-checker
-    collisions, goals reached per the planning problem, at-fault collisions)."""
+    """The own world's aggregates (at-fault collisions among them) plus the CommonRoad
+    scores (drivability-checker collisions, goals reached per the planning problem)."""
     from cormcts_ros.worlds.sim.metrics import aggregate
 
     ok = [r for r in records if r["outcome"] != ERROR_OUTCOME]
@@ -285,8 +285,6 @@ def commonroad_extras(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         traffic_mode=ok[0].get("traffic_mode"),
         dc_collisions=sum(1 for r in ok if r.get("dc_collision")),
         cr_goal_reached_rate=sum(goals) / len(goals) if goals else None,
-        at_fault_collisions=sum(1 for r in ok if r.get("at_fault")),
-        not_at_fault_collisions=sum(1 for r in ok if r.get("at_fault") is False),
         progress_ratio_mean=sum(ratios) / len(ratios) if ratios else None,
     )
     return row

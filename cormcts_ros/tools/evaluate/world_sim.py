@@ -77,6 +77,7 @@ def run(
         scenario=scenario.name,
         seed=task.seed,
         detail=run_.outcome.value,
+        traffic_mode="reactive" if world_config.traffic_reacts_to_ego else "non_reactive",
         wall_time_s=round(time.perf_counter() - start, 3),
     )
     return record, (trace_payload(run_) if task.keep_trace else None)

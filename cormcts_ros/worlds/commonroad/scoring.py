@@ -9,16 +9,12 @@
   recording in replay mode, what they did in reactive mode); the first colliding step.
 - **Goal**: commonroad-io's ``PlanningProblem.goal_reached`` on the executed trajectory
   (position, time, velocity and orientation intervals of any goal state).
-- **At fault** (at the world's first collision): ``ego_lane_change`` (the ego was changing
-  lanes, or moving sideways faster than LATERAL_MOTION_MPS) and ``ego_rear_end`` (the
-  other vehicle was ahead) are the ego's fault; ``other_cut_in`` (it moved sideways into
-  the ego, beside or ahead of it) and ``rear_ended`` (a non-reactive follower drove into a
-  steady ego) are not.
+- **At fault** (at the world's first collision): every world's rule,
+  :mod:`cormcts_ros.worlds.fault` (the world classifies, this module reports).
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -38,8 +34,6 @@ from commonroad.scenario.state import KSState
 from commonroad.scenario.trajectory import Trajectory
 
 from cormcts_ros.worlds.commonroad.world import EgoPose, PoseLog
-
-LATERAL_MOTION_MPS = 0.3  # [m/s] the ego moving sideways faster than this "changes lanes"
 
 
 def ego_trajectory(poses: list[EgoPose]) -> Trajectory:
@@ -125,24 +119,6 @@ def goal_reached(problem: PlanningProblem | None, poses: list[EgoPose]) -> bool 
     return bool(reached)
 
 
-def classify_collision(log: PoseLog, other_id: int, reactive_ids: set[int]) -> tuple[str, bool]:
-    """(kind, ego at fault) of the collision at the end of the log (module docstring)."""
-    ego = log.ego[-1]
-    other = log.vehicles[-1].get(other_id)
-    if other is None:
-        return "unknown", True
-    s, d, lateral = other[5], other[6], other[7]
-    if ego.changing_lane or abs(ego.lateral_speed_mps) > LATERAL_MOTION_MPS:
-        return "ego_lane_change", True
-    toward_ego = lateral * math.copysign(1.0, ego.d_m - d) if ego.d_m != d else abs(lateral)
-    if toward_ego > LATERAL_MOTION_MPS:
-        return "other_cut_in", False
-    if s > ego.s_m:
-        return "ego_rear_end", True
-    kind = "rear_ended" if other_id not in reactive_ids else "rear_ended_reactive"
-    return kind, False
-
-
 def score(
     log: PoseLog,
     problem: PlanningProblem | None,
@@ -150,15 +126,13 @@ def score(
     problem_id: int | None,
     replaced_vehicle_id: int | None,
     collided_with: int | None,
-    reactive_ids: set[int],
+    collision_fault: tuple[str, bool] | None,
     ego_size_m: tuple[float, float],
     solutions_dir: str | None,
 ) -> dict[str, Any]:
     """The CommonRoad part of an episode record (module docstring)."""
     step = dc_first_collision_step(log, *ego_size_m)
-    kind, at_fault = (None, None)
-    if collided_with is not None:
-        kind, at_fault = classify_collision(log, collided_with, reactive_ids)
+    kind, at_fault = collision_fault if collision_fault is not None else (None, None)
     solution_file = None
     solution_id = problem_id if problem_id is not None else replaced_vehicle_id
     if solutions_dir and solution_id is not None:

@@ -92,7 +92,6 @@ class CommonRoadWorld(World):
                 config.zipper_patience_s,
             ),
         )
-        self.collided_with: int | None = None
         self.log = PoseLog()
         self.record_poses()
 
@@ -139,6 +138,10 @@ class CommonRoadWorld(World):
                 for i in range(len(t))
             }
         )
+
+    def reacts_to_ego(self, vehicle_id: int) -> bool:
+        """Whether the recorded vehicle had become reactive (reactive mode, interacting)."""
+        return vehicle_id in self.traffic.reactive_ids
 
     def _collided(self) -> bool:
         """The ego's oriented box overlaps a vehicle's (the first one is remembered)."""

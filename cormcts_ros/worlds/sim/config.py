@@ -192,8 +192,17 @@ class WorldConfig:
     zipper_yield_decel_mps2: float = 2.0
     # [s] ...and stands waiting for one merging vehicle at most this long, then drives on
     zipper_patience_s: float = 5.0
+    # False: non-reactive traffic - the other vehicles drive as if the ego were not there
+    # (they follow, change lanes and zip among themselves), like a replay of traffic
+    # recorded without the ego: a stress test of the ego's own safety
+    traffic_reacts_to_ego: bool = True
 
     def __post_init__(self) -> None:
+        _check(
+            isinstance(self.traffic_reacts_to_ego, bool),
+            "world.traffic_reacts_to_ego",
+            f"must be a boolean, got {self.traffic_reacts_to_ego!r}",
+        )
         _check(
             isinstance(self.dt_s, (int, float)) and 0.005 <= self.dt_s <= 0.5,
             "world.dt_s",

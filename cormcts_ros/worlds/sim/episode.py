@@ -117,6 +117,11 @@ class EpisodeRun:
     duration_s: float  # world time when the episode ended
     lane_change_aborts: int = 0  # running lane changes the controller reversed
     supervised: bool = False  # the planner was a supervised planner
+    # a collision's kind and whether the ego was at fault (cormcts_ros.worlds.fault)
+    collision_kind: str | None = None
+    at_fault: bool | None = None
+    # non-reactive traffic: kinds of the collisions the ego was not at fault for (they go on)
+    contacts_not_at_fault: tuple[str, ...] = ()
 
 
 def run_episode(
@@ -154,6 +159,7 @@ def drive_world(
     outcome, plans = drive(world, planner, every, episode.time_budget_s, before_step)
     trace.record(world)
     e = world.ego
+    kind, at_fault = world.collision_fault() or (None, None)
     return EpisodeRun(
         instance,
         getattr(planner, "name", type(planner).__name__),
@@ -167,4 +173,7 @@ def drive_world(
         world.time_s,
         e.lane_change_aborts,
         is_supervised(planner),
+        kind,
+        at_fault,
+        tuple(world.contacts_not_at_fault),
     )

@@ -120,6 +120,10 @@ def episode_record(
         "aeb_interventions": run.aeb_interventions,
         "aeb_time_s": round(run.aeb_time_s, 3),
         "traffic_collisions": run.traffic_collisions,
+        "collision_kind": run.collision_kind,
+        "at_fault": run.at_fault,
+        "contacts_not_at_fault": len(run.contacts_not_at_fault),
+        "contact_kinds": list(run.contacts_not_at_fault),
         "fallbacks": sum(1 for p in run.plans if p.fallback),
         "plans": len(run.plans),
         "final_lane": run.instance.road.lane_at_d(trace.d_m[-1]),
@@ -166,6 +170,9 @@ def aggregate(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         },
         "aeb_interventions": sum(r["aeb_interventions"] for r in records),
         "traffic_collisions": sum(r["traffic_collisions"] for r in records),
+        "at_fault_collisions": sum(1 for r in records if r.get("at_fault")),
+        "not_at_fault_collisions": sum(1 for r in records if r.get("at_fault") is False),
+        "contacts_not_at_fault": sum(r.get("contacts_not_at_fault", 0) for r in records),
         "plan_nodes_median": float(np.median(nodes)) if nodes.size else None,
         "tree_reuse_share": tree_reuse_share(
             [m for r in records for m in r.get("tree_reuse", [])]

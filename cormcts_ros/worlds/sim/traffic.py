@@ -19,6 +19,10 @@ one already too close to leave it ``mobil.min_gap_m`` that way drives on (a foll
 stopped beside a merger would wait for it for ever), and so does one that has stood for
 ``zipper_patience_s`` waiting for a merger that does not go (then the next one yields).
 
+Non-reactive traffic (``WorldConfig.traffic_reacts_to_ego`` False): the ego occupies no
+lane for the traffic, so nobody follows it, yields to it or weighs it in MOBIL; the
+vehicles drive as they would without it.
+
 Roles: the ``lead`` (the paper's interacting vehicle) keeps its set speed (IDM with
 desired speed = initial speed) and never changes lanes; so do ``queue`` vehicles; a
 ``stalled`` vehicle stands for the whole episode. Vehicles that start in the
@@ -158,16 +162,20 @@ class Traffic:
     # --- geometry shared by IDM and MOBIL -----------------------------------------------
 
     def _combined(self, ego: Body) -> dict[str, np.ndarray]:
-        """Ego (index 0) and traffic (1..n) as obstacle arrays, with lane occupancy."""
+        """Ego (index 0) and traffic (1..n) as obstacle arrays, with lane occupancy (the ego
+        in no lane and no lane's merger when the traffic does not react to it)."""
+        reacts = self.config.traffic_reacts_to_ego
         s = np.concatenate(([ego.s_m], self.s_m))
         d = np.concatenate(([ego.d_m], self.d_m))
         v = np.concatenate(([ego.speed_mps], self.speed_mps))
         length = np.concatenate(([ego.length_m], self.length_m))
         width = np.concatenate(([ego.width_m], self.width_m))
-        lanes = np.concatenate(([ego.lane], self.lane))
+        lanes = np.concatenate(([ego.lane if reacts else -1], self.lane))
         occ = box_lane_occupancy(self.road, d, width)
         valid = (lanes >= 0) & (lanes < self.road.lane_count)
         occ[np.flatnonzero(valid), lanes[valid]] = True
+        if not reacts:
+            occ[0, :] = False
         return {
             "s": s,
             "d": d,
@@ -457,6 +465,10 @@ class Traffic:
         turned = self.turning & (self.s_m + 0.5 * self.length_m >= inter.stop_line_s_m)
         if turned.any():
             self._keep(~turned)
+
+    def remove(self, vehicle_id: int) -> None:
+        """Take a vehicle out of the world."""
+        self._keep(self.ids != vehicle_id)
 
     def _keep(self, mask: np.ndarray) -> None:
         for name in (

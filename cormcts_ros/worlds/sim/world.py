@@ -6,7 +6,12 @@ the scenario. Boxes are axis-aligned in (s, d) (headings stay below a few degree
 
 Episode-ending rules, checked after every step in this order:
 
-1. ``collision``: the ego's box overlaps a vehicle's box.
+1. ``collision``: the ego's box overlaps a vehicle's box; who was at fault is
+   :mod:`cormcts_ros.worlds.fault`'s verdict (:meth:`World.collision_fault`). With
+   non-reactive traffic (``traffic_reacts_to_ego`` False) a collision the ego is not at
+   fault for (a follower that ignores it runs into it, a vehicle changes lanes into it)
+   does not end the episode: that vehicle leaves the world, its kind recorded in
+   ``contacts_not_at_fault``, and the ego's decisions stay under test.
 2. Mission: ``exit_taken`` when the ego is in the exit's lane (its box inside the lane, up
    to ``mission_lane_tolerance_m``) with its centre inside the diverge window;
    ``missed_exit`` when its centre passes the window's end otherwise. ``turn_made`` when
@@ -29,6 +34,12 @@ import numpy as np
 
 from cormcts_ros.planner.maneuvers import Maneuver
 from cormcts_ros.planner.scene import Agent, EgoState, MissionKind, Scene
+from cormcts_ros.worlds.fault import (
+    EgoAtImpact,
+    EgoMotionMemory,
+    OtherAtImpact,
+    classify_collision,
+)
 from cormcts_ros.worlds.outcome import EpisodeOutcome, ProgressWindow
 from cormcts_ros.worlds.scenario import ScenarioInstance
 from cormcts_ros.worlds.sim.config import WorldConfig
@@ -62,6 +73,10 @@ class World:
         self.outcome = EpisodeOutcome.RUNNING
         lead = next((v for v in instance.vehicles if v.role == "lead"), None)
         self.lead_id: int | None = lead.vehicle_id if lead is not None else None
+        self.collided_with: int | None = None  # id of the first vehicle the ego collided with
+        # non-reactive traffic: the kinds of the collisions the ego was not at fault for
+        self.contacts_not_at_fault: list[str] = []
+        self.ego_memory = EgoMotionMemory()
 
     # --- what the planner sees ----------------------------------------------------------
 
@@ -120,6 +135,7 @@ class World:
         self.traffic.step(self.time_s, dt, ego_before)
         self.steps += 1
         self.time_s = self.steps * dt
+        self.ego_memory.update(self.time_s, self.ego.accel_mps2, self.ego.changing_lane)
         self.outcome = self._check()
         return self.outcome
 
@@ -194,12 +210,46 @@ class World:
         return abs(self.ego.d_m - self.road.lane_center_d_m(lane)) <= slack
 
     def _collided(self) -> bool:
+        """The ego's box overlaps a vehicle's (the first one is remembered)."""
         t = self.traffic
         if len(t) == 0:
             return False
         ds = np.abs(t.s_m - self.ego.s_m)
         overlap = (ds < 0.5 * (t.length_m + self.config.ego_length_m)) & self._in_path(0.0)
-        return bool(overlap.any())
+        if overlap.any():
+            self.collided_with = int(t.ids[np.flatnonzero(overlap)[0]])
+            return True
+        return False
+
+    def reacts_to_ego(self, vehicle_id: int) -> bool:
+        """Whether the vehicle reacts to the ego (``WorldConfig.traffic_reacts_to_ego``)."""
+        return self.config.traffic_reacts_to_ego
+
+    def collision_fault(self) -> tuple[str, bool] | None:
+        """(kind, ego at fault) of the ego's collision (:mod:`cormcts_ros.worlds.fault`), None
+        when it has not collided (or the other vehicle has gone)."""
+        if self.collided_with is None:
+            return None
+        t, e = self.traffic, self.ego
+        hits = np.flatnonzero(t.ids == self.collided_with)
+        if hits.size == 0:
+            return None
+        i = int(hits[0])
+        ego = EgoAtImpact(
+            e.s_m,
+            e.d_m,
+            e.lateral_speed_mps,
+            e.changing_lane,
+            self.ego_memory.hardest_braking_mps2(),
+            self.ego_memory.since_lane_change_s(self.time_s),
+        )
+        other = OtherAtImpact(
+            float(t.s_m[i]),
+            float(t.d_m[i]),
+            float(t.lateral_speed_mps[i]),
+            self.reacts_to_ego(self.collided_with),
+        )
+        return classify_collision(ego, other)
 
     def _mission_outcome(self) -> EpisodeOutcome:
         m, e = self.mission, self.ego
@@ -228,8 +278,19 @@ class World:
         lane = self.road.lane_at_d(e.d_m)
         return not self.road.lane_exists(lane, e.s_m) or self._lane_end_gap_m() < 0.0
 
+    def _collision_ends_episode(self) -> bool:
+        """Rule 1 (module docstring): True on a collision that ends the episode."""
+        while self._collided():
+            fault = self.collision_fault()
+            if self.config.traffic_reacts_to_ego or fault is None or fault[1]:
+                return True
+            self.traffic.remove(self.collided_with)
+            self.collided_with = None
+            self.contacts_not_at_fault.append(fault[0])
+        return False
+
     def _check(self) -> EpisodeOutcome:
-        if self._collided():
+        if self._collision_ends_episode():
             return EpisodeOutcome.COLLISION
         mission = self._mission_outcome()
         if mission.terminal:

@@ -242,3 +242,16 @@ def test_one_seed_scheme_seeds_the_world_and_the_planner() -> None:
     assert all(t.planner_config["search"]["seed"] == t.seed for t in tasks)
     assert all(0 <= t.seed < 2**31 for t in tasks)
     assert [t.seed for t in tasks if t.nominal] == [7, 7]
+
+
+def test_cli_runs_the_own_world_with_non_reactive_traffic(tmp_path: Path) -> None:
+    modes = {}
+    for traffic in ("reactive", "non_reactive"):
+        out = tmp_path / traffic
+        args = ["--scenarios", "lane_end", "--planners", "idm_mobil", "--episodes", "2"]
+        args += ["--jobs", "1", "--traffic", traffic, "--out", str(out), "--no-progress"]
+        assert main(args + ["--no-plots"]) == 0
+        episodes = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+        modes[traffic] = {e["traffic_mode"] for e in episodes}
+        assert all("at_fault" in e and "collision_kind" in e for e in episodes)
+    assert modes == {"reactive": {"reactive"}, "non_reactive": {"non_reactive"}}

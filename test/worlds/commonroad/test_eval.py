@@ -83,7 +83,9 @@ def test_eval_ego_from_recorded_vehicles(lane_end_dir, tmp_path):
 @pytest.mark.parametrize(
     "args",
     [
-        ["--world", "sim", "--traffic", "reactive"],
+        ["--world", "sim", "--traffic", "replay"],
+        ["--world", "sumo", "--traffic", "reactive"],
+        ["--world", "commonroad", "--scenarios", "x.xml", "--traffic", "non_reactive"],
         ["--world", "commonroad"],
         ["--world", "commonroad", "--scenarios", "/nonexistent/dir"],
         ["--world", "commonroad", "--scenarios", "x.xml", "--min-recorded-s", "3"],

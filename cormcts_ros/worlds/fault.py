@@ -1,0 +1,96 @@
+"""Who was at fault in a collision of the ego with another vehicle (every world's rule).
+
+Judged at the first colliding step, in this order:
+
+1. ``ego_lane_change``: the ego was changing lanes, or moving sideways faster than
+   ``LATERAL_MOTION_MPS`` - the ego's fault.
+2. ``other_cut_in``: the other vehicle moved sideways toward the ego faster than
+   ``LATERAL_MOTION_MPS`` - not the ego's fault.
+3. ``ego_rear_end``: the other vehicle was ahead of the ego - the ego ran into it.
+4. ``ego_cut_in``: the other vehicle came from behind within ``CUT_IN_RESPONSIBILITY_S`` of
+   the end of the ego's last lane change - the ego cut in front of it (RSS: who cuts in
+   owns the gap it leaves).
+5. ``ego_hard_brake``: the other vehicle came from behind while the ego braked harder than
+   ``REAR_END_MAX_EGO_DECEL_MPS2`` in the last ``BRAKE_WINDOW_S`` - a brake check.
+6. ``rear_ended`` (the other vehicle does not react to the ego: a replay, the own world's
+   non-reactive traffic) or ``rear_ended_reactive``: a follower drove into an ego that kept
+   its lane and braked gently - not the ego's fault.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+LATERAL_MOTION_MPS = 0.3  # [m/s] moving sideways faster than this counts as changing lanes
+CUT_IN_RESPONSIBILITY_S = 3.0  # [s] a follower hit this soon after the ego's change was cut off
+REAR_END_MAX_EGO_DECEL_MPS2 = 3.0  # [m/s^2] harder ego braking than this is the ego's fault
+BRAKE_WINDOW_S = 1.0  # [s] ... when it happened this long before the impact (a reaction time)
+
+
+@dataclass(frozen=True)
+class EgoAtImpact:
+    """The ego at the colliding step, with what it did just before."""
+
+    s_m: float
+    d_m: float
+    lateral_speed_mps: float
+    changing_lane: bool
+    hardest_braking_mps2: float  # [m/s^2] >= 0, over the last BRAKE_WINDOW_S
+    since_lane_change_s: float  # [s] since its last lane change ended (inf: none)
+
+
+@dataclass(frozen=True)
+class OtherAtImpact:
+    """The vehicle the ego collided with, at the colliding step."""
+
+    s_m: float
+    d_m: float
+    lateral_speed_mps: float
+    reacts_to_ego: bool
+
+
+class EgoMotionMemory:
+    """What the ego did lately, updated every world step: its hardest braking over the last
+    ``BRAKE_WINDOW_S`` and when it last changed lanes."""
+
+    def __init__(self) -> None:
+        self._accel: deque[tuple[float, float]] = deque()  # (time [s], accel [m/s^2])
+        self._last_changing_s = -math.inf
+
+    def update(self, time_s: float, accel_mps2: float, changing_lane: bool) -> None:
+        self._accel.append((time_s, accel_mps2))
+        while self._accel and time_s - self._accel[0][0] > BRAKE_WINDOW_S + 1e-9:
+            self._accel.popleft()
+        if changing_lane:
+            self._last_changing_s = time_s
+
+    def hardest_braking_mps2(self) -> float:
+        """[m/s^2] >= 0 over the last BRAKE_WINDOW_S."""
+        return max([0.0] + [-a for _, a in self._accel])
+
+    def since_lane_change_s(self, time_s: float) -> float:
+        """[s] since the ego was last seen changing lanes (inf: never)."""
+        return time_s - self._last_changing_s
+
+
+def classify_collision(ego: EgoAtImpact, other: OtherAtImpact) -> tuple[str, bool]:
+    """(kind, ego at fault) of a collision (module docstring)."""
+    if ego.changing_lane or abs(ego.lateral_speed_mps) > LATERAL_MOTION_MPS:
+        return "ego_lane_change", True
+    side = ego.d_m - other.d_m
+    toward_ego = (
+        other.lateral_speed_mps * math.copysign(1.0, side)
+        if side != 0.0
+        else abs(other.lateral_speed_mps)
+    )
+    if toward_ego > LATERAL_MOTION_MPS:
+        return "other_cut_in", False
+    if other.s_m > ego.s_m:
+        return "ego_rear_end", True
+    if ego.since_lane_change_s < CUT_IN_RESPONSIBILITY_S:
+        return "ego_cut_in", True
+    if ego.hardest_braking_mps2 > REAR_END_MAX_EGO_DECEL_MPS2:
+        return "ego_hard_brake", True
+    return ("rear_ended_reactive" if other.reacts_to_ego else "rear_ended"), False

@@ -1,0 +1,77 @@
+"""Who was at fault in a collision: every world's rule (cormcts_ros.worlds.fault)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from cormcts_ros.worlds.fault import (
+    BRAKE_WINDOW_S,
+    CUT_IN_RESPONSIBILITY_S,
+    REAR_END_MAX_EGO_DECEL_MPS2,
+    EgoAtImpact,
+    EgoMotionMemory,
+    OtherAtImpact,
+    classify_collision,
+)
+
+
+def ego(**kw) -> EgoAtImpact:
+    base = dict(
+        s_m=100.0,
+        d_m=0.0,
+        lateral_speed_mps=0.0,
+        changing_lane=False,
+        hardest_braking_mps2=1.0,
+        since_lane_change_s=math.inf,
+    )
+    return EgoAtImpact(**{**base, **kw})
+
+
+def other(**kw) -> OtherAtImpact:
+    base = dict(s_m=95.5, d_m=0.0, lateral_speed_mps=0.0, reacts_to_ego=False)
+    return OtherAtImpact(**{**base, **kw})
+
+
+@pytest.mark.parametrize(
+    "ego_state, other_state, expected",
+    [
+        (ego(changing_lane=True), other(), ("ego_lane_change", True)),
+        (ego(lateral_speed_mps=0.5), other(), ("ego_lane_change", True)),
+        (ego(), other(s_m=104.0, d_m=-1.5, lateral_speed_mps=0.8), ("other_cut_in", False)),
+        # moving sideways away from the ego is not a cut-in: it was ahead, the ego ran into it
+        (ego(), other(s_m=104.0, d_m=-1.5, lateral_speed_mps=-0.8), ("ego_rear_end", True)),
+        (ego(), other(s_m=104.0), ("ego_rear_end", True)),
+        (ego(since_lane_change_s=0.5 * CUT_IN_RESPONSIBILITY_S), other(), ("ego_cut_in", True)),
+        (
+            ego(hardest_braking_mps2=REAR_END_MAX_EGO_DECEL_MPS2 + 1.0),
+            other(),
+            ("ego_hard_brake", True),
+        ),
+        (ego(hardest_braking_mps2=REAR_END_MAX_EGO_DECEL_MPS2), other(), ("rear_ended", False)),
+        (
+            ego(since_lane_change_s=2.0 * CUT_IN_RESPONSIBILITY_S),
+            other(reacts_to_ego=True),
+            ("rear_ended_reactive", False),
+        ),
+    ],
+)
+def test_collision_classification(ego_state, other_state, expected) -> None:
+    assert classify_collision(ego_state, other_state) == expected
+
+
+def test_ego_memory_keeps_the_hardest_recent_braking_and_the_last_lane_change() -> None:
+    memory = EgoMotionMemory()
+    assert memory.hardest_braking_mps2() == 0.0 and memory.since_lane_change_s(5.0) == math.inf
+    dt = 0.1
+    steps = [(-6.0, True)] + [(-1.0, False)] * 5
+    for k, (accel, changing) in enumerate(steps):
+        memory.update(k * dt, accel, changing)
+    assert memory.hardest_braking_mps2() == pytest.approx(6.0)
+    assert memory.since_lane_change_s(5 * dt) == pytest.approx(5 * dt)
+    t = 5 * dt
+    while t < 5 * dt + BRAKE_WINDOW_S + 0.2:  # all the braking falls out of the window
+        t += dt
+        memory.update(t, 0.5, False)
+    assert memory.hardest_braking_mps2() == 0.0
