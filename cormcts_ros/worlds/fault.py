@@ -3,7 +3,9 @@
 Judged at the first colliding step, in this order:
 
 1. ``ego_lane_change``: the ego was changing lanes, or moving sideways faster than
-   ``LATERAL_MOTION_MPS`` - the ego's fault.
+   ``LATERAL_MOTION_MPS`` - the ego's fault; except when the other vehicle came from
+   behind on the side the ego is moving away from (a follower in the lane the ego leaves
+   ran into it): then rules 4-6 decide, as for an ego that kept its lane.
 2. ``other_cut_in``: the other vehicle moved sideways toward the ego faster than
    ``LATERAL_MOTION_MPS`` - not the ego's fault.
 3. ``ego_rear_end``: the other vehicle was ahead of the ego - the ego ran into it.
@@ -39,6 +41,7 @@ class EgoAtImpact:
     changing_lane: bool
     hardest_braking_mps2: float  # [m/s^2] >= 0, over the last BRAKE_WINDOW_S
     since_lane_change_s: float  # [s] since its last lane change ended (inf: none)
+    target_d_m: float | None = None  # centre of the lane it is changing to (None: none)
 
 
 @dataclass(frozen=True)
@@ -53,31 +56,50 @@ class OtherAtImpact:
 
 class EgoMotionMemory:
     """What the ego did lately, updated every world step: its hardest braking over the last
-    ``BRAKE_WINDOW_S`` and when it last changed lanes."""
+    ``BRAKE_WINDOW_S`` and when its last lane change ended."""
 
     def __init__(self) -> None:
         self._accel: deque[tuple[float, float]] = deque()  # (time [s], accel [m/s^2])
-        self._last_changing_s = -math.inf
+        self._changing = False
+        self._last_end_s = -math.inf
 
     def update(self, time_s: float, accel_mps2: float, changing_lane: bool) -> None:
         self._accel.append((time_s, accel_mps2))
         while self._accel and time_s - self._accel[0][0] > BRAKE_WINDOW_S + 1e-9:
             self._accel.popleft()
-        if changing_lane:
-            self._last_changing_s = time_s
+        if self._changing and not changing_lane:
+            self._last_end_s = time_s
+        self._changing = changing_lane
 
     def hardest_braking_mps2(self) -> float:
         """[m/s^2] >= 0 over the last BRAKE_WINDOW_S."""
         return max([0.0] + [-a for _, a in self._accel])
 
     def since_lane_change_s(self, time_s: float) -> float:
-        """[s] since the ego was last seen changing lanes (inf: never)."""
-        return time_s - self._last_changing_s
+        """[s] since the ego's last lane change ended (inf: none has)."""
+        return time_s - self._last_end_s
+
+
+def _left_behind(ego: EgoAtImpact, other: OtherAtImpact) -> bool:
+    """The other vehicle is behind the ego on the side it is moving away from (in the lane it
+    leaves), not moving toward the ego's target lane faster than the ego."""
+    if other.s_m >= ego.s_m:
+        return False
+    if ego.target_d_m is not None:
+        toward = math.copysign(1.0, ego.target_d_m - ego.d_m)
+    elif abs(ego.lateral_speed_mps) > LATERAL_MOTION_MPS:
+        toward = math.copysign(1.0, ego.lateral_speed_mps)
+    else:
+        return False
+    behind_side = (other.d_m - ego.d_m) * toward <= 0.0
+    return behind_side and other.lateral_speed_mps * toward <= LATERAL_MOTION_MPS
 
 
 def classify_collision(ego: EgoAtImpact, other: OtherAtImpact) -> tuple[str, bool]:
     """(kind, ego at fault) of a collision (module docstring)."""
-    if ego.changing_lane or abs(ego.lateral_speed_mps) > LATERAL_MOTION_MPS:
+    if (ego.changing_lane or abs(ego.lateral_speed_mps) > LATERAL_MOTION_MPS) and not (
+        _left_behind(ego, other)
+    ):
         return "ego_lane_change", True
     side = ego.d_m - other.d_m
     toward_ego = (

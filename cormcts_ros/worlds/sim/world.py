@@ -242,6 +242,7 @@ class World:
             e.changing_lane,
             self.ego_memory.hardest_braking_mps2(),
             self.ego_memory.since_lane_change_s(self.time_s),
+            e.lc_to_d_m if e.changing_lane else None,
         )
         other = OtherAtImpact(
             float(t.s_m[i]),
