@@ -70,7 +70,7 @@ class CorMpPlanner:
         end_speeds = {k: r.state.speed_mps for k, r in results.items()}
 
         def named(decision: Decision) -> Decision:
-            return with_lanes(decision, scene.road, ego.s_m, ego.d_m, ego.speed_mps, end_speeds)
+            return with_lanes(decision, scene.road, ego.s_m, root.lane, ego.speed_mps, end_speeds)
 
         if not results:
             chosen = fallback_maneuver(root.speed_mps)

@@ -71,16 +71,18 @@ def with_lanes(
     decision: Decision,
     road: Road,
     ego_s_m: float,
-    ego_d_m: float,
+    ego_lane: int,
     ego_speed_mps: float,
     end_speeds_mps: Mapping[Maneuver, float],
 ) -> Decision:
     """``decision`` naming its lanes: the ego's, each maneuver's target lane and end speed.
 
+    ``ego_lane`` is the lane the planner assumed (its root's: while a lane change runs, the
+    lane being entered, :func:`.step_model.reference_lane`).
+
     ``end_speeds_mps`` are the planner's own step results; a maneuver it did not step gets
     the speed its definition implies where there is one (STOP: 0, same speed: the ego's).
     """
-    ego_lane = road.lane_at_d(ego_d_m)
     implied = {Maneuver.STOP: 0.0, Maneuver.KEEP_LANE_SAME_SPEED: ego_speed_mps}
     values = []
     for value in decision.values:

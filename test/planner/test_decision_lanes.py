@@ -43,3 +43,17 @@ def test_ego_in_the_left_lane_targets_the_lane_to_its_right() -> None:
     assert decision.ego_lane == 1
     assert decision.value_of(Maneuver.CHANGE_LANE_RIGHT).target_lane == 0
     assert decision.value_of(Maneuver.CHANGE_LANE_LEFT).target_lane is None
+
+
+@pytest.mark.parametrize("planner", ["cor_mcts", "cor_mp"])
+def test_a_lane_change_in_progress_assumes_the_lane_being_entered(planner: str) -> None:
+    """The ego half-way from lane 1 to lane 0 (d 2.6 m, heading to the right): the planner
+    assumes lane 0, where its keep-lane maneuvers continue the change."""
+    scene = nominal_scene("open_road")
+    moving = type(scene.ego)(scene.ego.s_m, 2.6, scene.ego.speed_mps, 0.0, -0.14)
+    scene = type(scene).build(moving, list(scene.agents.to_agents()), scene.road, scene.mission)
+    assert scene.road.lane_at_d(2.6) == 1
+    decision = make_planner(planner, PlannerConfig()).plan(scene)
+    assert decision.ego_lane == 0
+    assert decision.value_of(Maneuver.KEEP_LANE_SAME_SPEED).target_lane == 0
+    assert decision.value_of(Maneuver.CHANGE_LANE_LEFT).target_lane == 1

@@ -151,7 +151,9 @@ class CorMctsPlanner:
             return decision
         ego = scene.ego
         end_speeds = {child.maneuver: child.state.speed_mps for child in root.children}
-        return with_lanes(decision, scene.road, ego.s_m, ego.d_m, ego.speed_mps, end_speeds)
+        return with_lanes(
+            decision, scene.road, ego.s_m, root.state.lane, ego.speed_mps, end_speeds
+        )
 
     def _give_up_mission(
         self,
