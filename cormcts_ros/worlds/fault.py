@@ -26,7 +26,8 @@ from collections import deque
 from dataclasses import dataclass
 
 LATERAL_MOTION_MPS = 0.3  # [m/s] moving sideways faster than this counts as changing lanes
-CUT_IN_RESPONSIBILITY_S = 3.0  # [s] a follower hit this soon after the ego's change was cut off
+# [s] a follower that hits the ego this soon after its lane change ended was cut off
+CUT_IN_RESPONSIBILITY_S = 3.0
 REAR_END_MAX_EGO_DECEL_MPS2 = 3.0  # [m/s^2] harder ego braking than this is the ego's fault
 BRAKE_WINDOW_S = 1.0  # [s] ... when it happened this long before the impact (a reaction time)
 
@@ -82,7 +83,7 @@ class EgoMotionMemory:
 
 def _left_behind(ego: EgoAtImpact, other: OtherAtImpact) -> bool:
     """The other vehicle is behind the ego on the side it is moving away from (in the lane it
-    leaves), not moving toward the ego's target lane faster than the ego."""
+    leaves) and not itself moving that way (faster than ``LATERAL_MOTION_MPS``)."""
     if other.s_m >= ego.s_m:
         return False
     if ego.target_d_m is not None:
