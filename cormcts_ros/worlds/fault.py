@@ -10,8 +10,9 @@ Judged at the first colliding step, in this order:
    ``LATERAL_MOTION_MPS`` - not the ego's fault.
 3. ``ego_rear_end``: the other vehicle was ahead of the ego - the ego ran into it.
 4. ``ego_cut_in``: the other vehicle came from behind within ``CUT_IN_RESPONSIBILITY_S`` of
-   the end of the ego's last lane change - the ego cut in front of it (RSS: who cuts in
-   owns the gap it leaves).
+   the end of the ego's last lane change, and it was in that lane before the ego's change
+   began - the ego cut in front of it (RSS: who cuts in owns the gap it leaves). One that
+   changed into the lane itself since then followed the ego in: rules 5-6 decide.
 5. ``ego_hard_brake``: the other vehicle came from behind while the ego braked harder than
    ``REAR_END_MAX_EGO_DECEL_MPS2`` in the last ``BRAKE_WINDOW_S`` - a brake check.
 6. ``rear_ended`` (the other vehicle does not react to the ego: a replay, the own world's
@@ -43,6 +44,8 @@ class EgoAtImpact:
     hardest_braking_mps2: float  # [m/s^2] >= 0, over the last BRAKE_WINDOW_S
     since_lane_change_s: float  # [s] since its last lane change ended (inf: none)
     target_d_m: float | None = None  # centre of the lane it is changing to (None: none)
+    # [s] since that last completed lane change began (inf: none)
+    since_lane_change_start_s: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,8 @@ class OtherAtImpact:
     d_m: float
     lateral_speed_mps: float
     reacts_to_ego: bool
+    # [s] since its own last lane change ended (0: changing now; inf: none, or not known)
+    since_lane_change_s: float = math.inf
 
 
 class EgoMotionMemory:
@@ -62,14 +67,18 @@ class EgoMotionMemory:
     def __init__(self) -> None:
         self._accel: deque[tuple[float, float]] = deque()  # (time [s], accel [m/s^2])
         self._changing = False
+        self._start_s = -math.inf  # of the lane change under way, or of the last one
+        self._last_start_s = -math.inf  # of the last completed lane change
         self._last_end_s = -math.inf
 
     def update(self, time_s: float, accel_mps2: float, changing_lane: bool) -> None:
         self._accel.append((time_s, accel_mps2))
         while self._accel and time_s - self._accel[0][0] > BRAKE_WINDOW_S + 1e-9:
             self._accel.popleft()
+        if changing_lane and not self._changing:
+            self._start_s = time_s
         if self._changing and not changing_lane:
-            self._last_end_s = time_s
+            self._last_start_s, self._last_end_s = self._start_s, time_s
         self._changing = changing_lane
 
     def hardest_braking_mps2(self) -> float:
@@ -79,6 +88,10 @@ class EgoMotionMemory:
     def since_lane_change_s(self, time_s: float) -> float:
         """[s] since the ego's last lane change ended (inf: none has)."""
         return time_s - self._last_end_s
+
+    def since_lane_change_start_s(self, time_s: float) -> float:
+        """[s] since the ego's last completed lane change began (inf: none has ended)."""
+        return time_s - self._last_start_s
 
 
 def _left_behind(ego: EgoAtImpact, other: OtherAtImpact) -> bool:
@@ -112,7 +125,10 @@ def classify_collision(ego: EgoAtImpact, other: OtherAtImpact) -> tuple[str, boo
         return "other_cut_in", False
     if other.s_m > ego.s_m:
         return "ego_rear_end", True
-    if ego.since_lane_change_s < CUT_IN_RESPONSIBILITY_S:
+    if (
+        ego.since_lane_change_s < CUT_IN_RESPONSIBILITY_S
+        and other.since_lane_change_s > ego.since_lane_change_start_s
+    ):
         return "ego_cut_in", True
     if ego.hardest_braking_mps2 > REAR_END_MAX_EGO_DECEL_MPS2:
         return "ego_hard_brake", True

@@ -62,7 +62,22 @@ def other(**kw) -> OtherAtImpact:
         # moving sideways away from the ego is not a cut-in: it was ahead, the ego ran into it
         (ego(), other(s_m=104.0, d_m=-1.5, lateral_speed_mps=-0.8), ("ego_rear_end", True)),
         (ego(), other(s_m=104.0), ("ego_rear_end", True)),
-        (ego(since_lane_change_s=0.5 * CUT_IN_RESPONSIBILITY_S), other(), ("ego_cut_in", True)),
+        (
+            ego(since_lane_change_s=1.5, since_lane_change_start_s=4.5),
+            other(),
+            ("ego_cut_in", True),
+        ),
+        # ... not when the follower changed into that lane itself since the ego's change began
+        (
+            ego(since_lane_change_s=1.5, since_lane_change_start_s=4.5),
+            other(since_lane_change_s=2.0),
+            ("rear_ended", False),
+        ),
+        (
+            ego(since_lane_change_s=1.5, since_lane_change_start_s=4.5),
+            other(since_lane_change_s=6.0),  # it changed lanes before the ego did
+            ("ego_cut_in", True),
+        ),
         (
             ego(hardest_braking_mps2=REAR_END_MAX_EGO_DECEL_MPS2 + 1.0),
             other(),
@@ -89,8 +104,12 @@ def test_ego_memory_keeps_the_hardest_recent_braking_and_the_last_lane_change() 
         memory.update(k * dt, accel, changing)
         if k < 2:  # a lane change in progress has not ended
             assert memory.since_lane_change_s(k * dt) == math.inf
+            assert memory.since_lane_change_start_s(k * dt) == math.inf
     assert memory.hardest_braking_mps2() == pytest.approx(6.0)
     assert memory.since_lane_change_s(5 * dt) == pytest.approx(3 * dt)  # it ended at 2 dt
+    assert memory.since_lane_change_start_s(5 * dt) == pytest.approx(5 * dt)  # began at 0
+    memory.update(6 * dt, 0.0, True)  # a new change under way: the completed one still counts
+    assert memory.since_lane_change_start_s(6 * dt) == pytest.approx(6 * dt)
     t = 5 * dt
     while t < 5 * dt + BRAKE_WINDOW_S + 0.2:  # all the braking falls out of the window
         t += dt

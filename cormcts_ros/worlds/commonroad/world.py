@@ -18,6 +18,7 @@ asks the drivability checker.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -142,6 +143,10 @@ class CommonRoadWorld(World):
     def reacts_to_ego(self, vehicle_id: int) -> bool:
         """Whether the recorded vehicle had become reactive (reactive mode, interacting)."""
         return vehicle_id in self.traffic.reactive_ids
+
+    def other_since_lane_change_s(self, index: int) -> float:
+        """Recorded vehicles' lane changes are not tracked: inf (not known)."""
+        return math.inf
 
     def _collided(self) -> bool:
         """The ego's oriented box overlaps a vehicle's (the first one is remembered)."""

@@ -44,7 +44,7 @@ from cormcts_ros.worlds.outcome import EpisodeOutcome, ProgressWindow
 from cormcts_ros.worlds.scenario import ScenarioInstance
 from cormcts_ros.worlds.sim.config import WorldConfig
 from cormcts_ros.worlds.sim.controller import EgoController, PathObstacle
-from cormcts_ros.worlds.sim.traffic import Body, Traffic
+from cormcts_ros.worlds.sim.traffic import NO_LANE_CHANGE, Body, Traffic
 
 
 class World:
@@ -225,6 +225,13 @@ class World:
         """Whether the vehicle reacts to the ego (``WorldConfig.traffic_reacts_to_ego``)."""
         return self.config.traffic_reacts_to_ego
 
+    def other_since_lane_change_s(self, index: int) -> float:
+        """[s] since traffic vehicle ``index`` last ended a lane change (0: changing now)."""
+        t = self.traffic
+        if t.lc_phase[index] != NO_LANE_CHANGE:
+            return 0.0
+        return self.time_s - float(t.last_change_end_s[index])
+
     def collision_fault(self) -> tuple[str, bool] | None:
         """(kind, ego at fault) of the ego's collision (:mod:`cormcts_ros.worlds.fault`), None
         when it has not collided (or the other vehicle has gone)."""
@@ -243,12 +250,14 @@ class World:
             self.ego_memory.hardest_braking_mps2(),
             self.ego_memory.since_lane_change_s(self.time_s),
             e.lc_to_d_m if e.changing_lane else None,
+            self.ego_memory.since_lane_change_start_s(self.time_s),
         )
         other = OtherAtImpact(
             float(t.s_m[i]),
             float(t.d_m[i]),
             float(t.lateral_speed_mps[i]),
             self.reacts_to_ego(self.collided_with),
+            self.other_since_lane_change_s(i),
         )
         return classify_collision(ego, other)
 

@@ -14,6 +14,7 @@ from cormcts_ros.worlds.sim import (
     constant_policy,
     run_episode,
 )
+from cormcts_ros.worlds.sim.traffic import NO_LANE_CHANGE
 from support.sim_worlds import instance, road
 
 REACTIVE = WorldConfig()
@@ -66,3 +67,17 @@ def test_non_reactive_traffic_drives_as_if_the_ego_were_not_there() -> None:
         among.command(policy.plan(among.scene()).maneuver)
         among.step()
     assert not np.allclose(among.traffic.s_m, far_ego.traffic.s_m)
+
+
+def test_the_world_reports_when_a_vehicle_last_changed_lanes() -> None:
+    """For the at-fault rule: 0 while a vehicle changes lanes, the time since its change ended
+    afterwards, inf if it never changed."""
+    world = World(instance(road(), [VehicleSpec(1, -20.0, 0, 10.0)]), NON_REACTIVE)
+    for _ in range(20):
+        world.step()
+    assert world.other_since_lane_change_s(0) == float("inf")
+    world.traffic.lc_phase[0] = 0.5
+    assert world.other_since_lane_change_s(0) == 0.0
+    world.traffic.lc_phase[0] = NO_LANE_CHANGE
+    world.traffic.last_change_end_s[0] = world.time_s - 1.5
+    assert abs(world.other_since_lane_change_s(0) - 1.5) < 1e-9
