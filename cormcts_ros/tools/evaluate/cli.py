@@ -158,7 +158,6 @@ def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--traffic",
-        choices=TRAFFIC_CHOICES,
         default=None,
         help="own world: reactive (default) or non_reactive (the other vehicles drive as if the "
         "ego were not there); CommonRoad: replay (recorded trajectories, the benchmark's way, "
@@ -185,22 +184,22 @@ def build_parser(default_world: str = "sim") -> argparse.ArgumentParser:
     return parser
 
 
-TRAFFIC_CHOICES = ("reactive", "non_reactive", "replay")
-SIM_NON_REACTIVE = "non_reactive"  # --traffic of the own world: WorldConfig.traffic_reacts_to_ego
-
-
 def _options(args: argparse.Namespace) -> dict[str, Any]:
     options: dict[str, Any] = {}
     if args.world in ("sim", "commonroad"):
         options["world_config"] = yaml_mapping(args.world_config, "--world-config")
     elif args.world_config:
         raise ConfigError("--world-config: the own world's option (--world sim)")
+    modes = getattr(world_module(args.world), "TRAFFIC_MODES", ())  # the world's own list
+    if args.traffic is not None and args.traffic not in modes:
+        raise ConfigError(
+            f"--traffic {args.traffic}: --world {args.world} has "
+            + (f"the modes {', '.join(modes)}" if modes else "no traffic modes")
+        )
     if args.world == "sim" and args.traffic is not None:
-        if args.traffic not in ("reactive", SIM_NON_REACTIVE):
-            raise ConfigError("--traffic: the own world's modes are reactive and non_reactive")
         options["world_config"] = {
             **(options["world_config"] or {}),
-            "traffic_reacts_to_ego": args.traffic == "reactive",
+            "traffic_reacts_to_ego": args.traffic == modes[0],  # the first is reactive
         }
     options.update(_commonroad_options(args))
     if args.stuck_time is not None:
@@ -214,16 +213,13 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _commonroad_options(args: argparse.Namespace) -> dict[str, Any]:
-    """--traffic, --ego-from-recorded, --min-recorded-s (and where solutions go)."""
+    """CommonRoad's --traffic, --ego-from-recorded, --min-recorded-s (and where solutions
+    go)."""
     given = [args.ego_from_recorded, args.min_recorded_s]
     if args.world != "commonroad":
         if any(value is not None for value in given):
             raise ConfigError("--ego-from-recorded, --min-recorded-s: need --world commonroad")
-        if args.traffic is not None and args.world != "sim":
-            raise ConfigError("--traffic: the own world's or CommonRoad's option")
         return {}
-    if args.traffic == SIM_NON_REACTIVE:
-        raise ConfigError("--traffic: CommonRoad's modes are replay and reactive")
     from cormcts_ros.tools.evaluate import world_commonroad as cr
 
     options: dict[str, Any] = {

@@ -25,6 +25,8 @@ def default_scenarios() -> tuple[str, ...]:
 
 DEFAULT_PLANNERS: tuple[str, ...] = ("cor_mp", "cor_mcts", "cor_mcts_no_pruning", "idm_mobil")
 DEFAULT_RATE_HZ = EpisodeConfig().replan_rate_hz
+# --traffic: reactive (the default) or non_reactive (WorldConfig.traffic_reacts_to_ego False)
+TRAFFIC_MODES: tuple[str, ...] = ("reactive", "non_reactive")
 PROCESS_START = "fork"  # worker processes: nothing here holds state that must not be forked
 
 
@@ -77,7 +79,7 @@ def run(
         scenario=scenario.name,
         seed=task.seed,
         detail=run_.outcome.value,
-        traffic_mode="reactive" if world_config.traffic_reacts_to_ego else "non_reactive",
+        traffic_mode=TRAFFIC_MODES[0 if world_config.traffic_reacts_to_ego else 1],
         wall_time_s=round(time.perf_counter() - start, 3),
     )
     return record, (trace_payload(run_) if task.keep_trace else None)

@@ -54,7 +54,7 @@ def run_commonroad_episode(
         episode.planning_problem_id,
         episode.replaced_vehicle_id,
         world.collided_with,
-        world.collision_fault(),
+        None if run.collision_kind is None else (run.collision_kind, bool(run.at_fault)),
         (world.config.ego_length_m, world.config.ego_width_m),
         solutions_dir,
     )

@@ -291,8 +291,10 @@ class World:
     def _collision_ends_episode(self) -> bool:
         """Rule 1 (module docstring): True on a collision that ends the episode."""
         while self._collided():
+            if self.config.traffic_reacts_to_ego:
+                return True
             fault = self.collision_fault()
-            if self.config.traffic_reacts_to_ego or fault is None or fault[1]:
+            if fault is None or fault[1]:
                 return True
             self.traffic.remove(self.collided_with)
             self.collided_with = None
