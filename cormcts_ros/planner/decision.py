@@ -8,6 +8,8 @@ from typing import Any, Mapping
 from cormcts_ros.planner.maneuvers import Maneuver
 from cormcts_ros.planner.road import Road
 
+DEADLINE_STOP = "deadline"  # the stop_reason of a search cut at its wall-clock deadline
+
 
 @dataclass(frozen=True)
 class ManeuverValue:

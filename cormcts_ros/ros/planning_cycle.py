@@ -34,6 +34,7 @@ from cormcts_ros.planner import (
     Planner,
     Scene,
 )
+from cormcts_ros.planner.decision import DEADLINE_STOP
 from cormcts_ros.planner.search.mcts import MISSION_UNREACHABLE
 from cormcts_ros.planner.step_kernel import STANDSTILL_MPS
 from cormcts_ros.planner.supervised import SupervisorError
@@ -57,6 +58,7 @@ from msg_adapters.objects import RelevanceWindow, StampWindow
 
 NS_PER_S = 1e9  # [ns/s]
 MIN_PLAN_BUDGET_S = 1e-3  # [s] the core always gets at least this much time
+INPUT_FALLBACK_STOP = "input_fallback"  # the stop_reason of a cycle whose inputs were unusable
 
 
 @dataclass(frozen=True)
@@ -277,7 +279,7 @@ def fallback_decision(settings: PlanningSettings, ego: EgoState | None, reason: 
         0,
         0.0,
         (maneuver,),
-        "input_fallback",
+        INPUT_FALLBACK_STOP,
         0.0,
         fallback=True,
         reason=reason,
@@ -358,7 +360,7 @@ def cycle_level(
     if decision.fallback:
         problems.append(f"planner: {decision.reason or 'no feasible maneuver'}")
         level = max(level, Level.WARN)
-    if decision.stop_reason == "deadline":
+    if decision.stop_reason == DEADLINE_STOP:
         problems.append(
             f"planner: deadline reached after {decision.nodes} of "
             f"{settings.core.search.node_budget} nodes"

@@ -26,7 +26,8 @@ object.
 
 What can still differ: the supervised output (the supervisor's timers run on the replaying node's
 clock, and its history before the bag begins is unknown); a decision that the recorded planner cut
-at its deadline (``stop_reason: deadline``) depends on the machine's speed; recorded cycles that
+at its deadline (``stop_reason: deadline``, recorded or replayed) depends on the machine's speed
+and is counted as ``deadline_cut``, not compared; recorded cycles that
 fell back because of stale or missing inputs are not compared (they depend on timing). Needs the
 ``bag`` extra (``pip install .[bag]``: rosbags).
 """
@@ -40,6 +41,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from cormcts_ros.planner.decision import DEADLINE_STOP
+from cormcts_ros.ros.planning_cycle import INPUT_FALLBACK_STOP
 
 MSGTYPES: dict[str, str] = {  # topic -> ROS message type, for the bag's connections
     "ego/odometry": "nav_msgs/msg/Odometry",
@@ -172,7 +176,7 @@ def replayable(run: RecordedRun) -> list[dict[str, Any]]:
     for d in run.decisions:
         stamps = d.get("input_stamps_ns") or {}
         if (
-            d.get("stop_reason") == "input_fallback"
+            d.get("stop_reason") == INPUT_FALLBACK_STOP
             or stamps.get("ego") not in run.odometry
             or stamps.get("objects") not in run.objects
         ):
@@ -195,10 +199,13 @@ class ReplayReport:
     """Recorded vs replayed decisions, pairwise: the planner's own choices (compared), and
     the supervised (published) ones, reported as ``supervised_agreement``.
 
-    The planner's choice is a function of the inputs and the seed. The supervised one also
-    depends on the supervisor's history (a lane change that ended just before the bag
-    begins still blocks a new one for ``lane_change_hold_s``), which a replay cannot
-    rebuild when the recording starts mid-maneuver.
+    The planner's choice is a function of the inputs and the seed when its search ran to its
+    node budget. A search cut at its deadline (recorded or replayed: ``stop_reason:
+    deadline``) depends on the machine's speed, so that pair is counted as ``deadline_cut``
+    and not compared. The supervised choice also depends on the supervisor's history (a
+    lane change that ended just before the bag begins still blocks a new one for
+    ``lane_change_hold_s``), which a replay cannot rebuild when the recording starts
+    mid-maneuver.
     """
 
     recorded: list[str] = field(default_factory=list)
@@ -207,36 +214,67 @@ class ReplayReport:
     )  # None: no decision on that input in time
     recorded_supervised: list[str] = field(default_factory=list)
     replayed_supervised: list[str | None] = field(default_factory=list)
+    recorded_stop_reasons: list[str] = field(default_factory=list)
+    replayed_stop_reasons: list[str | None] = field(default_factory=list)
+    input_fallbacks: int = 0  # replayed cycles that fell back on a pair and were planned again
+
+    def _cut(self, index: int) -> bool:
+        """Pair ``index`` had a search cut at its deadline (recorded or replayed)."""
+        reasons = (
+            self.recorded_stop_reasons[index : index + 1]
+            + self.replayed_stop_reasons[index : index + 1]
+        )
+        return DEADLINE_STOP in reasons
+
+    def _comparable(self) -> list[int]:
+        return [i for i, r in enumerate(self.replayed) if r is not None and not self._cut(i)]
 
     @property
     def compared(self) -> int:
-        return sum(1 for r in self.replayed if r is not None)
+        return len(self._comparable())
+
+    @property
+    def deadline_cut(self) -> int:
+        return sum(1 for i, r in enumerate(self.replayed) if r is not None and self._cut(i))
 
     @property
     def matches(self) -> int:
-        return sum(1 for a, b in zip(self.recorded, self.replayed) if a == b)
+        return sum(1 for i in self._comparable() if self.recorded[i] == self.replayed[i])
 
     @property
     def agreement(self) -> float:
         return self.matches / self.compared if self.compared else 0.0
 
     def as_dict(self) -> dict[str, Any]:
+        comparable = self._comparable()
         mismatches = [
-            {"index": i, "recorded": a, "replayed": b}
-            for i, (a, b) in enumerate(zip(self.recorded, self.replayed))
-            if a != b
+            {
+                "index": i,
+                "recorded": self.recorded[i],
+                "replayed": self.replayed[i],
+                "recorded_stop_reason": _at(self.recorded_stop_reasons, i),
+                "replayed_stop_reason": _at(self.replayed_stop_reasons, i),
+            }
+            for i in comparable
+            if self.recorded[i] != self.replayed[i]
         ]
         supervised = sum(
-            1 for a, b in zip(self.recorded_supervised, self.replayed_supervised) if a == b
+            1 for i in comparable if self.recorded_supervised[i] == self.replayed_supervised[i]
         )
         return {
             "recorded": len(self.recorded),
             "compared": self.compared,
+            "deadline_cut": self.deadline_cut,
+            "input_fallbacks": self.input_fallbacks,
             "matches": self.matches,
             "agreement": round(self.agreement, 4),
             "mismatches": mismatches,
             "supervised_agreement": round(supervised / self.compared, 4) if self.compared else 0.0,
         }
+
+
+def _at(values: list[Any], index: int) -> Any:
+    return values[index] if index < len(values) else None
 
 
 def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> ReplayReport:
@@ -251,6 +289,7 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
     report = ReplayReport(
         recorded=[planner_choice(d) for d in wanted],
         recorded_supervised=[str(d["chosen"]) for d in wanted],
+        recorded_stop_reasons=[str(d.get("stop_reason")) for d in wanted],
     )
     classes = _ros_classes()
     rclpy.init()
@@ -276,9 +315,13 @@ def replay(path: Path, decision_timeout_s: float = DECISION_TIMEOUT_S) -> Replay
             pair = (run.odometry[stamps["ego"]], run.objects[stamps["objects"]])
             timeout_s = decision_timeout_s + (DISCOVERY_TIMEOUT_S if index == 0 else 0.0)
             publishers = (ego_pub, objects_pub, clock_pub)
-            payload = _decide_on(executor, publishers, pair, stamps, seen, timeout_s)
+            payload, fallbacks = _decide_on(executor, publishers, pair, stamps, seen, timeout_s)
+            report.input_fallbacks += fallbacks
             report.replayed.append(None if payload is None else planner_choice(payload))
             report.replayed_supervised.append(None if payload is None else str(payload["chosen"]))
+            report.replayed_stop_reasons.append(
+                None if payload is None else str(payload.get("stop_reason"))
+            )
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -292,9 +335,14 @@ def _decide_on(
     stamps: dict[str, int],
     seen: list[dict[str, Any]],
     timeout_s: float,
-) -> dict[str, Any] | None:
-    """Publish one recorded input pair (and /clock from its stamps on) until the planner decides
-    on it; its values payload (None: timeout)."""
+) -> tuple[dict[str, Any] | None, int]:
+    """Publish one recorded input pair (and /clock from its stamps on) until the planner plans
+    on it: its values payload (None: timeout) and how many input fallbacks came first.
+
+    A fallback on the pair (its inputs stale on the planner's clock: a timer tick late on a
+    loaded machine, or the clock's first jump) depends on timing, not on the inputs, so the
+    clock restarts at the pair's stamp and the replay waits for the next cycle.
+    """
     from rosgraph_msgs.msg import Clock
 
     ego_pub, objects_pub, clock_pub = publishers
@@ -303,10 +351,16 @@ def _decide_on(
     deadline_ns = started_ns + int(timeout_s * NS_PER_S)
     base_ns = max(stamps.values())
     next_publish = 0
+    fallbacks = 0
     while time.monotonic_ns() < deadline_ns:
         for payload in seen[start:]:
-            if payload.get("input_stamps_ns") == stamps:
-                return payload
+            if payload.get("input_stamps_ns") != stamps:
+                continue
+            if payload.get("stop_reason") != INPUT_FALLBACK_STOP:
+                return payload, fallbacks
+            fallbacks += 1
+            started_ns = time.monotonic_ns()
+        start = len(seen)
         now_ns = time.monotonic_ns()
         clock = Clock()
         clock.clock.sec, clock.clock.nanosec = divmod(base_ns + now_ns - started_ns, NS_PER_S)
@@ -316,7 +370,7 @@ def _decide_on(
             objects_pub.publish(pair[1])
             next_publish = now_ns + int(NS_PER_S / REFRESH_HZ)
         executor.spin_once(timeout_sec=0.01)
-    return None
+    return None, fallbacks
 
 
 # --- CLI --------------------------------------------------------------------------------------
@@ -365,6 +419,7 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"replayed {report.compared} of {len(report.recorded)} recorded decisions: "
             f"{report.matches} agree, agreement {100.0 * report.agreement:.1f} %"
+            f" ({report.deadline_cut} cut at a deadline, not compared)"
         )
         for m in report.as_dict()["mismatches"]:
             print(f"  decision {m['index']}: recorded {m['recorded']}, replayed {m['replayed']}")

@@ -38,6 +38,7 @@ from cormcts_ros.planner import (
     make_planner,
     warm_up,
 )
+from cormcts_ros.planner.decision import DEADLINE_STOP
 from cormcts_ros.planner.reference_line import ReferenceLineFrame
 from cormcts_ros.planner.road_geometry import Placement, s_curve_line
 from cormcts_ros.planner.search.tree import TreeNode
@@ -200,7 +201,7 @@ def run(
     deep = with_search(config, node_budget=1_000_000, time_budget_s=0.1)
     planner = make_planner("cor_mcts", deep)
     deep_plans = [planner.plan(scene) for scene in scenes[: max(4, len(scenes) // 2)]]
-    reached = [d.nodes for d in deep_plans if d.stop_reason == "deadline"] or [0]
+    reached = [d.nodes for d in deep_plans if d.stop_reason == DEADLINE_STOP] or [0]
     results["nodes_at_100ms"] = float(statistics.median(reached))
     results["nodes_at_100ms_min"] = float(min(reached))
     results["exhausted_before_100ms"] = float(

@@ -4,7 +4,8 @@ The replay is lockstep (see cormcts_ros/tools/bags.py): each recorded decision n
 input stamps it planned on, and the replay feeds exactly those inputs to the new node
 and waits for its decision on them, so timer phase does not matter and, with the same
 seed and parameters, the decisions must agree in sequence. Allowed: a mismatch at the
-first or last compared decision only (start-up / shutdown edge).
+first or last compared decision only (start-up / shutdown edge); a search cut at its
+deadline (recorded or replayed, on a loaded machine) is not compared.
 """
 
 from __future__ import annotations
@@ -75,9 +76,10 @@ def test_record_demo_then_replay_reproduces_decisions(session: Session, tmp_path
     report = json.loads(replayer.output().strip().splitlines()[-1])
     print(f"replay: {report}")
     assert report["recorded"] == len(wanted)
-    assert report["compared"] >= report["recorded"] - 1, (
-        report
-    )  # every decision reproduced (one edge allowed)
+    cut = report["deadline_cut"]  # searches cut at a deadline depend on load: not compared
+    assert cut <= report["recorded"] // 2, report  # node-bound: a deadline cut is the exception
+    # every other decision reproduced (one edge allowed)
+    assert report["compared"] >= report["recorded"] - cut - 1, report
     edges = {0, report["recorded"] - 1}
     assert all(m["index"] in edges for m in report["mismatches"]), report
     assert report["agreement"] >= 1.0 - 2.0 / report["compared"], report

@@ -20,6 +20,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from cormcts_ros.planner.config import PlannerConfig
+from cormcts_ros.planner.decision import DEADLINE_STOP
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
 from cormcts_ros.planner.profit import ResourceLevels
 from cormcts_ros.planner.search.tree import UNSAFE_SAFETY_LEVEL, TreeNode, discounted_weight
@@ -91,7 +92,7 @@ BACKUP_CODES = {
 STOP_NODE_BUDGET, STOP_DEADLINE, STOP_ITERATION_CAP, STOP_EXHAUSTED, STOP_CAPACITY = range(5)
 STOP_REASONS = {
     STOP_NODE_BUDGET: "node_budget",
-    STOP_DEADLINE: "deadline",
+    STOP_DEADLINE: DEADLINE_STOP,
     STOP_ITERATION_CAP: "iteration_cap",
     STOP_EXHAUSTED: "exhausted",
 }

@@ -50,7 +50,7 @@ import numpy as np
 
 from cormcts_ros.planner.backends import kernels_for
 from cormcts_ros.planner.config import PlannerConfig
-from cormcts_ros.planner.decision import Decision, ManeuverValue, with_lanes
+from cormcts_ros.planner.decision import DEADLINE_STOP, Decision, ManeuverValue, with_lanes
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
 from cormcts_ros.planner.prediction import CutInTracker
 from cormcts_ros.planner.profit import weighted_utilities
@@ -402,7 +402,7 @@ class CorMctsPlanner:
                 stop_reason = "node_budget"
                 break
             if self.clock() >= deadline:
-                stop_reason = "deadline"
+                stop_reason = DEADLINE_STOP
                 break
             if iterations >= MAX_ITERATIONS_PER_NODE * sc.node_budget:
                 stop_reason = "iteration_cap"
