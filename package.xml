@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>cormcts_ros</name>
-  <version>0.4.4</version>
+  <version>0.4.5</version>
   <description>
     COR-MCTS tactical maneuver planner for ROS 2 Jazzy: an rclpy node that plans lane
     changes and speed choices with Monte Carlo Tree Search over the COR-MP profit model,

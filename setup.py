@@ -13,7 +13,7 @@ PACKAGE = "cormcts_ros"
 
 setup(
     name=PACKAGE,
-    version="0.4.4",
+    version="0.4.5",
     description="COR-MCTS tactical maneuver planner for ROS 2 Jazzy",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "msg_adapters", "msg_adapters.*"]),
     data_files=[

@@ -109,6 +109,12 @@
     # stops to let the ego in leaves a gap it accepts; at speed the time gap dominates (the
     # paper profile: 2)
     core.gap.min_gap_m: 1.0
+    # [s] Rear guard: from the start of a lane change until this long after its end, the new
+    # followers in the lane entered are not counted on to react to the ego (they follow their
+    # own leaders in the forecast; their gap behind the ego is the ego's to keep), the window
+    # in which a follower that hits the ego was cut off (docs/planner.md, "Lane-change gaps";
+    # the paper profile: 0, off)
+    core.gap.rear_guard_s: 3.0
     # [s] The speed resource counts a slower leader's free gap (beyond the gap the ego needs
     # behind it) as progress closed over this time, so a queue far ahead does not make
     # driving up to it worthless (docs/profit_model.md, "Speed"; the paper profile: 0, the

@@ -89,6 +89,8 @@
     core.gap.zipper_distance_m: 0.0
     # the core's standstill gap of the gap model
     core.gap.min_gap_m: 2.0
+    # no rear guard: new followers are responsible for their gap at once (the paper's search)
+    core.gap.rear_guard_s: 0.0
     # the paper's speed resource: a slower leader's speed caps the credited speed, however
     # far ahead it is
     core.profit.speed_closing_time_s: 0.0

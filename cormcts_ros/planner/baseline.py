@@ -15,6 +15,7 @@ from cormcts_ros.planner.decision import Decision, ManeuverValue, with_lanes
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
 from cormcts_ros.planner.prediction import CutInTracker
 from cormcts_ros.planner.profit import weighted_utilities
+from cormcts_ros.planner.rear_guard import RearGuard
 from cormcts_ros.planner.scene import Scene
 from cormcts_ros.planner.search.mcts import Clock, fallback_maneuver, non_finite_ego_decision
 from cormcts_ros.planner.step_model import RoadTablesCache, StepModel
@@ -31,6 +32,9 @@ class CorMpPlanner:
         self.kernels = kernels_for(config.search.backend)
         self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
         self._cut_ins = CutInTracker(config.prediction.cut_in_persistence_s)  # across cycles
+        self._rear_guard = RearGuard(  # the ego's last lane change, across cycles
+            config.maneuver.lane_change_duration_s, config.gap.rear_guard_s
+        )
 
     def plan(
         self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None
@@ -42,7 +46,13 @@ class CorMpPlanner:
             return non_finite_ego_decision(self.name, scene, m.baseline_horizon_s)
         samples = max(1, int(round(m.baseline_horizon_s / m.sample_dt_s)))
         model = StepModel(
-            scene, self.config, self.kernels, self._road_tables, self._cut_ins, now_s
+            scene,
+            self.config,
+            self.kernels,
+            self._road_tables,
+            self._cut_ins,
+            now_s,
+            self._rear_guard,
         )
         root = model.root_state()
         values: list[ManeuverValue] = []

@@ -434,6 +434,12 @@ class GapAcceptanceConfig:
     zipper_distance_m: float = 0.0
     # [m/s] only vehicles no faster than this let a merging vehicle in (queued, slow traffic)
     zipper_max_speed_mps: float = 10.0
+    # [s] rear guard: from the start of the ego's lane change until this long after its end,
+    # the new followers in the lane it enters are taken not to react to the ego (they drive
+    # as the forecast has them, behind their own leaders) and overlapping one is a collision,
+    # so the ego's own motion keeps them off; afterwards they are responsible for their gap
+    # (the at-fault window of worlds/fault.py). 0 = off (the paper's: responsible at once)
+    rear_guard_s: float = 0.0
 
     def __post_init__(self) -> None:
         _require(isinstance(self.in_search, bool), "gap.in_search", "must be a boolean")
@@ -444,6 +450,7 @@ class GapAcceptanceConfig:
             "min_gap_m",
             "zipper_distance_m",
             "zipper_max_speed_mps",
+            "rear_guard_s",
         ):
             _non_negative(getattr(self, name), f"gap.{name}")
         _positive(self.follower_decel_mps2, "gap.follower_decel_mps2")

@@ -6,7 +6,8 @@ gate (:mod:`.safety_gate`) runs it on the current scene, with the same parameter
 (:class:`~cormcts_ros.planner.config.GapAcceptanceConfig`), so the gate refuses only what the
 search, too, saw as unsafe.
 
-Every vehicle whose box would overlap the ego's corridor once the ego is in the target lane
+Every vehicle whose box would overlap the ego's corridor once the ego is in the target lane,
+or whose body reaches into the target lane (a straddler, e.g. one changing lanes itself),
 counts, not only the nearest on each side. Behind the ego (a new follower at ``v_f``, the
 ego at ``v_e``), the needed bumper-to-bumper gap is
 
@@ -37,6 +38,22 @@ from cormcts_ros.planner.backends.shared import jitable
 from cormcts_ros.planner.config import GapAcceptanceConfig
 
 NO_YIELDING = -1.0  # [m/s] yield_max_speed_mps when no follower is taken to let the ego in
+# [m] a vehicle whose body reaches this far into a lane is in it (a straddler is in both lanes;
+# ordinary lane-position noise of 0.5-1 m keeps a car's body out of the next lane)
+LANE_OCCUPANCY_M = 0.3
+
+
+def lane_corridor_m(agent_width_m: np.ndarray, lane_width_m: float) -> np.ndarray:
+    """Per agent, the lateral distance to a lane's centre below which its body reaches
+    :data:`LANE_OCCUPANCY_M` into that lane (``lane_width_m``: the road's narrowest lane)."""
+    return 0.5 * lane_width_m + 0.5 * np.asarray(agent_width_m) - LANE_OCCUPANCY_M
+
+
+@jitable
+def in_lane(agent, lane_d_m: float) -> bool:
+    """Whether the gap model counts ``agent`` (an AGENT record) in the lane centred at
+    ``lane_d_m``: its box would overlap the ego's there, or its body is in that lane."""
+    return abs(agent["d_m"] - lane_d_m) < max(agent["corridor_m"], agent["lane_corridor_m"])
 
 
 @jitable
@@ -80,9 +97,9 @@ def target_lane_gaps(
 
     ``agents`` are the step tables' AGENT records (:func:`.step_tables.agent_table`) and
     ``agent_s_m`` / ``agent_speed_mps`` their positions and speeds (at least as many). Agents
-    count whose lateral distance to the target lane's centre is below their ``corridor_m``
-    (half widths of both boxes plus the lateral margin) and that exist at forecast row
-    ``sample`` (``active_from_sample``). Returns
+    count that are in the target lane (:func:`in_lane`: their box would overlap the ego's
+    there, or their body reaches into it) and that exist at forecast row ``sample``
+    (``active_from_sample``). Returns
     (leader, leader gap, leader needed, follower, follower gap, follower needed): on each side
     the agent index with the smallest gap minus needed gap (-1 and gaps inf / 0 when there
     is none). The lane change is acceptable when both gaps are at least what is needed.
@@ -94,10 +111,7 @@ def target_lane_gaps(
     follower_gap, follower_need = math.inf, 0.0
     leader_margin, follower_margin = math.inf, math.inf
     for j in range(agents.shape[0]):
-        if (
-            abs(agents[j]["d_m"] - target_d_m) >= agents[j]["corridor_m"]
-            or sample < agents[j]["active_from_sample"]
-        ):
+        if not in_lane(agents[j], target_d_m) or sample < agents[j]["active_from_sample"]:
             continue
         ds = agent_s_m[j] - ego_s_m
         gap = abs(ds) - agents[j]["half_length_sum_m"]

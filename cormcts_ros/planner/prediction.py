@@ -290,7 +290,10 @@ def idm_extend(
     last: int,
     followers,
     leaders,
+    early_leaders,
+    switch_samples,
     half_gap_m,
+    early_half_gap_m,
     desired_mps,
     max_accel_mps2: float,
     min_gap_m: float,
@@ -306,7 +309,9 @@ def idm_extend(
     Every ``samples_per_step`` samples the followers' speeds move by their IDM
     acceleration over the whole integration step (never below 0; the others keep their
     speed); the positions follow the trapezoid of the speeds, the sample in between lies
-    on the same constant-acceleration segment.
+    on the same constant-acceleration segment. Follower ``i`` follows ``early_leaders[i]``
+    (-1: nobody, the free road) before sample ``switch_samples[i]``, ``leaders[i]`` from
+    then on.
     """
     step_s = samples_per_step * dt_s
     columns = s.shape[1]
@@ -314,14 +319,18 @@ def idm_extend(
         for j in range(columns):
             v[k + 2, j] = v[k, j]
         for i in range(followers.shape[0]):
-            f, lead = followers[i], leaders[i]
+            f, lead, half_gap = followers[i], leaders[i], half_gap_m[i]
+            if k < switch_samples[i]:
+                lead, half_gap = early_leaders[i], early_half_gap_m[i]
             v_f = v[k, f]
-            gap = max(s[k, lead] - s[k, f] - half_gap_m[i], gap_floor_m)
-            s_star = min_gap_m + max(
-                0.0, v_f * time_headway_s + v_f * (v_f - v[k, lead]) / sqrt_ab
-            )
+            ratio = 0.0
+            if lead >= 0:
+                gap = max(s[k, lead] - s[k, f] - half_gap, gap_floor_m)
+                s_star = min_gap_m + max(
+                    0.0, v_f * time_headway_s + v_f * (v_f - v[k, lead]) / sqrt_ab
+                )
+                ratio = s_star / gap
             free = 1.0 - (v_f / desired_mps[i]) ** delta
-            ratio = s_star / gap
             v[k + 2, f] = max(v_f + max_accel_mps2 * (free - ratio * ratio) * step_s, 0.0)
         for j in range(columns):
             v[k + 1, j] = (v[k, j] + v[k + 2, j]) * 0.5
@@ -345,7 +354,10 @@ class AgentForecast:
         ego: EgoState | None = None,
         ego_length_m: float = 4.5,
         extend: Callable[..., None] = idm_extend,
+        unaware_until_sample: np.ndarray | None = None,
     ) -> None:
+        """``unaware_until_sample`` (per agent, None: all 0): an agent that would follow the
+        ego follows its own leader until then (a new follower under the rear guard)."""
         self.agents = agents
         self.dt_s = dt_s
         self._config = config
@@ -375,14 +387,26 @@ class AgentForecast:
         leader = (
             self._leaders(road, all_s, all_d) if config.model == "idm" else np.full(columns, -1)
         )
+        early = leader.copy()  # the leader before the switch (see idm_extend)
+        switch = np.zeros(columns, dtype=np.int64)
         if with_ego:
-            leader[n] = -1  # the stand-in ego itself moves at constant speed
+            leader[n] = early[n] = -1  # the stand-in ego itself moves at constant speed
+            if unaware_until_sample is not None:
+                blind = np.flatnonzero((leader[:n] == n) & (unaware_until_sample > 0))
+                if blind.size:
+                    own = self._leaders(road, agents.s_m, agents.d_m)
+                    early[blind], switch[blind] = own[blind], unaware_until_sample[blind]
         # Only followers need integrating: an agent without a leader stays at its desired
         # speed (= its current speed), i.e. moves at constant velocity.
         self._followers = np.flatnonzero(leader >= 0)
         self._follower_leaders = leader[self._followers]
+        self._follower_early_leaders = early[self._followers]
+        self._follower_switch_samples = switch[self._followers]
         self._follower_half_gap_m = (
             all_half_length[self._followers] + all_half_length[self._follower_leaders]
+        )
+        self._follower_early_half_gap_m = all_half_length[self._followers] + np.where(
+            self._follower_early_leaders >= 0, all_half_length[self._follower_early_leaders], 0.0
         )
         self._follower_desired_mps = np.maximum(
             self._v[0, self._followers] * config.idm_desired_speed_factor, 0.1
@@ -426,7 +450,10 @@ class AgentForecast:
             samples,
             self._followers,
             self._follower_leaders,
+            self._follower_early_leaders,
+            self._follower_switch_samples,
             self._follower_half_gap_m,
+            self._follower_early_half_gap_m,
             self._follower_desired_mps,
             c.idm_max_accel_mps2,
             c.idm_min_gap_m,

@@ -3,8 +3,9 @@
 The vehicle profile is what ``planner_node`` runs with no arguments and what
 ``config/planner.yaml`` holds: COR-MCTS at 10 Hz with a 50 ms deadline, 3000 nodes with the
 mixed-return backup and a 0.8 discount, cut-ins read from lateral motion, every lane change
-judged by the gap model the safety gate uses, zipper merges near lane ends (slow traffic
-lets the ego in, in the forecast's future), progress toward slow traffic far ahead, and
+judged by the gap model the safety gate uses, a rear guard (new followers are not counted
+on to react until 3 s after the ego's lane change), zipper merges near lane ends (slow
+traffic lets the ego in, in the forecast's future), progress toward slow traffic far ahead, and
 lane changes from a standstill. It is the best
 configuration measured (docs/results/low_speed_progress/). The paper's profile, the core's
 own defaults (``PlannerConfig()``), reproduces the paper's figures
@@ -35,6 +36,11 @@ SEARCH_DISCOUNT = 0.8
 # (IDM s0 = 2 m), so a driver who stops to let the ego in leaves a gap it accepts; at speed
 # the time gap dominates (gap.min_gap_m; docs/planner.md, "Lane-change gaps")
 GAP_MIN_GAP_M = 1.0
+# [s] the vehicle profile's rear guard: until this long after the end of its lane change the
+# ego does not count on the new followers reacting to it - the window in which a follower
+# that hits it was cut off (gap.rear_guard_s; worlds/fault.py; docs/planner.md,
+# "Lane-change gaps")
+REAR_GUARD_S = 3.0
 
 
 def paper_config() -> PlannerConfig:
@@ -62,6 +68,7 @@ def vehicle_config() -> PlannerConfig:
             in_search=True,
             zipper_distance_m=ZIPPER_DISTANCE_M,
             min_gap_m=GAP_MIN_GAP_M,
+            rear_guard_s=REAR_GUARD_S,
         ),
         profit=dataclasses.replace(base.profit, speed_closing_time_s=SPEED_CLOSING_TIME_S),
         rules=dataclasses.replace(base.rules, min_lane_change_start_speed_mps=0.0),

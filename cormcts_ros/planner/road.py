@@ -128,6 +128,11 @@ class Road:
         return np.abs(np.asarray(d_m, dtype=float)[..., None] - centers).argmin(axis=-1)
 
     @property
+    def narrowest_lane_width_m(self) -> float:
+        """[m] the width of the road's narrowest lane."""
+        return min(lane.width_m for lane in self.lanes)
+
+    @property
     def edges_d_m(self) -> tuple[float, float]:
         """(right, left) lateral positions of the road's outer lane edges [m]."""
         return -0.5 * self.lanes[0].width_m, self._centers_m[-1] + 0.5 * self.lanes[-1].width_m

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cormcts_ros.planner.config import ConfigError, GapAcceptanceConfig, PlannerConfig
-from cormcts_ros.planner.gap_acceptance import gaps_of_agents
+from cormcts_ros.planner.gap_acceptance import gaps_of_agents, lane_corridor_m
 from cormcts_ros.planner.maneuvers import Maneuver
 from cormcts_ros.planner.prediction import MAX_AGENT_SPEED_MPS
 from cormcts_ros.planner.scene import Scene
@@ -91,6 +91,7 @@ def check_lane_change(
         0.5 * (agents.length_m + vehicle.length_m),
         half_width_sum_m,
         half_width_sum_m + planner_config.profit.lateral_margin_m,
+        lane_corridor_m=lane_corridor_m(agents.width_m, road.narrowest_lane_width_m),
     )
     gaps = gaps_of_agents(
         ego.s_m,

@@ -26,7 +26,12 @@ import math
 import numpy as np
 
 from cormcts_ros.planner.backends.shared import jitable
-from cormcts_ros.planner.gap_acceptance import NO_YIELDING, gaps_acceptable, target_lane_gaps
+from cormcts_ros.planner.gap_acceptance import (
+    NO_YIELDING,
+    gaps_acceptable,
+    in_lane,
+    target_lane_gaps,
+)
 from cormcts_ros.planner.maneuvers import Maneuver, bounded_motion_at, lateral_offset_m
 from cormcts_ros.planner.profit import (
     apriori_lane_level,
@@ -303,6 +308,46 @@ def road_outcome(p, command, s_e, n: int) -> tuple[int, int]:
 
 
 @jitable
+def rear_guard_row(
+    p,
+    agent,
+    speed_mps: float,
+    sample: int,
+    d0_m: float,
+    d_end_m: float,
+    lane_change: bool,
+    yield_max_speed_mps: float,
+) -> int:
+    """Forecast row until which ``agent`` (at ``speed_mps`` at ``sample``), if behind the ego
+    then, is under the rear guard (config ``gap.rear_guard_s``): a new follower that does not
+    react to the ego.
+
+    The row the plan's guard gives it (``unaware_until_sample``: the ego entered its lane in
+    a lane change that began before the plan), and for a lane change beginning at ``sample``
+    into its lane, ``gap_rear_guard_samples`` after that start, unless it is slow enough to let
+    the ego in (a zipper merge, ``yield_max_speed_mps``). A follower in the lane a lane change
+    leaves is judged as behind an ego that kept its lane: no guard.
+    """
+    if lane_change and abs(agent["d_m"] - d0_m) < agent["corridor_m"]:
+        return 0
+    until = agent["unaware_until_sample"]
+    guard = p["gap_rear_guard_samples"]
+    if lane_change and guard > 0 and in_lane(agent, d_end_m) and speed_mps > yield_max_speed_mps:
+        until = max(until, sample + guard)
+    return until
+
+
+@jitable
+def guarded_follower_ratio(p, gap_m: float, follower_speed_mps: float, overlap: bool, ds_m: float):
+    """Gap ratio of a new follower under the rear guard: its gap over the gap it needs behind
+    the ego (``min_gap + v_f T_rear``, as after a cut-in); 0 when it overlaps the ego or has
+    passed it (the forecast lets it drive on: the ego stays in its way)."""
+    if overlap or ds_m > 0.0:
+        return 0.0
+    return gap_m / required_gap_m(follower_speed_mps, p["rear_headway_s"], p["min_gap_m"])
+
+
+@jitable
 def interaction(
     tables,
     fs,
@@ -326,7 +371,9 @@ def interaction(
     it merges into then, and is no follower: it merges in beside or ahead of the ego). Agents
     behind the ego when the step starts follow it: the prediction does not make
     them react, so their overlaps are not the ego's collisions; those in the lane the ego
-    starts from are responsible for their gap. A non-follower whose box overlaps the ego's
+    starts from are responsible for their gap. Except under a rear guard
+    (:func:`rear_guard_row`): until then a new follower in the lane the ego enters does not
+    react to it and its overlap is a collision. A non-follower whose box overlaps the ego's
     is a collision -> (0, inf, True). The gap ratio is the smallest, over samples and
     non-followers ahead in the ego's corridor, of min(gap / (s_min + v_ego T),
     gap / (closing speed x T_ttc)); for a lane change, the followers that enter the ego's
@@ -344,22 +391,34 @@ def interaction(
     lookahead = p["speed_lookahead_m"]
     min_ratio = math.inf
     leader_cap = math.inf
+    guard_rows = np.zeros(m, dtype=np.int64)
+    for j in range(m):
+        guard_rows[j] = rear_guard_row(
+            p, agents[j], fv[sample, j], sample, d0_m, d_e[n - 1], lane_change, yield_max_speed_mps
+        )
     for k in range(n):
         need_front = required_gap_m(v_e[k], headway, min_gap)
         row = sample + 1 + k
         for j in range(m):
             d_j, corridor = agents[j]["d_m"], agents[j]["corridor_m"]
             active_from = agents[j]["active_from_sample"]
-            if (
-                not (d_j + corridor > low and d_j - corridor < high)
-                or (fs[sample, j] < s0_m and sample >= active_from)
-                or row < active_from
-            ):
-                continue  # outside the swept corridor, a follower, or not there yet
+            if not (d_j + corridor > low and d_j - corridor < high) or row < active_from:
+                continue  # outside the swept corridor, or not there yet
+            follower = fs[sample, j] < s0_m and sample >= active_from
+            if follower and row >= guard_rows[j]:
+                continue  # responsible for its gap
             ds = fs[row, j] - s_e[k]
             dd = abs(d_j - d_e[k])
             gap = abs(ds) - agents[j]["half_length_sum_m"]
-            if gap < 0.0 and dd < agents[j]["half_width_sum_m"]:
+            overlap = gap < 0.0 and dd < agents[j]["half_width_sum_m"]
+            if follower:  # under the rear guard
+                if overlap and lane_change:
+                    return 0.0, math.inf, True  # a lane change it would run into
+                r = guarded_follower_ratio(p, gap, fv[row, j], overlap, ds)
+                if r < min_ratio:
+                    min_ratio = r
+                continue
+            if overlap:
                 return 0.0, math.inf, True
             if dd < corridor and ds > 0.0:
                 closing = max(v_e[k] - fv[row, j], MIN_CLOSING_SPEED_MPS)

@@ -20,6 +20,7 @@ import numpy as np
 
 from cormcts_ros.planner.backends import Kernels, kernels_for
 from cormcts_ros.planner.config import PlannerConfig
+from cormcts_ros.planner.gap_acceptance import lane_corridor_m
 from cormcts_ros.planner.maneuvers import (
     ALL_MANEUVERS,
     Maneuver,
@@ -39,6 +40,7 @@ from cormcts_ros.planner.prediction import (
     with_merge_copies,
 )
 from cormcts_ros.planner.profit import ResourceLevels
+from cormcts_ros.planner.rear_guard import RearGuard, unaware_until_samples
 from cormcts_ros.planner.road import Road
 from cormcts_ros.planner.scene import Mission, Scene
 from cormcts_ros.planner.step_kernel import (
@@ -304,8 +306,10 @@ class StepModel:
         road_tables: RoadTablesCache | None = None,
         cut_ins: CutInTracker | None = None,
         now_s: float | None = None,
+        rear_guard: RearGuard | None = None,
     ) -> None:
-        """``cut_ins`` (kept by the planner) makes cut-ins persist across plans, at ``now_s``."""
+        """``cut_ins`` (kept by the planner) makes cut-ins persist across plans, at ``now_s``;
+        ``rear_guard`` (kept by the planner) carries the guard of the ego's last lane change."""
         self.scene = scene
         self.road: Road = scene.road
         self.config = config
@@ -336,6 +340,12 @@ class StepModel:
             agents = with_merge_copies(agents, merges)
             active_from = np.concatenate([active_from, merges.from_sample])
         self.agents = agents
+        self.agent_lane = (
+            self.road.lane_index_array(self.agents.d_m)
+            if len(self.agents)
+            else np.zeros(0, dtype=np.int64)
+        )
+        unaware = self._rear_guarded(rear_guard, root_lane, now_s)
         self.forecast = AgentForecast(
             self.agents,
             self.road,
@@ -344,16 +354,12 @@ class StepModel:
             scene.ego,
             config.vehicle.length_m,
             self.kernels.idm_extend,
+            unaware,
         )
         ego_len, ego_w = config.vehicle.length_m, config.vehicle.width_m
         self.ego_half_length_m = 0.5 * ego_len
         self.half_length_sum_m = 0.5 * (self.agents.length_m + ego_len)
         half_width_sum_m = 0.5 * (self.agents.width_m + ego_w)
-        self.agent_lane = (
-            self.road.lane_index_array(self.agents.d_m)
-            if len(self.agents)
-            else np.zeros(0, dtype=np.int64)
-        )
         road_tables = (
             road_tables.get(self.road, scene.mission)
             if road_tables is not None
@@ -375,12 +381,33 @@ class StepModel:
                 half_width_sum_m,
                 half_width_sum_m + config.profit.lateral_margin_m,
                 active_from,
+                unaware,
+                lane_corridor_m(self.agents.width_m, self.road.narrowest_lane_width_m),
             ),
             road_tables.comfort(self.root_state()),
         )
         self.abort_maneuver = self._abort_maneuver()
         self._abort_allowed: bool | None = None  # decided on first use
         self._braking_allowed: bool | None = None  # decided on first use
+
+    def _rear_guarded(
+        self, rear_guard: RearGuard | None, root_lane: int, now_s: float | None
+    ) -> np.ndarray | None:
+        """Per agent, the sample until which the guard of the ego's last lane change holds it
+        (:mod:`.rear_guard`; None: no guard now)."""
+        if rear_guard is None or now_s is None or not 0 <= root_lane < self.road.lane_count:
+            return None
+        guard_end_s = rear_guard.observe(self.road.lane_center_d_m(root_lane), now_s)
+        if guard_end_s is None:
+            return None
+        return unaware_until_samples(
+            self.agents.s_m,
+            self.agent_lane,
+            self.scene.ego.s_m,
+            root_lane,
+            guard_end_s - now_s,
+            self.dt_s,
+        )
 
     # --- states ---------------------------------------------------------------------------
 

@@ -19,6 +19,7 @@ in :class:`StepTables`, one argument for every kernel.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -58,6 +59,8 @@ PARAMS = np.dtype(
         ("gap_min_gap_m", F8),
         ("gap_zipper_distance_m", F8),
         ("gap_zipper_max_speed_mps", F8),
+        # samples from a lane change's start to the end of its rear guard (0: off)
+        ("gap_rear_guard_samples", I8),
         # road and mission
         ("lane_count", I8),
         ("mission_active", B1),
@@ -132,9 +135,16 @@ AGENT = np.dtype(
         ("half_length_sum_m", F8),
         ("half_width_sum_m", F8),
         ("corridor_m", F8),
+        # the gap model counts the agent in a lane whose centre is closer than
+        # max(corridor_m, lane_corridor_m): its box overlaps the ego's there, or its body is
+        # in that lane (gap_acceptance.lane_corridor_m)
+        ("lane_corridor_m", F8),
         # the agent exists from this forecast sample on (a predicted merge: its copy in the
         # lane it merges into appears when it is predicted to merge; 0 = from now)
         ("active_from_sample", I8),
+        # until this forecast sample the agent does not react to the ego and overlapping it
+        # is a collision, also from behind (a new follower under the rear guard; 0 = none)
+        ("unaware_until_sample", I8),
     ],
     align=True,
 )
@@ -156,6 +166,15 @@ class StepTables(NamedTuple):
     members: np.ndarray  # (lanes, widest lane) MEMBER
     agents: np.ndarray  # (agents,) AGENT
     comfort: np.ndarray  # (lanes + 1, maneuvers, LONG_KINDS, 2) float64; row ``lanes`` is the root
+
+
+def rear_guard_samples(config) -> int:
+    """Samples from a lane change's start to the end of its rear guard (0: off; config.gap)."""
+    guard_s = config.gap.rear_guard_s
+    if guard_s <= 0.0:
+        return 0
+    m = config.maneuver
+    return int(math.ceil((m.lane_change_duration_s + guard_s) / m.sample_dt_s - 1e-9))
 
 
 def params_record(config, road, mission, enter_index: int, leave_index: int) -> np.ndarray:
@@ -189,6 +208,7 @@ def params_record(config, road, mission, enter_index: int, leave_index: int) -> 
         "gap_min_gap_m": gap.min_gap_m,
         "gap_zipper_distance_m": gap.zipper_distance_m,
         "gap_zipper_max_speed_mps": gap.zipper_max_speed_mps,
+        "gap_rear_guard_samples": rear_guard_samples(config),
         "lane_count": road.lane_count,
         "mission_active": active,
         "mission_lane": mission.target_lane if mission.target_lane is not None else -1,
@@ -277,13 +297,20 @@ def agent_table(
     half_width_sum_m: np.ndarray,
     corridor_m: np.ndarray,
     active_from_sample: np.ndarray | None = None,
+    unaware_until_sample: np.ndarray | None = None,
+    lane_corridor_m: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The :data:`AGENT` records, by forecast column (``active_from_sample`` None: all now)."""
+    """The :data:`AGENT` records, by forecast column (``active_from_sample`` None: all now;
+    ``unaware_until_sample`` None: none under a rear guard; ``lane_corridor_m`` None: lane
+    membership by ``corridor_m`` alone)."""
     table = np.zeros(d_m.shape[0], dtype=AGENT)
     table["d_m"], table["half_length_sum_m"] = d_m, half_length_sum_m
     table["half_width_sum_m"], table["corridor_m"] = half_width_sum_m, corridor_m
+    table["lane_corridor_m"] = corridor_m if lane_corridor_m is None else lane_corridor_m
     if active_from_sample is not None:
         table["active_from_sample"] = active_from_sample
+    if unaware_until_sample is not None:
+        table["unaware_until_sample"] = unaware_until_sample
     return table
 
 

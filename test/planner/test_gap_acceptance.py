@@ -215,3 +215,18 @@ def test_a_driver_who_stopped_to_let_the_ego_in_leaves_a_gap_the_vehicle_profile
     assert vehicle.gap.min_gap_m < bumper_gap_m < GAP.min_gap_m
     assert check_lane_change(scene, Maneuver.CHANGE_LANE_LEFT, vehicle).safe
     assert not check_lane_change(scene, Maneuver.CHANGE_LANE_LEFT, SEARCHING).safe
+
+
+def test_a_car_crossing_into_the_egos_lane_close_behind_gets_no_lane_change_toward_it() -> None:
+    """1 m behind, 1.4 m off the ego lane's centre toward the target lane and moving in: its
+    body is 0.5 m into the target lane, so it is a new follower there too (not only a car
+    in the lane the ego leaves), and far too close for one."""
+    crossing = (2, -5.5, 1.4, HIGHWAY_MPS + 3.0)
+    scene = highway_scene([slow_leader(), crossing])
+    gate = check_lane_change(scene, Maneuver.CHANGE_LANE_LEFT, SEARCHING)
+    assert not gate.safe and "follower 2" in gate.reason
+    assert lane_change_step(scene) is Outcome.COLLISION
+    # ordinary lane-position noise (0.8 m off centre) keeps a car in its own lane
+    noisy = highway_scene([slow_leader(), (2, -5.5, 0.8, HIGHWAY_MPS + 3.0)])
+    assert check_lane_change(noisy, Maneuver.CHANGE_LANE_LEFT, SEARCHING).safe
+    assert lane_change_step(noisy) is not Outcome.COLLISION

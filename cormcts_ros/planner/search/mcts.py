@@ -54,6 +54,7 @@ from cormcts_ros.planner.decision import DEADLINE_STOP, Decision, ManeuverValue,
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
 from cormcts_ros.planner.prediction import CutInTracker
 from cormcts_ros.planner.profit import weighted_utilities
+from cormcts_ros.planner.rear_guard import RearGuard
 from cormcts_ros.planner.scene import Mission, MissionKind, Scene
 from cormcts_ros.planner.search import array_tree
 from cormcts_ros.planner.search.reuse import (
@@ -123,6 +124,9 @@ class CorMctsPlanner:
         )
         self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
         self._cut_ins = CutInTracker(config.prediction.cut_in_persistence_s)  # across cycles
+        self._rear_guard = RearGuard(  # the ego's last lane change, across cycles
+            config.maneuver.lane_change_duration_s, config.gap.rear_guard_s
+        )
         self.last_root: TreeNode | None = None  # the tree of the last plan, for tree_to_dict
         self._bounds = ValueBounds()
         self._anchor: ReuseAnchor | None = None  # the kept tree (reuse enabled)
@@ -239,7 +243,13 @@ class CorMctsPlanner:
         self._rng = np.random.default_rng(sc.seed)
         self._bounds = ValueBounds()
         model = StepModel(
-            scene, self.config, self.kernels, self._road_tables, self._cut_ins, now_s
+            scene,
+            self.config,
+            self.kernels,
+            self._road_tables,
+            self._cut_ins,
+            now_s,
+            self._rear_guard,
         )
         root = TreeNode(None, None, model.root_state(), 0.0, None, Outcome.RUNNING)
         root_feasible = self._feasibility(root, model)
