@@ -373,7 +373,8 @@ def interaction(
     them react, so their overlaps are not the ego's collisions; those in the lane the ego
     starts from are responsible for their gap. Except under a rear guard
     (:func:`rear_guard_row`): until then a new follower in the lane the ego enters does not
-    react to it and its overlap is a collision. A non-follower whose box overlaps the ego's
+    react to it, its :func:`guarded_follower_ratio` joins the gap ratio, and in a lane change
+    its overlap is a collision. A non-follower whose box overlaps the ego's
     is a collision -> (0, inf, True). The gap ratio is the smallest, over samples and
     non-followers ahead in the ego's corridor, of min(gap / (s_min + v_ego T),
     gap / (closing speed x T_ttc)); for a lane change, the followers that enter the ego's

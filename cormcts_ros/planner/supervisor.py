@@ -16,9 +16,12 @@ applies, in order:
    scene (:mod:`safety_gate`, :mod:`gap_acceptance`); otherwise the best safe maneuver
    replaces it. A running change is aborted only when the gap fails the committed model
    (no reaction time or time gap left to cover: :func:`.safety_gate.committed_gap_config`).
-3. **Margin and hold time** — a new lane change must beat the best keep-lane maneuver by
-   ``lane_change_margin`` in U/m (no weaving on near-equal values), and none starts within
-   ``lane_change_hold_s`` after one ended.
+3. **Margin and hold times** — a new lane change must beat the best keep-lane maneuver by
+   ``lane_change_margin`` in U/m (no weaving on near-equal values), none starts within
+   ``lane_change_hold_s`` after one ended, and none back the way the last one came within
+   ``return_hold_s`` after that one started (A -> B -> A), unless waiting would leave the
+   ego too little road: its lane ends, or the mission lane's window closes, within what it
+   covers in the hold left plus ``return_hold_reserve_m``.
 4. **Hysteresis** — the previous maneuver is kept unless the new one is better by more
    than ``hysteresis`` in U/m (both must be feasible); never when the new one brakes
    harder (``BRAKING_ORDER``): hysteresis is for comfort, and held-back braking can run
@@ -73,6 +76,13 @@ class SupervisorConfig:
     # [-] U/m a new lane change must win by over the best keep-lane maneuver (a lane change
     # costs the others a reaction and the ego a risk the values do not carry; 0 = off)
     lane_change_margin: float = 0.02
+    # [s] no lane change back the way the last one came this long after that one started: an
+    # opposite change within 10 s counts as a reversal (docs/evaluation.md, "Metrics"), so a
+    # pass returns after it, and a change is not undone on second thoughts (0 = off)
+    return_hold_s: float = 10.5
+    # [m] ... unless the ego's lane ends, or the window of the mission lane it returns to
+    # closes, within this plus what it covers in the hold left
+    return_hold_reserve_m: float = 50.0
     stuck_speed_mps: float = 1.0  # [m/s] slower than this counts as standing
     stuck_time_s: float = 3.0  # [s] standing this long counts as stuck
     # [m] stuck recovery applies when the ego's lane ends this close
@@ -83,6 +93,8 @@ class SupervisorConfig:
             "lane_change_hold_s",
             "hysteresis",
             "lane_change_margin",
+            "return_hold_s",
+            "return_hold_reserve_m",
             "stuck_speed_mps",
             "stuck_time_s",
             "stuck_lane_end_m",
@@ -102,7 +114,8 @@ class SupervisedDecision:
 
     maneuver: Maneuver
     decision: Decision
-    # "planner", "commit", "abort", "gate", "margin", "hold", "hysteresis", "recovery", "fallback"
+    # "planner", "commit", "abort", "gate", "margin", "hold", "return_hold", "hysteresis",
+    # "recovery", "fallback"
     rule: str
     reason: str
     gate: GateResult | None = None
@@ -130,6 +143,8 @@ class TacticalSupervisor:
         self.planner_config = planner_config or PlannerConfig()
         self._lane_change: _LaneChange | None = None
         self._hold_until_s = -math.inf
+        # (time [s], lane offset) of the start of the last lane change commanded
+        self._last_start: tuple[float, int] | None = None
         self._standing_since_s: float | None = None
         self._last: Maneuver | None = None
 
@@ -146,7 +161,7 @@ class TacticalSupervisor:
         self._track_lane_change(scene, now_s)
         stuck = self._track_standing(scene, now_s)
         out = self._choose(scene, decision, now_s, stuck)
-        self._remember(scene, out)
+        self._remember(scene, out, now_s)
         return out
 
     # --- state tracking -------------------------------------------------------------------
@@ -179,9 +194,10 @@ class TacticalSupervisor:
         self._standing_since_s = None
         return False
 
-    def _remember(self, scene: Scene, out: SupervisedDecision) -> None:
+    def _remember(self, scene: Scene, out: SupervisedDecision, now_s: float) -> None:
         self._last = out.maneuver
         if out.maneuver.is_lane_change and self._lane_change is None:
+            self._last_start = (now_s, out.maneuver.lane_offset)
             origin = scene.road.lane_at_d(scene.ego.d_m)
             self._lane_change = _LaneChange(
                 origin, origin + out.maneuver.lane_offset, out.maneuver
@@ -222,6 +238,16 @@ class TacticalSupervisor:
                     f"post-lane-change hold left",
                     stuck=stuck,
                 )
+            held_s = self._return_held_s(scene, wanted, now_s)
+            if held_s > 0.0:
+                alt = self._best(decision, lambda m: not m.is_lane_change)
+                return SupervisedDecision(
+                    alt,
+                    decision,
+                    "return_hold",
+                    f"{wanted.name} held back: {held_s:.1f} s of the return hold left",
+                    stuck=stuck,
+                )
             gate = self._gate(scene, wanted)
             if not gate.safe:
                 alt = self._best_safe(scene, decision, exclude=wanted)
@@ -252,6 +278,24 @@ class TacticalSupervisor:
             decision.reason,
             stuck=stuck,
         )
+
+    def _return_held_s(self, scene: Scene, wanted: Maneuver, now_s: float) -> float:
+        """Seconds of the return hold left for ``wanted`` (0: not held; rule 3)."""
+        last = self._last_start
+        cfg = self.config
+        if last is None or wanted.lane_offset != -last[1]:
+            return 0.0
+        left_s = last[0] + cfg.return_hold_s - now_s
+        if left_s <= 0.0:
+            return 0.0
+        road, ego, mission = scene.road, scene.ego, scene.mission
+        reach_m = ego.s_m + max(ego.speed_mps, 0.0) * left_s + cfg.return_hold_reserve_m
+        lane = road.lane_at_d(ego.d_m)
+        if road.lane_end_s_m(lane) <= reach_m:
+            return 0.0  # the ego's lane ends: it has to go
+        if lane + wanted.lane_offset == mission.target_lane and mission.close_s_m <= reach_m:
+            return 0.0  # the mission lane's window closes
+        return left_s
 
     def _continue_lane_change(
         self, scene: Scene, decision: Decision, change: _LaneChange, stuck: bool

@@ -10,6 +10,8 @@ from cormcts_ros.planner import (
     EgoState,
     Lane,
     Maneuver,
+    Mission,
+    MissionKind,
     PlannerConfig,
     Road,
     Scene,
@@ -79,7 +81,7 @@ def test_unsafe_lane_change_is_replaced_by_the_best_safe_maneuver():
 
 
 def test_lane_change_is_committed_then_held_back():
-    sup = TacticalSupervisor(SupervisorConfig(lane_change_hold_s=3.0))
+    sup = TacticalSupervisor(SupervisorConfig(lane_change_hold_s=3.0, return_hold_s=0.0))
     means = {Maneuver.CHANGE_LANE_LEFT: 0.8}
     out = sup.step(ego_scene(0.0), fake_decision(Maneuver.CHANGE_LANE_LEFT, means), 0.0)
     assert out.maneuver is Maneuver.CHANGE_LANE_LEFT and out.rule == "planner"
@@ -298,3 +300,49 @@ def test_a_lane_change_must_win_by_the_margin() -> None:
     )
     off = TacticalSupervisor(SupervisorConfig(lane_change_margin=0.0))
     assert off.step(ego_scene(0.0), near, 0.0).maneuver is Maneuver.CHANGE_LANE_LEFT
+
+
+def changed_left_at_zero(config: SupervisorConfig, road: Road | None = None) -> TacticalSupervisor:
+    """A supervisor that commanded a change to the left at t = 0, done at t = 3 s."""
+    road = road or two_lane_road()
+    sup = TacticalSupervisor(config)
+    means = {Maneuver.CHANGE_LANE_LEFT: 0.8}
+    at = Scene.build(EgoState(0.0, 0.0, 8.0), [], road)
+    assert sup.step(at, fake_decision(Maneuver.CHANGE_LANE_LEFT, means), 0.0).rule == "planner"
+    done = Scene.build(EgoState(24.0, road.lane_center_d_m(1), 8.0), [], road)
+    sup.step(done, fake_decision(Maneuver.KEEP_LANE_SAME_SPEED), 3.0)
+    assert not sup.lane_change_active
+    return sup
+
+
+def back_right(sup: TacticalSupervisor, now_s: float, road: Road | None = None, mission=None):
+    road = road or two_lane_road()
+    left = Scene.build(EgoState(8.0 * now_s, road.lane_center_d_m(1), 8.0), [], road, mission)
+    decision = fake_decision(Maneuver.CHANGE_LANE_RIGHT, feasible=set(ALL_MANEUVERS))
+    return sup.step(left, decision, now_s)
+
+
+def test_no_change_back_within_the_return_hold_of_the_last_start() -> None:
+    """A -> B -> A within 10 s counts as a reversal: the return waits for return_hold_s."""
+    config = SupervisorConfig(lane_change_hold_s=3.0, return_hold_s=10.5)
+    sup = changed_left_at_zero(config)
+    out = back_right(sup, 6.5)
+    assert not out.maneuver.is_lane_change and out.rule == "return_hold"
+    assert "4.0 s" in out.reason
+    assert back_right(sup, 10.6).maneuver is Maneuver.CHANGE_LANE_RIGHT
+    # off: the post-change hold alone
+    off = changed_left_at_zero(SupervisorConfig(lane_change_hold_s=3.0, return_hold_s=0.0))
+    assert back_right(off, 6.5).maneuver is Maneuver.CHANGE_LANE_RIGHT
+
+
+def test_the_return_hold_yields_to_a_lane_end_and_to_a_closing_mission_window() -> None:
+    config = SupervisorConfig(lane_change_hold_s=3.0, return_hold_s=10.5)
+    ending = two_lane_road(left_end_m=120.0)  # 52 m + 4 s x 8 m/s + 50 m reach past it
+    sup = changed_left_at_zero(config, ending)
+    assert back_right(sup, 6.5, ending).maneuver is Maneuver.CHANGE_LANE_RIGHT
+    exit_lane_0 = Mission(MissionKind.TAKE_EXIT, 0, 100.0, 130.0)
+    sup = changed_left_at_zero(config)
+    assert back_right(sup, 6.5, mission=exit_lane_0).maneuver is Maneuver.CHANGE_LANE_RIGHT
+    far_exit = Mission(MissionKind.TAKE_EXIT, 0, 400.0, 460.0)
+    sup = changed_left_at_zero(config)
+    assert back_right(sup, 6.5, mission=far_exit).rule == "return_hold"

@@ -110,7 +110,15 @@ def sim_tables(rows: Sequence[dict[str, Any]]) -> list[str]:
             ]
             + [
                 str(rules.get(name, 0))
-                for name in ("gate", "abort", "margin", "hold", "hysteresis", "recovery")
+                for name in (
+                    "gate",
+                    "abort",
+                    "margin",
+                    "hold",
+                    "return_hold",
+                    "hysteresis",
+                    "recovery",
+                )
             ]
             + [fmt(r.get("plan_nodes_median"), 0), share(r.get("tree_reuse_share"))]
         )
@@ -129,6 +137,7 @@ def sim_tables(rows: Sequence[dict[str, Any]]) -> list[str]:
             "abort cycles",
             "margin",
             "hold",
+            "return hold",
             "hysteresis",
             "recovery",
             "tree nodes med",

@@ -46,6 +46,7 @@ SUPERVISOR_RULES: tuple[str, ...] = (
     "abort",
     "margin",
     "hold",
+    "return_hold",
     "hysteresis",
     "recovery",
     "commit",
