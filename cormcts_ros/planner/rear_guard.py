@@ -3,9 +3,10 @@
 A vehicle the ego cuts in front of may not react to it at all (a driver looking elsewhere,
 recorded traffic replayed). From the start of the ego's lane change until
 ``gap.rear_guard_s`` after its end, the planner therefore does not count on the new
-followers braking: the forecast lets them follow their own leaders and overlapping one
-is a collision (:func:`.step_kernel.rear_guard_row`), so the ego keeps them off by its
-own motion (accelerating away, not braking in front of them, or not changing lanes).
+followers braking: the forecast lets them follow their own leaders, their gap behind the
+ego enters the safety level, and in a lane change overlapping one is a collision
+(:func:`.step_kernel.rear_guard_row`), so the ego keeps them off by its own motion
+(accelerating away, not braking in front of them, or not changing lanes).
 Within a plan the search applies the guard to every lane change it simulates; this module
 carries it across plans, for the lane change the vehicle is executing or has just done.
 """

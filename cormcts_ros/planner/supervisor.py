@@ -228,7 +228,7 @@ class TacticalSupervisor:
                     f"{cfg.lane_change_margin:.3f}",
                     stuck=stuck,
                 )
-            if now_s < self._hold_until_s:
+            if 0.0 < self._hold_until_s - now_s <= cfg.lane_change_hold_s:  # not after a jump back
                 alt = self._best(decision, lambda m: not m.is_lane_change)
                 return SupervisedDecision(
                     alt,
@@ -286,8 +286,8 @@ class TacticalSupervisor:
         if last is None or wanted.lane_offset != -last[1]:
             return 0.0
         left_s = last[0] + cfg.return_hold_s - now_s
-        if left_s <= 0.0:
-            return 0.0
+        if not 0.0 < left_s <= cfg.return_hold_s:
+            return 0.0  # over, or the clock went back past the last start
         road, ego, mission = scene.road, scene.ego, scene.mission
         reach_m = ego.s_m + max(ego.speed_mps, 0.0) * left_s + cfg.return_hold_reserve_m
         lane = road.lane_at_d(ego.d_m)

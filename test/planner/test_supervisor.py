@@ -346,3 +346,10 @@ def test_the_return_hold_yields_to_a_lane_end_and_to_a_closing_mission_window() 
     far_exit = Mission(MissionKind.TAKE_EXIT, 0, 400.0, 460.0)
     sup = changed_left_at_zero(config)
     assert back_right(sup, 6.5, mission=far_exit).rule == "return_hold"
+
+
+def test_the_holds_end_when_the_clock_goes_back() -> None:
+    """A time jump back (a replayed log, a simulator reset) must not hold lane changes for
+    the length of the jump."""
+    sup = changed_left_at_zero(SupervisorConfig(lane_change_hold_s=3.0, return_hold_s=10.5))
+    assert back_right(sup, -30.0).maneuver is Maneuver.CHANGE_LANE_RIGHT
