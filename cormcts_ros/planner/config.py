@@ -435,10 +435,11 @@ class GapAcceptanceConfig:
     # [m/s] only vehicles no faster than this let a merging vehicle in (queued, slow traffic)
     zipper_max_speed_mps: float = 10.0
     # [s] rear guard: from the start of the ego's lane change until this long after its end,
-    # the new followers in the lane it enters are taken not to react to the ego (they drive
-    # as the forecast has them, behind their own leaders) and overlapping one is a collision,
-    # so the ego's own motion keeps them off; afterwards they are responsible for their gap
-    # (the at-fault window of worlds/fault.py). 0 = off (the paper's: responsible at once)
+    # the new followers in the lane it enters are taken not to react to the ego (they follow
+    # their own leaders in the forecast), their gap behind it counts in the safety level and
+    # in a lane change overlapping one is a collision, so the ego's own motion keeps them
+    # off; afterwards they are responsible for their gap (the at-fault window of
+    # worlds/fault.py). 0 = off (the paper's: responsible at once)
     rear_guard_s: float = 0.0
 
     def __post_init__(self) -> None:

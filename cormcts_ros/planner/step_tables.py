@@ -142,8 +142,9 @@ AGENT = np.dtype(
         # the agent exists from this forecast sample on (a predicted merge: its copy in the
         # lane it merges into appears when it is predicted to merge; 0 = from now)
         ("active_from_sample", I8),
-        # until this forecast sample the agent does not react to the ego and overlapping it
-        # is a collision, also from behind (a new follower under the rear guard; 0 = none)
+        # until this forecast sample the agent does not react to the ego and its gap behind
+        # the ego counts (a new follower under the rear guard, step_kernel.rear_guard_row;
+        # 0 = none)
         ("unaware_until_sample", I8),
     ],
     align=True,
