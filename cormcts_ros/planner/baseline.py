@@ -13,12 +13,10 @@ from cormcts_ros.planner.backends import kernels_for
 from cormcts_ros.planner.config import PlannerConfig
 from cormcts_ros.planner.decision import Decision, ManeuverValue, with_lanes
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS
-from cormcts_ros.planner.prediction import CutInTracker
 from cormcts_ros.planner.profit import weighted_utilities
-from cormcts_ros.planner.rear_guard import RearGuard
 from cormcts_ros.planner.scene import Scene
 from cormcts_ros.planner.search.mcts import Clock, fallback_maneuver, non_finite_ego_decision
-from cormcts_ros.planner.step_model import RoadTablesCache, StepModel
+from cormcts_ros.planner.step_model import PlanMemory, StepModel
 
 
 class CorMpPlanner:
@@ -30,11 +28,7 @@ class CorMpPlanner:
         self.config = config
         self.clock = clock
         self.kernels = kernels_for(config.search.backend)
-        self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
-        self._cut_ins = CutInTracker(config.prediction.cut_in_persistence_s)  # across cycles
-        self._rear_guard = RearGuard(  # the ego's last lane change, across cycles
-            config.maneuver.lane_change_duration_s, config.gap.rear_guard_s
-        )
+        self._memory = PlanMemory.for_config(config)  # across cycles
 
     def plan(
         self, scene: Scene, time_budget_s: float | None = None, now_s: float | None = None
@@ -45,15 +39,7 @@ class CorMpPlanner:
         if not scene.ego.is_finite():
             return non_finite_ego_decision(self.name, scene, m.baseline_horizon_s)
         samples = max(1, int(round(m.baseline_horizon_s / m.sample_dt_s)))
-        model = StepModel(
-            scene,
-            self.config,
-            self.kernels,
-            self._road_tables,
-            self._cut_ins,
-            now_s,
-            self._rear_guard,
-        )
+        model = StepModel(scene, self.config, self.kernels, self._memory, now_s)
         root = model.root_state()
         values: list[ManeuverValue] = []
         results = {}

@@ -68,6 +68,11 @@ class RearGuard:
         self._center_d_m, self._time_s, self._guard = None, -math.inf, None
 
 
+def guard_samples(duration_s: float, dt_s: float) -> int:
+    """Forecast samples that cover ``duration_s`` (0 for none)."""
+    return int(math.ceil(duration_s / dt_s - 1e-9)) if duration_s > 0.0 else 0
+
+
 def unaware_until_samples(
     agent_s_m: np.ndarray,
     agent_lane: np.ndarray,
@@ -78,6 +83,6 @@ def unaware_until_samples(
 ) -> np.ndarray:
     """Per agent, the forecast sample until which it is under the guard: the agents behind the
     ego in the guarded lane, for the ``guard_left_s`` the guard still lasts (others: 0)."""
-    samples = int(math.ceil(guard_left_s / dt_s - 1e-9)) if guard_left_s > 0.0 else 0
+    samples = guard_samples(guard_left_s, dt_s)
     guarded = (agent_lane == guarded_lane) & (agent_s_m < ego_s_m)
     return np.where(guarded, samples, 0).astype(np.int64)

@@ -295,6 +295,24 @@ class RoadTablesCache:
         return tables
 
 
+@dataclass
+class PlanMemory:
+    """What a planner keeps from one plan to the next for its step models: the tables of the
+    last roads and missions, the persistence of cut-ins, the ego's last lane change."""
+
+    road_tables: RoadTablesCache
+    cut_ins: CutInTracker
+    rear_guard: RearGuard
+
+    @classmethod
+    def for_config(cls, config: PlannerConfig) -> PlanMemory:
+        return cls(
+            RoadTablesCache(config),
+            CutInTracker(config.prediction.cut_in_persistence_s),
+            RearGuard(config.maneuver.lane_change_duration_s, config.gap.rear_guard_s),
+        )
+
+
 class StepModel:
     """Per-plan context: predicted agents and the tables of fast step simulation."""
 
@@ -303,13 +321,12 @@ class StepModel:
         scene: Scene,
         config: PlannerConfig,
         kernels: Kernels | None = None,
-        road_tables: RoadTablesCache | None = None,
-        cut_ins: CutInTracker | None = None,
+        memory: PlanMemory | None = None,
         now_s: float | None = None,
-        rear_guard: RearGuard | None = None,
     ) -> None:
-        """``cut_ins`` (kept by the planner) makes cut-ins persist across plans, at ``now_s``;
-        ``rear_guard`` (kept by the planner) carries the guard of the ego's last lane change."""
+        """``memory`` (kept by the planner; None: a plan on its own) caches the road tables,
+        makes cut-ins persist across plans and carries the guard of the ego's last lane change,
+        at ``now_s``."""
         self.scene = scene
         self.road: Road = scene.road
         self.config = config
@@ -318,8 +335,8 @@ class StepModel:
         root_lane = reference_lane(self.road, scene.ego.d_m, scene.ego.heading_rad)
         selected = select_agents(scene.agents, scene.ego, config.prediction)
         seen = cutting_in(selected, self.road, root_lane, config.prediction)
-        if cut_ins is not None:
-            seen = cut_ins.confirm(selected.ids, seen, now_s)
+        if memory is not None:
+            seen = memory.cut_ins.confirm(selected.ids, seen, now_s)
         agents = with_cut_in_copies(selected, self.road, root_lane, seen)
         active_from = np.zeros(len(agents), dtype=np.int64)
         if config.prediction.merge_from_ending_lanes:
@@ -345,7 +362,9 @@ class StepModel:
             if len(self.agents)
             else np.zeros(0, dtype=np.int64)
         )
-        unaware = self._rear_guarded(rear_guard, root_lane, now_s)
+        unaware = self._rear_guarded(
+            None if memory is None else memory.rear_guard, root_lane, now_s
+        )
         self.forecast = AgentForecast(
             self.agents,
             self.road,
@@ -361,8 +380,8 @@ class StepModel:
         self.half_length_sum_m = 0.5 * (self.agents.length_m + ego_len)
         half_width_sum_m = 0.5 * (self.agents.width_m + ego_w)
         road_tables = (
-            road_tables.get(self.road, scene.mission)
-            if road_tables is not None
+            memory.road_tables.get(self.road, scene.mission)
+            if memory is not None
             else RoadTables(self.road, scene.mission, config)
         )
         self.road_tables = road_tables

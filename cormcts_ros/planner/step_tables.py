@@ -19,13 +19,13 @@ in :class:`StepTables`, one argument for every kernel.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, lateral_peak_mps2, profile_code
 from cormcts_ros.planner.profit import GRAVITY_MPS2, comfort_level
+from cormcts_ros.planner.rear_guard import guard_samples
 from cormcts_ros.planner.scene import MissionKind
 
 MANEUVER_COUNT = len(ALL_MANEUVERS)
@@ -175,7 +175,7 @@ def rear_guard_samples(config) -> int:
     if guard_s <= 0.0:
         return 0
     m = config.maneuver
-    return int(math.ceil((m.lane_change_duration_s + guard_s) / m.sample_dt_s - 1e-9))
+    return guard_samples(m.lane_change_duration_s + guard_s, m.sample_dt_s)
 
 
 def params_record(config, road, mission, enter_index: int, leave_index: int) -> np.ndarray:

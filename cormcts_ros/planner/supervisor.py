@@ -54,6 +54,18 @@ from cormcts_ros.planner.safety_gate import (
 from cormcts_ros.planner.scene import Scene
 
 LANE_CHANGE_COMPLETE_M = 0.3  # [m] within this of the target centre a lane change is complete
+# the rules of a SupervisedDecision other than "planner" and "fallback" (the planner's own
+# choice): the ones the evaluation counts, in the order its tables show them
+OVERRIDE_RULES: tuple[str, ...] = (
+    "gate",
+    "abort",
+    "margin",
+    "hold",
+    "return_hold",
+    "hysteresis",
+    "recovery",
+    "commit",
+)
 
 
 # keep-lane maneuvers from the least to the most braking (hysteresis never delays braking)
@@ -114,9 +126,7 @@ class SupervisedDecision:
 
     maneuver: Maneuver
     decision: Decision
-    # "planner", "commit", "abort", "gate", "margin", "hold", "return_hold", "hysteresis",
-    # "recovery", "fallback"
-    rule: str
+    rule: str  # "planner", "fallback" or one of OVERRIDE_RULES
     reason: str
     gate: GateResult | None = None
     lane_change_active: bool = False

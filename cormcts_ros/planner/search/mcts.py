@@ -52,9 +52,7 @@ from cormcts_ros.planner.backends import kernels_for
 from cormcts_ros.planner.config import PlannerConfig
 from cormcts_ros.planner.decision import DEADLINE_STOP, Decision, ManeuverValue, with_lanes
 from cormcts_ros.planner.maneuvers import ALL_MANEUVERS, Maneuver
-from cormcts_ros.planner.prediction import CutInTracker
 from cormcts_ros.planner.profit import weighted_utilities
-from cormcts_ros.planner.rear_guard import RearGuard
 from cormcts_ros.planner.scene import Mission, MissionKind, Scene
 from cormcts_ros.planner.search import array_tree
 from cormcts_ros.planner.search.reuse import (
@@ -79,7 +77,7 @@ from cormcts_ros.planner.search.tree import (
 from cormcts_ros.planner.step_kernel import STANDSTILL_MPS
 from cormcts_ros.planner.step_model import (
     Outcome,
-    RoadTablesCache,
+    PlanMemory,
     StepModel,
     StepResult,
 )
@@ -122,11 +120,7 @@ class CorMctsPlanner:
             and clock is time.perf_counter
             and array_tree.implements(config)
         )
-        self._road_tables = RoadTablesCache(config)  # the tables of the last roads and missions
-        self._cut_ins = CutInTracker(config.prediction.cut_in_persistence_s)  # across cycles
-        self._rear_guard = RearGuard(  # the ego's last lane change, across cycles
-            config.maneuver.lane_change_duration_s, config.gap.rear_guard_s
-        )
+        self._memory = PlanMemory.for_config(config)  # across cycles
         self.last_root: TreeNode | None = None  # the tree of the last plan, for tree_to_dict
         self._bounds = ValueBounds()
         self._anchor: ReuseAnchor | None = None  # the kept tree (reuse enabled)
@@ -242,15 +236,7 @@ class CorMctsPlanner:
         sc = self.config.search
         self._rng = np.random.default_rng(sc.seed)
         self._bounds = ValueBounds()
-        model = StepModel(
-            scene,
-            self.config,
-            self.kernels,
-            self._road_tables,
-            self._cut_ins,
-            now_s,
-            self._rear_guard,
-        )
+        model = StepModel(scene, self.config, self.kernels, self._memory, now_s)
         root = TreeNode(None, None, model.root_state(), 0.0, None, Outcome.RUNNING)
         root_feasible = self._feasibility(root, model)
         root.untried = [m for m in ALL_MANEUVERS if root_feasible[m] or not sc.pruning]

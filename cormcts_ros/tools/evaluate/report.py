@@ -6,6 +6,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from cormcts_ros.planner.supervisor import OVERRIDE_RULES
+
+# the supervisor rules of the stability table ("commit" cycles are not overrides of a choice)
+STABILITY_RULES = tuple(name for name in OVERRIDE_RULES if name != "commit")
+RULE_HEADERS = {"abort": "abort cycles"}  # column headers that are not the rule's name
+
 WORLD_TITLES = {
     "sim": "own closed-loop world",
     "sumo": "SUMO (libsumo, in-process; outcomes judged from SUMO's state, docs/sumo.md)",
@@ -108,18 +114,7 @@ def sim_tables(rows: Sequence[dict[str, Any]]) -> list[str]:
                 fmt(r["decision_changes_per_min"], 1),
                 str(r["reversals"]),
             ]
-            + [
-                str(rules.get(name, 0))
-                for name in (
-                    "gate",
-                    "abort",
-                    "margin",
-                    "hold",
-                    "return_hold",
-                    "hysteresis",
-                    "recovery",
-                )
-            ]
+            + [str(rules.get(name, 0)) for name in STABILITY_RULES]
             + [fmt(r.get("plan_nodes_median"), 0), share(r.get("tree_reuse_share"))]
         )
     return ["## Comfort and decision stability (executed decisions)", ""] + table(
@@ -133,13 +128,9 @@ def sim_tables(rows: Sequence[dict[str, Any]]) -> list[str]:
             "supervisor",
             "decision changes/min",
             "reversals",
-            "gate",
-            "abort cycles",
-            "margin",
-            "hold",
-            "return hold",
-            "hysteresis",
-            "recovery",
+        ]
+        + [RULE_HEADERS.get(name, name.replace("_", " ")) for name in STABILITY_RULES]
+        + [
             "tree nodes med",
             "tree kept [%]",
         ],

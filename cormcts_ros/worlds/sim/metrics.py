@@ -30,6 +30,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from cormcts_ros.planner.maneuvers import Maneuver
+from cormcts_ros.planner.supervisor import OVERRIDE_RULES
 from cormcts_ros.worlds.episode import PlanRecord, decision_digest
 from cormcts_ros.worlds.maneuver_metrics import (  # noqa: F401 - re-exported
     REVERSAL_WINDOW_S,
@@ -41,16 +42,7 @@ from cormcts_ros.worlds.maneuver_metrics import (  # noqa: F401 - re-exported
 )
 from cormcts_ros.worlds.sim.episode import EpisodeRun
 
-SUPERVISOR_RULES: tuple[str, ...] = (
-    "gate",
-    "abort",
-    "margin",
-    "hold",
-    "return_hold",
-    "hysteresis",
-    "recovery",
-    "commit",
-)
+SUPERVISOR_RULES = OVERRIDE_RULES  # counted per episode
 
 
 def _finite_or_none(value: float | None) -> float | None:
